@@ -1,0 +1,3 @@
+from puckapp.cli.main import main
+
+raise SystemExit(main())

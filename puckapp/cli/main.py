@@ -1,0 +1,63 @@
+"""The `puckapp` command: a thin argparse shell that dispatches to one module per subcommand."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from puckapp import __version__
+from puckapp.errors import PuckappError
+
+# Each module defines register(subparsers) that adds its parser(s) with set_defaults(func=...).
+COMMAND_MODULES: tuple[str, ...] = (
+    "puckapp.cli.simulate",
+    "puckapp.cli.sensitivity",
+    "puckapp.cli.bench",
+    "puckapp.cli.store_cmds",
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line and exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        sys.stderr.write(f"puckapp: error: {message}\n")
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="puckapp", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"puckapp {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    if not args_list:
+        if "tui" in parser._subparsers._group_actions[0].choices:  # type: ignore[union-attr]
+            args_list = ["tui"]
+        else:
+            parser.print_help()
+            return 0
+    args = parser.parse_args(args_list)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args) or 0)
+    except PuckappError as exc:
+        sys.stderr.write(f"puckapp: error: {exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("puckapp: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
