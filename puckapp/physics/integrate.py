@@ -1,0 +1,267 @@
+"""Fly a batch of launch states to a stop (target plane, ice, or time) with scipy's DOP853.
+
+All shots of a chunk are one stacked ODE system, integrated with scipy.integrate.DOP853 (8th order) step by step;
+after each step the shots whose centre of mass crossed the target plane or the ice are located inside
+the step on the cubic Hermite interpolant of their state (values and derivatives at both step ends),
+so the stop is exact to the interpolant, not the nearest step. Chunks bound the memory use.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import DOP853
+from scipy.interpolate import CubicHermiteSpline
+from scipy.spatial.transform import Rotation
+
+from puckapp.errors import PuckappError
+from puckapp.physics.dynamics import N_STATE, Derivative
+from puckapp.physics.model import LaunchState, ModelParams
+
+DEFAULT_RTOL = 1e-5
+DEFAULT_CHUNK = 2048
+STOP_CODES = ("plane", "ice", "time")
+
+
+@dataclass(frozen=True)
+class Stop:
+    """When to stop: centre of mass crossing y = plane_y, reaching the ice (z <= 0), or time."""
+
+    plane_y: float | None = None
+    time: float | None = None
+    max_time: float = 10.0
+
+    def __post_init__(self) -> None:
+        if self.plane_y is not None and not math.isfinite(self.plane_y):
+            raise PuckappError(f"target distance must be finite, got {self.plane_y!r}")
+        if self.time is not None and not (math.isfinite(self.time) and self.time > 0):
+            raise PuckappError(f"stop time must be a positive finite number, got {self.time!r}")
+        if self.plane_y is not None and self.time is not None:
+            raise PuckappError("give either a target plane or a stop time, not both")
+
+    @property
+    def t_bound(self) -> float:
+        return self.time if self.time is not None else self.max_time
+
+
+ORIENT_RTOL = 1e-3
+
+
+def _tolerances(n: int, rtol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-row (rtol, atol) for n stacked shots.
+
+    Position, velocity and angular momentum get the caller's rtol. The frame quaternion and spin
+    phase only steer the forces: an orientation error of 1e-4 rad moves the impact by ~20 um at 10 m,
+    so they get a looser rtol and the 8th-order steps need not follow the tiny (~1e-3 rad), fast
+    (~40 Hz) torque-driven nutation in detail. Measured against DOP853 at rtol 1e-11 the impact
+    differs by < 1e-7 m at 10 m (tests/physics and `puckapp bench`).
+    """
+    r = np.array([rtol] * 6 + [max(rtol, ORIENT_RTOL)] * 4 + [rtol] * 3 + [max(rtol, ORIENT_RTOL)])
+    a = np.array([1e-9] * 6 + [1e-4] * 4 + [1e-7] * 3 + [1e-2])
+    return np.repeat(r, n), np.repeat(a, n)
+
+
+def initial_state(launch: LaunchState, params: ModelParams) -> np.ndarray:
+    """The 14-row state vector of one launch (see dynamics for the layout)."""
+    return initial_states(np.array([launch.position]), np.array([launch.velocity]),
+                          np.array([launch.orientation]), np.array([launch.omega]), params)[:, 0]
+
+
+def initial_states(position: np.ndarray, velocity: np.ndarray, quaternion: np.ndarray,
+                   omega: np.ndarray, params: ModelParams) -> np.ndarray:
+    """Stacked (14, N) states from launch arrays (N,3), (N,3), (N,4 xyzw), (N,3 global rad/s)."""
+    position, velocity, omega = (np.asarray(a, float).reshape(-1, 3) for a in (position, velocity, omega))
+    quaternion = np.asarray(quaternion, float).reshape(-1, 4)
+    n_shots = len(position)
+    if not (len(velocity) == len(quaternion) == len(omega) == n_shots):
+        raise PuckappError("launch arrays must all have the same number of shots")
+    for name, arr in (("position", position), ("velocity", velocity),
+                      ("orientation", quaternion), ("omega", omega)):
+        if not np.all(np.isfinite(arr)):
+            raise PuckappError(f"launch {name} contains a non-finite value")
+    rot = Rotation.from_quat(quaternion)
+    n = rot.apply([0.0, 0.0, 1.0])
+    ws = np.einsum("ij,ij->i", omega, n)
+    wt = omega - ws[:, None] * n
+    h = params.puck.inertia_transverse * wt + params.puck.inertia_axial * ws[:, None] * n
+    y = np.empty((N_STATE, n_shots))
+    y[0:3] = position.T
+    y[3:6] = velocity.T
+    y[6:10] = rot.as_quat().T
+    y[10:13] = h.T
+    y[13] = 0.0
+    return y
+
+
+@dataclass(frozen=True)
+class BatchFlight:
+    """End states of a batch: time (N,), state (14, N), stop reason codes (N,) into STOP_CODES."""
+
+    t: np.ndarray
+    state: np.ndarray
+    stop_code: np.ndarray
+    params: ModelParams
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.state[0:3].T
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return self.state[3:6].T
+
+    @property
+    def stopped_by(self) -> list[str]:
+        return [STOP_CODES[c] for c in self.stop_code]
+
+    @property
+    def hit_ice(self) -> np.ndarray:
+        return self.stop_code == 1
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+def fly_batch(y0: np.ndarray, params: ModelParams, stop: Stop, *, rtol: float = DEFAULT_RTOL,
+              chunk: int = DEFAULT_CHUNK) -> BatchFlight:
+    """Integrate stacked states y0 (14, N) until each shot stops; chunks of `chunk` shots."""
+    y0 = np.asarray(y0, dtype=float).reshape(N_STATE, -1)
+    n = y0.shape[1]
+    t_out = np.empty(n)
+    y_out = np.empty((N_STATE, n))
+    code = np.empty(n, dtype=np.int8)
+    for start in range(0, n, chunk):
+        sl = slice(start, min(n, start + chunk))
+        t_out[sl], y_out[:, sl], code[sl] = _fly_chunk(y0[:, sl], params, stop, rtol)
+    return BatchFlight(t_out, y_out, code, params)
+
+
+def _fly_chunk(y0: np.ndarray, params: ModelParams, stop: Stop, rtol: float, t0: float = 0.0,
+               recorder: list | None = None, first_step: float | None = None):
+    """Fly the shots of one chunk from time t0; returns (t, states, stop codes)."""
+    n = y0.shape[1]
+    t_out = np.full(n, np.nan)
+    y_out = np.full((N_STATE, n), np.nan)
+    code = np.full(n, 2, dtype=np.int8)
+    active = np.arange(n)
+    # Shots starting at or beyond the plane, or at or below the ice, stop at once.
+    if stop.plane_y is not None:
+        past = y0[1] >= stop.plane_y
+        _finish(active[past], t0, y0[:, past], 0, t_out, y_out, code)
+        active = active[~past]
+    under = y0[2, active] <= 0.0
+    _finish(active[under], t0, y0[:, active[under]], 1, t_out, y_out, code)
+    active = active[~under]
+    if not active.size:
+        return t_out, y_out, code
+    fun = Derivative(params)
+    rt, at = _tolerances(active.size, rtol)
+    solver = DOP853(fun, t0, y0[:, active].ravel(), stop.t_bound, rtol=rt, atol=at,
+                    first_step=None if first_step is None else min(first_step, stop.t_bound - t0))
+    t_prev, y_prev = solver.t, y0[:, active]
+    f_prev = solver.f.reshape(N_STATE, -1).copy()
+    if recorder is not None:
+        recorder.append((t_prev, y_prev.copy(), f_prev.copy()))
+    live = np.ones(active.size, dtype=bool)
+    n_live = live.size
+    while solver.status == "running":
+        msg = solver.step()
+        if solver.status == "failed":
+            raise PuckappError(f"integration failed: {msg}")
+        t_new = solver.t
+        y_new = solver.y.reshape(N_STATE, -1)
+        f_new = solver.f.reshape(N_STATE, -1)
+        if recorder is not None:
+            recorder.append((t_new, y_new.copy(), f_new.copy()))
+        # Cheap test first: has any live shot crossed the ice or the plane in this step?
+        z_live = y_new[2] if n_live == live.size else y_new[2, live]
+        crossing = z_live.min() <= 0.0
+        if not crossing and stop.plane_y is not None:
+            y_live = y_new[1] if n_live == live.size else y_new[1, live]
+            crossing = y_live.max() >= stop.plane_y
+        if not crossing:
+            t_prev, y_prev, f_prev = t_new, y_new.copy(), f_new.copy()
+            continue
+        ev_t = np.full(active.size, np.inf)
+        ev_code = np.zeros(active.size, dtype=np.int8)
+        for row, level, c, sign in ((1, stop.plane_y, 0, 1.0), (2, 0.0, 1, -1.0)):
+            if level is None:
+                continue
+            hit = live & (sign * (y_prev[row] - level) < 0) & (sign * (y_new[row] - level) >= 0)
+            if np.any(hit):
+                idx = np.flatnonzero(hit)
+                tc = _hermite_root(t_prev, t_new, y_prev[row, idx], y_new[row, idx],
+                                   f_prev[row, idx], f_new[row, idx], level)
+                better = tc < ev_t[idx]
+                ev_t[idx[better]] = tc[better]
+                ev_code[idx[better]] = c
+        hit = np.isfinite(ev_t)
+        if np.any(hit):
+            idx = np.flatnonzero(hit)
+            states = _hermite_states(t_prev, t_new, y_prev[:, idx], y_new[:, idx],
+                                     f_prev[:, idx], f_new[:, idx], ev_t[idx])
+            for c in (0, 1):
+                sel = ev_code[idx] == c
+                _finish(active[idx[sel]], ev_t[idx[sel]], states[:, sel], c, t_out, y_out, code)
+            live[idx] = False
+            n_live = int(live.sum())
+        if not n_live:
+            return t_out, y_out, code
+        if recorder is None and n_live < 0.5 * live.size and live.size > 64:
+            # Most shots have stopped: go on with the rest as a smaller system.
+            keep = active[live]
+            t_r, y_r, c_r = _fly_chunk(y_new[:, live].copy(), params, stop, rtol, t_new,
+                                       first_step=solver.h_abs)
+            t_out[keep], y_out[:, keep], code[keep] = t_r, y_r, c_r
+            return t_out, y_out, code
+        t_prev, y_prev, f_prev = t_new, y_new.copy(), f_new.copy()
+    _finish(active[live], solver.t, solver.y.reshape(N_STATE, -1)[:, live], 2, t_out, y_out, code)
+    return t_out, y_out, code
+
+
+def _finish(idx, t, states, c, t_out, y_out, code) -> None:
+    if np.size(idx) == 0:
+        return
+    t_out[idx] = t
+    y_out[:, idx] = states
+    code[idx] = c
+
+
+def _spline(t0, t1, a0, a1, d0, d1) -> CubicHermiteSpline:
+    return CubicHermiteSpline([t0, t1], np.stack([a0, a1]), np.stack([d0, d1]), axis=0)
+
+
+def _hermite_root(t0, t1, a0, a1, d0, d1, level) -> np.ndarray:
+    """Per-shot time in [t0, t1] where the Hermite interpolant reaches `level` (Newton, bracketed)."""
+    c = _spline(t0, t1, a0, a1, d0, d1).c[:, 0]  # (4, M): c0 s^3 + c1 s^2 + c2 s + c3, s = t - t0
+    c3 = c[3] - level
+    h = t1 - t0
+    lo = np.zeros_like(c3)
+    hi = np.full_like(c3, h)
+    s = np.clip(-c3 / np.where((a1 - a0) != 0, (a1 - a0) / h, 1.0), 0.0, h)
+    sign = np.sign(a1 - a0)
+    for _ in range(30):
+        g = ((c[0] * s + c[1]) * s + c[2]) * s + c3
+        dg = (3 * c[0] * s + 2 * c[1]) * s + c[2]
+        # Keep a bracket [lo, hi] with g(lo) < 0 <= g(hi) in the direction of motion.
+        below = sign * g < 0
+        lo = np.where(below, s, lo)
+        hi = np.where(below, hi, s)
+        step = np.where(dg != 0, g / np.where(dg != 0, dg, 1.0), 0.0)
+        s_new = s - step
+        bad = (s_new <= lo) | (s_new >= hi) | ~np.isfinite(s_new)
+        s_new = np.where(bad, 0.5 * (lo + hi), s_new)
+        if np.all(np.abs(s_new - s) < 1e-15 + 1e-13 * h):
+            s = s_new
+            break
+        s = s_new
+    return t0 + s
+
+
+def _hermite_states(t0, t1, y0, y1, f0, f1, t) -> np.ndarray:
+    """Full states (14, M) at per-shot times t inside [t0, t1] on the cubic Hermite interpolant."""
+    c = _spline(t0, t1, y0, y1, f0, f1).c[:, 0]  # (4, 14, M)
+    s = np.asarray(t) - t0
+    return ((c[0] * s + c[1]) * s + c[2]) * s + c[3]
