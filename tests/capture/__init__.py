@@ -1,0 +1,1 @@
+"""Tests of capture file readers, writers and input validation."""
