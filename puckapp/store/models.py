@@ -1,0 +1,253 @@
+"""Value types the store returns (frozen dataclasses) and the validation of their fields."""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from datetime import date as _date
+from typing import Any
+
+from puckapp.errors import PuckappError
+
+HANDS: tuple[str, ...] = ("L", "R")
+SHOT_TYPES: tuple[str, ...] = ("wrist", "slap")
+STATUSES: tuple[str, ...] = ("ok", "excluded", "error")
+DEFAULT_TARGET_DIAMETER_M = 0.327  # thesis: 32.7 cm foam pad
+DEFAULT_TARGET_HEIGHT_M = 0.76  # thesis: centre 76 cm above the ice
+# Plausible measurement ranges (same as puckapp.physics.air); outside them the unit is probably wrong.
+TEMPERATURE_RANGE_C = (-40.0, 60.0)
+HUMIDITY_RANGE_PCT = (0.0, 100.0)
+PRESSURE_RANGE_PA = (50_000.0, 120_000.0)
+
+_DATE_RE = re.compile(r"^\d{4}-\d{2}-\d{2}$")
+
+
+@dataclass(frozen=True)
+class Player:
+    """A shooter; `hand` is 'L' or 'R' (the shooting side), `n_shots` the stored shots of this player."""
+
+    id: int
+    name: str
+    hand: str
+    notes: str = ""
+    created_at: str = ""
+    n_shots: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"id": self.id, "name": self.name, "hand": self.hand, "notes": self.notes,
+                "created_at": self.created_at, "n_shots": self.n_shots}
+
+
+@dataclass(frozen=True)
+class TargetSpec:
+    """A target to create: name and offset c = (dx, dy, dz) in m from the reference marker to its centre."""
+
+    name: str
+    offset: tuple[float, float, float]
+    diameter_m: float = DEFAULT_TARGET_DIAMETER_M
+    height_m: float = DEFAULT_TARGET_HEIGHT_M
+
+
+@dataclass(frozen=True)
+class Target:
+    """A stored target of one session (thesis Appendix C: target centre = reference marker + offset)."""
+
+    id: int
+    session_id: int
+    name: str
+    offset: tuple[float, float, float]
+    diameter_m: float = DEFAULT_TARGET_DIAMETER_M
+    height_m: float = DEFAULT_TARGET_HEIGHT_M
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"id": self.id, "session_id": self.session_id, "name": self.name,
+                "offset_m": list(self.offset), "diameter_m": self.diameter_m, "height_m": self.height_m}
+
+
+@dataclass(frozen=True)
+class Session:
+    """One day of testing: conditions (SI units, density in kg/m^3), reference marker and targets."""
+
+    id: int
+    date: str
+    facility: str = ""
+    temperature_c: float | None = None
+    humidity_pct: float | None = None
+    pressure_pa: float | None = None
+    air_density: float | None = None
+    reference_marker: str | None = None
+    notes: str = ""
+    created_at: str = ""
+    targets: tuple[Target, ...] = ()
+    n_shots: int = 0
+
+    def target(self, name: str) -> Target:
+        """The target called `name` (case-insensitive), or PuckappError naming the known ones."""
+        for t in self.targets:
+            if t.name.casefold() == name.strip().casefold():
+                return t
+        known = ", ".join(t.name for t in self.targets) or "none"
+        raise PuckappError(f"session {self.id} has no target '{name}'; its targets: {known}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"id": self.id, "date": self.date, "facility": self.facility,
+                "temperature_c": self.temperature_c, "humidity_pct": self.humidity_pct,
+                "pressure_pa": self.pressure_pa, "air_density": self.air_density,
+                "reference_marker": self.reference_marker, "notes": self.notes,
+                "created_at": self.created_at, "n_shots": self.n_shots,
+                "targets": [t.to_dict() for t in self.targets]}
+
+
+@dataclass(frozen=True)
+class Shot:
+    """A stored shot: who, where, the copied capture and the latest analysis results (JSON-decoded).
+
+    `capture_file` is relative to the data directory (use `capture_path_for`). The dict fields are
+    decoded JSON; treat them as read-only.
+    """
+
+    id: int
+    player_id: int
+    player: str
+    session_id: int
+    target_id: int
+    target: str
+    shot_type: str
+    capture_sha256: str
+    capture_file: str
+    original_name: str
+    format: str
+    launch: dict[str, Any] = field(default_factory=dict, hash=False)
+    prediction: dict[str, Any] | None = field(default=None, hash=False)
+    measured: dict[str, Any] | None = field(default=None, hash=False)
+    status: str = "ok"
+    exclusions: tuple[str, ...] = ()
+    model_options: dict[str, Any] = field(default_factory=dict, hash=False)
+    extra: dict[str, Any] = field(default_factory=dict, hash=False)
+    created_at: str = ""
+    updated_at: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"id": self.id, "player_id": self.player_id, "player": self.player,
+                "session_id": self.session_id, "target_id": self.target_id, "target": self.target,
+                "shot_type": self.shot_type, "capture_sha256": self.capture_sha256,
+                "capture_file": self.capture_file, "original_name": self.original_name,
+                "format": self.format, "launch": self.launch, "prediction": self.prediction,
+                "measured": self.measured, "status": self.status, "exclusions": list(self.exclusions),
+                "model_options": self.model_options, "extra": self.extra,
+                "created_at": self.created_at, "updated_at": self.updated_at}
+
+
+# ---------------------------------------------------------------- validation (shared by API and CLI)
+
+def check_name(value: str, what: str = "name") -> str:
+    """A stripped, non-empty single-line name."""
+    name = (value or "").strip()
+    if not name:
+        raise PuckappError(f"{what} must not be empty")
+    if "\n" in name or "\r" in name:
+        raise PuckappError(f"{what} must be one line, got {value!r}")
+    return name
+
+
+def check_hand(value: str) -> str:
+    """'L' or 'R' (case-insensitive input)."""
+    hand = (value or "").strip().upper()
+    if hand not in HANDS:
+        raise PuckappError(f"hand must be L or R, got {value!r}")
+    return hand
+
+
+def check_shot_type(value: str) -> str:
+    kind = (value or "").strip().lower()
+    if kind not in SHOT_TYPES:
+        raise PuckappError(f"shot type must be one of {', '.join(SHOT_TYPES)}, got {value!r}")
+    return kind
+
+
+def check_status(value: str) -> str:
+    if value not in STATUSES:
+        raise PuckappError(f"shot status must be one of {', '.join(STATUSES)}, got {value!r}")
+    return value
+
+
+def check_date(value: str) -> str:
+    """An ISO calendar date YYYY-MM-DD that exists (2024-02-30 is refused)."""
+    text = (value or "").strip()
+    try:
+        if not _DATE_RE.match(text):
+            raise ValueError
+        return _date.fromisoformat(text).isoformat()
+    except ValueError:
+        raise PuckappError(f"date must be an ISO date YYYY-MM-DD, got {value!r}") from None
+
+
+def _finite(value: Any, what: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise PuckappError(f"{what} must be a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise PuckappError(f"{what} must be finite, got {value!r}")
+    return x
+
+
+def _in_range(value: Any, what: str, lo: float, hi: float, unit: str, hint: str = "") -> float:
+    x = _finite(value, what)
+    if not lo <= x <= hi:
+        raise PuckappError(f"{what} must be between {lo:g} and {hi:g} {unit}, got {x:g}{hint}")
+    return x
+
+
+def check_conditions(temperature_c: float | None, humidity_pct: float | None,
+                     pressure_pa: float | None) -> tuple[float | None, float | None, float | None]:
+    """All three air conditions or none; each within its plausible range (SI units)."""
+    given = [v is not None for v in (temperature_c, humidity_pct, pressure_pa)]
+    if not any(given):
+        return None, None, None
+    if not all(given):
+        missing = [n for n, g in zip(("temperature", "humidity", "pressure"), given) if not g]
+        raise PuckappError("give temperature, humidity and pressure together; missing: " + ", ".join(missing))
+    if _finite(pressure_pa, "pressure") <= 0:
+        raise PuckappError(f"pressure must be > 0 Pa, got {pressure_pa!r}")
+    t = _in_range(temperature_c, "temperature", *TEMPERATURE_RANGE_C, "degC")
+    rh = _in_range(humidity_pct, "humidity", *HUMIDITY_RANGE_PCT, "%")
+    p = _in_range(pressure_pa, "pressure", *PRESSURE_RANGE_PA, "Pa", " (give pascals, e.g. 101325)")
+    return t, rh, p
+
+
+def check_density(value: float | None) -> float | None:
+    if value is None:
+        return None
+    rho = _finite(value, "air density")
+    if not 0.5 <= rho <= 2.0:
+        raise PuckappError(f"air density must be between 0.5 and 2 kg/m^3, got {rho:g}")
+    return rho
+
+
+def check_target_spec(spec: TargetSpec) -> TargetSpec:
+    """A target spec with a valid name, finite offset (m) and positive diameter and height (m)."""
+    name = check_name(spec.name, "target name")
+    if len(spec.offset) != 3:
+        raise PuckappError(f"target '{name}' offset must be (dx, dy, dz), got {spec.offset!r}")
+    offset = tuple(_finite(v, f"target '{name}' offset") for v in spec.offset)
+    dia = _finite(spec.diameter_m, "target diameter")
+    height = _finite(spec.height_m, "target height")
+    if dia <= 0 or height <= 0:
+        raise PuckappError(f"target '{name}' diameter and height must be > 0 m")
+    return TargetSpec(name, offset, dia, height)  # type: ignore[arg-type]
+
+
+def parse_target(text: str, diameter_m: float = DEFAULT_TARGET_DIAMETER_M,
+                 height_m: float = DEFAULT_TARGET_HEIGHT_M) -> TargetSpec:
+    """Parse the CLI form NAME:DX,DY,DZ (metres) into a TargetSpec."""
+    name, sep, rest = (text or "").partition(":")
+    parts = rest.split(",")
+    if not sep or not name.strip() or len(parts) != 3:
+        raise PuckappError(f"target must look like NAME:DX,DY,DZ (metres), got {text!r}")
+    try:
+        offset = tuple(float(p) for p in parts)
+    except ValueError:
+        raise PuckappError(f"target must look like NAME:DX,DY,DZ (metres), got {text!r}") from None
+    return check_target_spec(TargetSpec(name.strip(), offset, diameter_m, height_m))  # type: ignore[arg-type]

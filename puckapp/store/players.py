@@ -1,0 +1,92 @@
+"""Players: add, list, look up by name or id, edit, delete (refused while they have shots unless forced)."""
+
+from __future__ import annotations
+
+import sqlite3
+
+from puckapp.errors import PuckappError
+from puckapp.store.db import Store, utc_now
+from puckapp.store.models import Player, check_hand, check_name
+
+_SELECT = """SELECT p.id, p.name, p.hand, p.notes, p.created_at,
+                    (SELECT count(*) FROM shots s WHERE s.player_id = p.id) AS n_shots
+             FROM players p"""
+
+
+def _row(row: sqlite3.Row | tuple) -> Player:
+    return Player(id=row[0], name=row[1], hand=row[2], notes=row[3], created_at=row[4], n_shots=row[5])
+
+
+def list_players(store: Store) -> list[Player]:
+    """All players ordered by name (case-insensitive), each with its shot count."""
+    return [_row(r) for r in store.conn.execute(_SELECT + " ORDER BY p.name COLLATE NOCASE, p.id")]
+
+
+def find_player(store: Store, name: str) -> Player | None:
+    """The player with this name (case-insensitive), or None."""
+    row = store.conn.execute(_SELECT + " WHERE p.name = ?", (name.strip(),)).fetchone()
+    return _row(row) if row else None
+
+
+def get_player(store: Store, player: str | int | Player) -> Player:
+    """A player by name (case-insensitive), id (int) or Player; PuckappError listing the known names."""
+    if isinstance(player, Player):
+        player = player.id
+    if isinstance(player, int) and not isinstance(player, bool):
+        row = store.conn.execute(_SELECT + " WHERE p.id = ?", (player,)).fetchone()
+        if row is None:
+            raise PuckappError(f"no player with id {player}")
+        return _row(row)
+    found = find_player(store, str(player))
+    if found is None:
+        known = ", ".join(p.name for p in list_players(store))
+        raise PuckappError(f"no player named '{player}'; " + (f"known: {known}" if known else "no players yet"))
+    return found
+
+
+def add_player(store: Store, name: str, hand: str, notes: str = "") -> Player:
+    """Create a player; names are unique ignoring case."""
+    name = check_name(name, "player name")
+    hand = check_hand(hand)
+    with store.transaction() as conn:
+        existing = find_player(store, name)
+        if existing is not None:
+            raise PuckappError(f"a player named '{existing.name}' already exists")
+        cur = conn.execute("INSERT INTO players (name, hand, notes, created_at) VALUES (?, ?, ?, ?)",
+                           (name, hand, notes or "", utc_now()))
+        player_id = int(cur.lastrowid)  # type: ignore[arg-type]
+    return get_player(store, player_id)
+
+
+def edit_player(store: Store, player: str | int | Player, *, name: str | None = None,
+                hand: str | None = None, notes: str | None = None) -> Player:
+    """Rename and/or change hand or notes; fields left None are kept."""
+    with store.transaction() as conn:
+        current = get_player(store, player)
+        new_name = current.name if name is None else check_name(name, "player name")
+        new_hand = current.hand if hand is None else check_hand(hand)
+        new_notes = current.notes if notes is None else notes
+        clash = find_player(store, new_name)
+        if clash is not None and clash.id != current.id:
+            raise PuckappError(f"a player named '{clash.name}' already exists")
+        conn.execute("UPDATE players SET name = ?, hand = ?, notes = ? WHERE id = ?",
+                     (new_name, new_hand, new_notes, current.id))
+    return get_player(store, current.id)
+
+
+def delete_player(store: Store, player: str | int | Player, *, force: bool = False) -> int:
+    """Delete a player; with shots it is refused unless force=True, which deletes the shots too.
+
+    Returns the number of shots deleted. Their capture files are removed after the commit.
+    """
+    from puckapp.store.shots import _delete_shot_rows, _unlink_captures
+
+    with store.transaction() as conn:
+        current = get_player(store, player)
+        if current.n_shots and not force:
+            raise PuckappError(f"player '{current.name}' has {current.n_shots} shot(s); "
+                               "delete with force (--force) to remove them too")
+        files = _delete_shot_rows(conn, "player_id = ?", (current.id,))
+        conn.execute("DELETE FROM players WHERE id = ?", (current.id,))
+    _unlink_captures(store, files)
+    return len(files)

@@ -1,0 +1,88 @@
+"""The database schema as an ordered list of migrations; PRAGMA user_version is the schema version.
+
+Migration i (0-based) takes a database at version i to version i + 1. Never edit a released
+migration: append a new one. Each runs inside the caller's transaction (no executescript, which
+would commit implicitly).
+"""
+
+from __future__ import annotations
+
+import sqlite3
+from collections.abc import Callable
+
+Migration = Callable[[sqlite3.Connection], None]
+
+
+def _run(conn: sqlite3.Connection, statements: tuple[str, ...]) -> None:
+    for sql in statements:
+        conn.execute(sql)
+
+
+V1: tuple[str, ...] = (
+    """CREATE TABLE players (
+        id INTEGER PRIMARY KEY,
+        name TEXT NOT NULL COLLATE NOCASE UNIQUE CHECK (length(trim(name)) > 0),
+        hand TEXT NOT NULL CHECK (hand IN ('L', 'R')),
+        notes TEXT NOT NULL DEFAULT '',
+        created_at TEXT NOT NULL
+    )""",
+    """CREATE TABLE sessions (
+        id INTEGER PRIMARY KEY,
+        date TEXT NOT NULL CHECK (date GLOB '[0-9][0-9][0-9][0-9]-[0-9][0-9]-[0-9][0-9]'),
+        facility TEXT NOT NULL DEFAULT '',
+        temperature_c REAL,
+        humidity_pct REAL CHECK (humidity_pct BETWEEN 0 AND 100),
+        pressure_pa REAL CHECK (pressure_pa > 0),
+        air_density REAL CHECK (air_density > 0),
+        reference_marker TEXT,
+        notes TEXT NOT NULL DEFAULT '',
+        created_at TEXT NOT NULL
+    )""",
+    """CREATE TABLE targets (
+        id INTEGER PRIMARY KEY,
+        session_id INTEGER NOT NULL REFERENCES sessions(id) ON DELETE CASCADE,
+        name TEXT NOT NULL COLLATE NOCASE,
+        dx REAL NOT NULL,
+        dy REAL NOT NULL,
+        dz REAL NOT NULL,
+        diameter_m REAL NOT NULL DEFAULT 0.327 CHECK (diameter_m > 0),
+        height_m REAL NOT NULL DEFAULT 0.76 CHECK (height_m > 0),
+        UNIQUE (session_id, name),
+        UNIQUE (session_id, id)
+    )""",
+    """CREATE TABLE shots (
+        id INTEGER PRIMARY KEY,
+        player_id INTEGER NOT NULL REFERENCES players(id),
+        session_id INTEGER NOT NULL REFERENCES sessions(id),
+        target_id INTEGER NOT NULL,
+        shot_type TEXT NOT NULL CHECK (shot_type IN ('wrist', 'slap')),
+        capture_sha256 TEXT NOT NULL UNIQUE,
+        capture_file TEXT NOT NULL,
+        original_name TEXT NOT NULL,
+        format TEXT NOT NULL,
+        launch_json TEXT NOT NULL DEFAULT '{}',
+        prediction_json TEXT,
+        measured_json TEXT,
+        status TEXT NOT NULL CHECK (status IN ('ok', 'excluded', 'error')),
+        exclusions_json TEXT NOT NULL DEFAULT '[]',
+        model_options_json TEXT NOT NULL DEFAULT '{}',
+        created_at TEXT NOT NULL,
+        FOREIGN KEY (session_id, target_id) REFERENCES targets(session_id, id)
+    )""",
+)
+
+# v2: keep the analysis keys v1 had no column for, remember when results were last re-computed,
+# and index the shot lookups by session and player.
+V2: tuple[str, ...] = (
+    "ALTER TABLE shots ADD COLUMN extra_json TEXT NOT NULL DEFAULT '{}'",
+    "ALTER TABLE shots ADD COLUMN updated_at TEXT",
+    "UPDATE shots SET updated_at = created_at WHERE updated_at IS NULL",
+    "CREATE INDEX shots_by_session ON shots(session_id)",
+    "CREATE INDEX shots_by_player ON shots(player_id)",
+)
+
+MIGRATIONS: tuple[Migration, ...] = (
+    lambda conn: _run(conn, V1),
+    lambda conn: _run(conn, V2),
+)
+LATEST_VERSION = len(MIGRATIONS)

@@ -1,0 +1,331 @@
+"""Shots: all-or-nothing import of a capture plus its analysis, lookups, and re-stored model results.
+
+Import protocol (add_shot), safe against a kill at any point:
+1. copy the capture to `captures/.incoming-<uuid><ext>` while hashing it, fsync;
+2. BEGIN IMMEDIATE; refuse a sha256 already stored; INSERT the row;
+3. os.replace the temp file to `captures/<sha256><ext>`, fsync the directory; COMMIT.
+A kill before COMMIT leaves no row (SQLite rolls the transaction back on the next open) and at most
+a temp file or an unreferenced `<sha256><ext>` file; neither blocks a later import of the same capture
+(the rename overwrites an identical file) and `cleanup_captures` removes them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sqlite3
+import time
+import uuid
+from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from puckapp.errors import PuckappError
+from puckapp.store.db import CAPTURES_DIRNAME, Store, from_json, to_json, utc_now
+from puckapp.store.models import Player, Shot, check_shot_type, check_status
+from puckapp.store.players import get_player
+from puckapp.store.sessions import get_session
+
+TEMP_PREFIX = ".incoming-"
+STALE_TEMP_AFTER_S = 3600.0
+_CHUNK = 1 << 20
+RESULT_KEYS = ("format", "launch", "prediction", "measured", "status", "exclusions")
+
+# Tests set this to observe or interrupt an import at a stage: "copied", "inserted", "renamed".
+_test_hook: Callable[[str], None] | None = None
+
+
+def _hook(stage: str) -> None:
+    if _test_hook is not None:
+        _test_hook(stage)
+
+
+_SELECT = """SELECT s.id, s.player_id, p.name, s.session_id, s.target_id, t.name, s.shot_type,
+                    s.capture_sha256, s.capture_file, s.original_name, s.format, s.launch_json,
+                    s.prediction_json, s.measured_json, s.status, s.exclusions_json,
+                    s.model_options_json, s.extra_json, s.created_at, s.updated_at
+             FROM shots s JOIN players p ON p.id = s.player_id JOIN targets t ON t.id = s.target_id"""
+
+
+def _row(r: tuple) -> Shot:
+    return Shot(id=r[0], player_id=r[1], player=r[2], session_id=r[3], target_id=r[4], target=r[5],
+                shot_type=r[6], capture_sha256=r[7], capture_file=r[8], original_name=r[9],
+                format=r[10], launch=from_json(r[11], {}), prediction=from_json(r[12]),
+                measured=from_json(r[13]), status=r[14], exclusions=tuple(from_json(r[15], [])),
+                model_options=from_json(r[16], {}), extra=from_json(r[17], {}),
+                created_at=r[18], updated_at=r[19] or r[18])
+
+
+def _dict_json(value: Any, what: str, *, nullable: bool) -> str | None:
+    if value is None:
+        if nullable:
+            return None
+        value = {}
+    text = to_json(value, what)
+    if not isinstance(from_json(text), dict):
+        raise PuckappError(f"{what} must be a mapping, got {type(value).__name__}")
+    return text
+
+
+def _result_columns(analysis: Mapping[str, Any]) -> dict[str, Any]:
+    """Column values for the keys present in `analysis` (see add_shot for the keys)."""
+    if not isinstance(analysis, Mapping):
+        raise PuckappError(f"analysis must be a mapping, got {type(analysis).__name__}")
+    cols: dict[str, Any] = {}
+    if "format" in analysis:
+        cols["format"] = str(analysis["format"] or "").strip().lower() or "unknown"
+    if "launch" in analysis:
+        cols["launch_json"] = _dict_json(analysis["launch"], "launch state", nullable=False)
+    if "prediction" in analysis:
+        cols["prediction_json"] = _dict_json(analysis["prediction"], "prediction", nullable=True)
+    if "measured" in analysis:
+        cols["measured_json"] = _dict_json(analysis["measured"], "measured position", nullable=True)
+    if "status" in analysis or "exclusions" in analysis:
+        reasons = analysis.get("exclusions") or []
+        if isinstance(reasons, str):
+            reasons = [reasons]
+        reasons = [str(r) for r in reasons]
+        status = analysis.get("status") or ("excluded" if reasons else "ok")
+        cols["status"] = check_status(status)
+        cols["exclusions_json"] = to_json(reasons, "exclusion reasons")
+    extra = {k: v for k, v in analysis.items() if k not in RESULT_KEYS}
+    if extra:
+        cols["extra"] = from_json(to_json(extra, "analysis"))
+    return cols
+
+
+def _copy_and_hash(src: Path, dst: Path) -> str:
+    """Copy src to a new file dst, fsync it, and return the sha256 hex digest of the bytes."""
+    digest = hashlib.sha256()
+    with open(src, "rb") as fin, open(dst, "xb") as fout:
+        while chunk := fin.read(_CHUNK):
+            digest.update(chunk)
+            fout.write(chunk)
+        fout.flush()
+        os.fsync(fout.fileno())
+    return digest.hexdigest()
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _shot_id_by_sha(conn: sqlite3.Connection, sha: str) -> int | None:
+    row = conn.execute("SELECT id FROM shots WHERE capture_sha256 = ?", (sha,)).fetchone()
+    return None if row is None else int(row[0])
+
+
+def _remove_stale_temps(store: Store, older_than_s: float = STALE_TEMP_AFTER_S) -> list[Path]:
+    removed = []
+    cutoff = time.time() - older_than_s
+    try:
+        entries = list(os.scandir(store.captures_dir))
+    except OSError:
+        return removed
+    for entry in entries:
+        if entry.name.startswith(TEMP_PREFIX):
+            try:
+                if entry.stat().st_mtime < cutoff:
+                    os.unlink(entry.path)
+                    removed.append(Path(entry.path))
+            except OSError:
+                pass
+    return removed
+
+
+def add_shot(store: Store, *, player: str | int | Player, session_id: int, shot_type: str,
+             target: str, capture_path: str | os.PathLike[str], analysis: Mapping[str, Any],
+             model_options: Mapping[str, Any], original_name: str | None = None) -> int:
+    """Copy a capture into the data dir and store it with its analysis, all or nothing; returns the shot id.
+
+    `analysis` keys: format (e.g. 'c3d'; default the file extension), launch (dict), prediction
+    (dict: x_m, z_m, radial, time, hit_ice ... or None), measured (dict or None), status
+    ('ok'|'excluded'|'error'; default 'excluded' if exclusions else 'ok'), exclusions (list of
+    reasons); any other key is kept in Shot.extra. `model_options` is stored as given (e.g.
+    {"magnus": False, "aero": True, "scales": {...}, "coefficients": "..."}).
+    Raises PuckappError for an unknown player/session/target, a missing file, or a capture whose
+    sha256 is already stored ("capture already imported as shot N").
+    """
+    if store.conn.in_transaction:
+        raise RuntimeError("add_shot runs its own transaction; do not call it inside store.transaction()")
+    src = Path(capture_path)
+    if not src.is_file():
+        raise PuckappError(f"{src}: no such capture file")
+    kind = check_shot_type(shot_type)
+    who = get_player(store, player)
+    tgt = get_session(store, session_id).target(target)
+    ext = src.suffix.lower()
+    cols = {"format": ext.lstrip(".") or "unknown", "launch_json": "{}", "prediction_json": None,
+            "measured_json": None, "status": "ok", "exclusions_json": "[]"}
+    cols.update(_result_columns(analysis))
+    extra_json = to_json(cols.pop("extra", {}), "analysis")
+    options_json = _dict_json(model_options, "model options", nullable=False)
+
+    captures = store.captures_dir
+    try:
+        captures.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise PuckappError(f"cannot create {captures}: {exc.strerror or exc}") from None
+    _remove_stale_temps(store)
+    tmp = captures / f"{TEMP_PREFIX}{uuid.uuid4().hex}{ext}"
+    try:
+        sha = _copy_and_hash(src, tmp)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise PuckappError(f"{src}: cannot copy the capture into {captures}: {exc.strerror or exc}") from None
+    rel = f"{CAPTURES_DIRNAME}/{sha}{ext}"
+    final = store.data_dir / rel
+    conn = store.conn
+    try:
+        _hook("copied")
+        dup = _shot_id_by_sha(conn, sha)
+        if dup is not None:
+            raise PuckappError(f"{src}: capture already imported as shot {dup}")
+        conn.execute("BEGIN IMMEDIATE")
+        created_final = False
+        try:
+            dup = _shot_id_by_sha(conn, sha)  # again, under the write lock
+            if dup is not None:
+                raise PuckappError(f"{src}: capture already imported as shot {dup}")
+            now = utc_now()
+            cur = conn.execute(
+                "INSERT INTO shots (player_id, session_id, target_id, shot_type, capture_sha256,"
+                " capture_file, original_name, format, launch_json, prediction_json, measured_json,"
+                " status, exclusions_json, model_options_json, extra_json, created_at, updated_at)"
+                " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (who.id, tgt.session_id, tgt.id, kind, sha, rel, original_name or src.name,
+                 cols["format"], cols["launch_json"], cols["prediction_json"], cols["measured_json"],
+                 cols["status"], cols["exclusions_json"], options_json, extra_json, now, now))
+            shot_id = int(cur.lastrowid)  # type: ignore[arg-type]
+            _hook("inserted")
+            created_final = not final.exists()
+            os.replace(tmp, final)
+            _fsync_dir(captures)
+            _hook("renamed")
+            conn.commit()
+        except BaseException as exc:
+            # Still holding the write lock: nobody else can have committed a row for this file.
+            if created_final:
+                final.unlink(missing_ok=True)
+            if conn.in_transaction:
+                conn.rollback()
+            if isinstance(exc, sqlite3.IntegrityError):
+                dup = _shot_id_by_sha(conn, sha)
+                if dup is not None:
+                    raise PuckappError(f"{src}: capture already imported as shot {dup}") from None
+                raise PuckappError(f"{src}: cannot store the shot: player, session or target "
+                                   f"was changed meanwhile ({exc})") from None
+            if isinstance(exc, OSError):
+                raise PuckappError(f"{src}: cannot move the capture into {captures}: "
+                                   f"{exc.strerror or exc}") from None
+            raise
+    finally:
+        tmp.unlink(missing_ok=True)
+    return shot_id
+
+
+def get_shot(store: Store, shot_id: int) -> Shot:
+    """A shot by id; PuckappError 'no shot N' if there is none."""
+    row = store.conn.execute(_SELECT + " WHERE s.id = ?", (int(shot_id),)).fetchone()
+    if row is None:
+        raise PuckappError(f"no shot {shot_id}")
+    return _row(row)
+
+
+def list_shots(store: Store, session_id: int | None = None, player: str | int | Player | None = None,
+               status: str | None = None) -> list[Shot]:
+    """Shots in import order, optionally only one session's, one player's and/or one status."""
+    where, params = [], []
+    if session_id is not None:
+        where.append("s.session_id = ?")
+        params.append(get_session(store, session_id).id)
+    if player is not None:
+        where.append("s.player_id = ?")
+        params.append(get_player(store, player).id)
+    if status is not None:
+        where.append("s.status = ?")
+        params.append(check_status(status))
+    sql = _SELECT + (" WHERE " + " AND ".join(where) if where else "") + " ORDER BY s.id"
+    return [_row(r) for r in store.conn.execute(sql, params)]
+
+
+def update_shot_results(store: Store, shot_id: int, analysis: Mapping[str, Any],
+                        model_options: Mapping[str, Any] | None = None) -> Shot:
+    """Store re-computed results for a stored shot (no re-import); returns the updated Shot.
+
+    Each analysis key present (same keys as add_shot) replaces the stored field; absent keys are
+    kept (so a model re-run need not repeat `measured`); `status` and `exclusions` are set together
+    (a missing one becomes the default); other keys are merged into Shot.extra.
+    model_options=None keeps the stored options.
+    """
+    cols = _result_columns(analysis)
+    with store.transaction() as conn:
+        shot = get_shot(store, shot_id)
+        extra = cols.pop("extra", None)
+        if extra is not None:
+            cols["extra_json"] = to_json({**shot.extra, **extra}, "analysis")
+        if model_options is not None:
+            cols["model_options_json"] = _dict_json(model_options, "model options", nullable=False)
+        cols["updated_at"] = utc_now()
+        assignments = ", ".join(f"{name} = ?" for name in cols)
+        conn.execute(f"UPDATE shots SET {assignments} WHERE id = ?", (*cols.values(), shot.id))
+    return get_shot(store, shot.id)
+
+
+def set_shot_status(store: Store, shot_id: int, status: str, reasons: Iterable[str] = ()) -> Shot:
+    """Mark a shot ok / excluded / error with reasons (e.g. a manual exclusion from the TUI)."""
+    return update_shot_results(store, shot_id, {"status": status, "exclusions": list(reasons)})
+
+
+def capture_path_for(store: Store, shot: Shot | int) -> Path:
+    """Absolute path of the stored copy of a shot's capture file."""
+    if not isinstance(shot, Shot):
+        shot = get_shot(store, shot)
+    return store.data_dir / shot.capture_file
+
+
+def _delete_shot_rows(conn: sqlite3.Connection, where: str, params: tuple) -> list[str]:
+    """Delete shots matching `where` (inside the caller's transaction); returns their capture files."""
+    files = [r[0] for r in conn.execute(f"SELECT capture_file FROM shots WHERE {where}", params)]
+    conn.execute(f"DELETE FROM shots WHERE {where}", params)
+    return files
+
+
+def _unlink_captures(store: Store, files: Iterable[str]) -> None:
+    for rel in files:
+        try:
+            (store.data_dir / rel).unlink(missing_ok=True)
+        except OSError:
+            pass  # an undeletable copy is an orphan; cleanup_captures retries
+
+
+def delete_shot(store: Store, shot_id: int) -> None:
+    """Delete one shot and its stored capture copy."""
+    with store.transaction() as conn:
+        shot = get_shot(store, shot_id)
+        files = _delete_shot_rows(conn, "id = ?", (shot.id,))
+    _unlink_captures(store, files)
+
+
+def cleanup_captures(store: Store, *, stale_after_s: float = STALE_TEMP_AFTER_S) -> list[Path]:
+    """Remove leftovers of interrupted imports: temp files older than `stale_after_s` and capture
+    copies no shot refers to. Runs under the write lock, so no import is half-way. Returns removed paths.
+    """
+    removed = _remove_stale_temps(store, stale_after_s)
+    if not store.captures_dir.is_dir():
+        return removed
+    with store.transaction() as conn:
+        referenced = {r[0] for r in conn.execute("SELECT capture_file FROM shots")}
+        for entry in os.scandir(store.captures_dir):
+            rel = f"{CAPTURES_DIRNAME}/{entry.name}"
+            if entry.is_file() and not entry.name.startswith(TEMP_PREFIX) and rel not in referenced:
+                try:
+                    os.unlink(entry.path)
+                    removed.append(Path(entry.path))
+                except OSError:
+                    pass
+    return removed
