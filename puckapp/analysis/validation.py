@@ -1,0 +1,230 @@
+"""Model validation against measured impacts (thesis §4.5, §5.2 Tables 3-4, Appendix A).
+
+Model error D = E - M, with E the model's estimated position (ShotPoint.x_m/z_m) and M the measured
+one (ShotPoint.measured_x_m/z_m), both relative to the target centre, metres. Negative D means the
+model estimate is left of / below the measurement.
+
+- MAE per condition (shot type x target): mean |Dx|, mean |Dz|, mean sqrt(Dx^2 + Dz^2) (Table 3).
+- Paired t-tests E vs M in X and Z (scipy.stats.ttest_rel(E, M), so t has the sign of mean D;
+  the thesis quotes t with the opposite order, M vs E).
+- Bland-Altman per target in X and Z, with M (the gold standard) as the independent variable
+  (Krouwer): bias = mean D, SD (ddof=1), limits bias +/- 1.96 SD, and the proportional-bias
+  regression D = D_bar + c (M - M_bar) of Appendix A (scipy.stats.linregress; M is centred so the
+  intercept equals the bias exactly, eq. 6).
+- Handedness: Student's independent t-test of D for left- vs right-handed shooters (ttest_ind,
+  equal variances, df = n_L + n_R - 2, as the thesis' t(281) for 283 shots).
+
+Small samples give NaN statistics (n < 2 for means/SD/t-tests, n < 3 or constant M for the
+regression), never exceptions or warnings.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+from puckapp.analysis.accuracy import ShotPoint, group_points, targets_of
+
+LOA_Z = 1.96
+AXES: tuple[str, ...] = ("x", "z")
+NAN = math.nan
+
+
+def measured_points(points: Iterable[ShotPoint]) -> list[ShotPoint]:
+    """The shots that carry a measured position (both M_x and M_z)."""
+    return [p for p in points if p.has_measurement]
+
+
+def _arrays(points: Sequence[ShotPoint], axis: str) -> tuple[np.ndarray, np.ndarray]:
+    """(E, M) along "x" or "z", metres."""
+    if axis == "x":
+        e = [p.x_m for p in points]
+        m = [p.measured_x_m for p in points]
+    elif axis == "z":
+        e = [p.z_m for p in points]
+        m = [p.measured_z_m for p in points]
+    else:
+        raise ValueError(f"axis must be 'x' or 'z', not {axis!r}")
+    return np.asarray(e, dtype=float), np.asarray(m, dtype=float)
+
+
+def _mean(a: np.ndarray) -> float:
+    return float(np.mean(a)) if a.size else NAN
+
+
+def _sd(a: np.ndarray) -> float:
+    return float(np.std(a, ddof=1)) if a.size >= 2 else NAN
+
+
+@dataclass(frozen=True)
+class MaeCell:
+    """Table 3: mean absolute model error of one shot type x target (metres)."""
+
+    shot_type: str
+    target: str
+    n: int
+    mae_x_m: float
+    mae_z_m: float
+    mae_total_m: float          # mean of sqrt(Dx^2 + Dz^2)
+    mean_evaluation_y_m: float  # mean distance of the evaluation plane (NaN if not recorded)
+
+
+@dataclass(frozen=True)
+class PairedTTest:
+    """Related-samples t-test of E against M along one axis (metres)."""
+
+    label: str
+    axis: str
+    n: int
+    mean_estimated_m: float
+    sd_estimated_m: float
+    mean_measured_m: float
+    sd_measured_m: float
+    t: float
+    df: int
+    p: float
+
+
+@dataclass(frozen=True)
+class BlandAltman:
+    """Bland-Altman agreement of E with M along one axis, with M as the x-variable (metres)."""
+
+    label: str                  # target name or "all"
+    axis: str
+    n: int
+    bias_m: float               # mean D
+    sd_m: float                 # SD of D (ddof=1)
+    loa_lower_m: float          # bias - 1.96 SD
+    loa_upper_m: float          # bias + 1.96 SD
+    slope: float                # proportional bias c in D = D_bar + c (M - M_bar)
+    slope_stderr: float
+    slope_p: float
+    intercept_m: float          # of D = a + c (M - M_bar); equals bias_m
+    r: float
+    measured_m: tuple[float, ...]    # M values, for plotting
+    difference_m: tuple[float, ...]  # D values, for plotting
+
+
+@dataclass(frozen=True)
+class HandednessTest:
+    """Independent t-test of model error D between left- and right-handed shooters (metres)."""
+
+    axis: str
+    n_left: int
+    n_right: int
+    mean_left_m: float
+    sd_left_m: float
+    mean_right_m: float
+    sd_right_m: float
+    t: float                    # positive when mean D of left-handers is larger
+    df: int
+    p: float
+
+
+@dataclass(frozen=True)
+class ValidationSummary:
+    """All validation results for a set of shots; empty tuples when nothing was measured."""
+
+    n: int
+    mae: tuple[MaeCell, ...]              # per shot type x target (Table 3)
+    mae_all: MaeCell                      # all measured shots
+    paired: tuple[PairedTTest, ...]       # all shots, then per target, X and Z each
+    bland_altman: tuple[BlandAltman, ...]  # per target then "all", X and Z each (Table 4)
+    handedness: tuple[HandednessTest, ...]  # X and Z
+
+
+def mae_cell(points: Sequence[ShotPoint], shot_type: str, target: str) -> MaeCell:
+    """Mean absolute error in X, Z and total (planar) of measured points."""
+    pts = measured_points(points)
+    if not pts:
+        return MaeCell(shot_type, target, 0, NAN, NAN, NAN, NAN)
+    ex, mx = _arrays(pts, "x")
+    ez, mz = _arrays(pts, "z")
+    dx, dz = ex - mx, ez - mz
+    ys = np.array([p.evaluation_y_m for p in pts if p.evaluation_y_m is not None], dtype=float)
+    return MaeCell(shot_type, target, len(pts), float(np.mean(np.abs(dx))),
+                   float(np.mean(np.abs(dz))), float(np.mean(np.hypot(dx, dz))), _mean(ys))
+
+
+def mae_table(points: Iterable[ShotPoint]) -> list[MaeCell]:
+    """Table 3: one MaeCell per shot type x target that has measured shots, in table order."""
+    out = []
+    for (st, tg), sel in group_points(measured_points(points)).items():
+        out.append(mae_cell(sel, st, tg))
+    return out
+
+
+def paired_ttest(points: Sequence[ShotPoint], axis: str, label: str = "all") -> PairedTTest:
+    """ttest_rel(E, M) along axis; NaN t/p for n < 2 or zero spread of D."""
+    pts = measured_points(points)
+    e, m = _arrays(pts, axis)
+    n = len(pts)
+    t = p = NAN
+    if n >= 2 and np.std(e - m) > 0:
+        res = stats.ttest_rel(e, m)
+        t, p = float(res.statistic), float(res.pvalue)
+    return PairedTTest(label, axis, n, _mean(e), _sd(e), _mean(m), _sd(m), t, max(n - 1, 0), p)
+
+
+def bland_altman(points: Sequence[ShotPoint], axis: str, label: str = "all") -> BlandAltman:
+    """Bias, SD, 95 % limits of agreement and proportional-bias regression of D on M."""
+    pts = measured_points(points)
+    e, m = _arrays(pts, axis)
+    d = e - m
+    n = len(pts)
+    bias, sd = _mean(d), _sd(d)
+    slope = stderr = p = r = NAN
+    intercept = bias
+    if n >= 3 and np.ptp(m) > 0:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            res = stats.linregress(m - m.mean(), d)
+        slope, stderr, p, r = (float(res.slope), float(res.stderr), float(res.pvalue),
+                               float(res.rvalue))
+        intercept = float(res.intercept)
+    return BlandAltman(label, axis, n, bias, sd, bias - LOA_Z * sd, bias + LOA_Z * sd,
+                       slope, stderr, p, intercept, r,
+                       tuple(float(v) for v in m), tuple(float(v) for v in d))
+
+
+def handedness_ttest(points: Sequence[ShotPoint], axis: str) -> HandednessTest:
+    """ttest_ind(D_left, D_right), Student's (equal variances); NaN unless each group has n >= 2."""
+    pts = measured_points(points)
+    left = [p for p in pts if p.handedness.upper() == "L"]
+    right = [p for p in pts if p.handedness.upper() == "R"]
+    dl = np.subtract(*_arrays(left, axis)) if left else np.array([])
+    dr = np.subtract(*_arrays(right, axis)) if right else np.array([])
+    t = p = NAN
+    if dl.size >= 2 and dr.size >= 2 and (np.std(dl) > 0 or np.std(dr) > 0):
+        res = stats.ttest_ind(dl, dr, equal_var=True)
+        t, p = float(res.statistic), float(res.pvalue)
+    return HandednessTest(axis, int(dl.size), int(dr.size), _mean(dl), _sd(dl), _mean(dr),
+                          _sd(dr), t, max(int(dl.size + dr.size) - 2, 0), p)
+
+
+def validate(points: Iterable[ShotPoint]) -> ValidationSummary:
+    """Every §5.2 / Appendix A statistic over the measured shots among points."""
+    pts = measured_points(points)
+    if not pts:
+        return ValidationSummary(0, (), mae_cell([], "all", "all"), (), (), ())
+    targets = targets_of(pts)
+    paired = [paired_ttest(pts, ax, "all") for ax in AXES]
+    ba: list[BlandAltman] = []
+    for tg in targets:
+        sel = [p for p in pts if p.target == tg]
+        paired += [paired_ttest(sel, ax, tg) for ax in AXES]
+        ba += [bland_altman(sel, ax, tg) for ax in AXES]
+    ba += [bland_altman(pts, ax, "all") for ax in AXES]
+    return ValidationSummary(
+        n=len(pts),
+        mae=tuple(mae_table(pts)),
+        mae_all=mae_cell(pts, "all", "all"),
+        paired=tuple(paired),
+        bland_altman=tuple(ba),
+        handedness=tuple(handedness_ttest(pts, ax) for ax in AXES),
+    )
