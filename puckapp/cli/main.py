@@ -16,7 +16,14 @@ COMMAND_MODULES: tuple[str, ...] = (
     "puckapp.cli.sensitivity",
     "puckapp.cli.bench",
     "puckapp.cli.store_cmds",
+    "puckapp.cli.shots_cmds",
+    "puckapp.cli.fmu_cmd",
 )
+
+
+DESCRIPTION = ("Ice-hockey shot accuracy from a short motion capture: extract the puck's launch state, "
+               "fly it with a 6-DOF aerodynamic model to the target plane, and report where the shot "
+               "went. With no command, opens the terminal UI.")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -28,7 +35,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="puckapp", description=__doc__)
+    parser = _Parser(prog="puckapp", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"puckapp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:

@@ -5,7 +5,7 @@ from puckapp.physics.coefficients import CoefficientTable, default_table, load_t
 from puckapp.physics.dynamics import N_STATE, Derivative
 from puckapp.physics.flight import (BatchResult, Flight, Observables, Trajectory, launches_to_arrays,
                                     observables, simulate, simulate_batch)
-from puckapp.physics.integrate import Stop, fly_batch, initial_state, initial_states
+from puckapp.physics.integrate import Stop, advance_state, fly_batch, initial_state, initial_states
 from puckapp.physics.model import (DEFAULT_POSITION, DEFAULT_RHO, GRAVITY, LaunchState, ModelParams,
                                    launch_from_angles)
 from puckapp.physics.puck import Puck
@@ -13,7 +13,7 @@ from puckapp.physics.puck import Puck
 __all__ = [
     "air_density", "CoefficientTable", "default_table", "load_table_csv", "N_STATE", "Derivative",
     "BatchResult", "Flight", "Observables", "Trajectory", "launches_to_arrays", "observables",
-    "simulate", "simulate_batch", "Stop", "fly_batch", "initial_state", "initial_states",
+    "simulate", "simulate_batch", "Stop", "advance_state", "fly_batch", "initial_state", "initial_states",
     "DEFAULT_POSITION", "DEFAULT_RHO", "GRAVITY", "LaunchState", "ModelParams",
     "launch_from_angles", "Puck",
 ]

@@ -46,7 +46,7 @@ class Stop:
         return self.time if self.time is not None else self.max_time
 
 
-ORIENT_RTOL = 1e-3
+ORIENT_RTOL_FACTOR = 100.0  # orientation rtol = min(1e-3, 100 * rtol)
 
 
 def _tolerances(n: int, rtol: float) -> tuple[np.ndarray, np.ndarray]:
@@ -54,12 +54,13 @@ def _tolerances(n: int, rtol: float) -> tuple[np.ndarray, np.ndarray]:
 
     Position, velocity and angular momentum get the caller's rtol. The frame quaternion and spin
     phase only steer the forces: an orientation error of 1e-4 rad moves the impact by ~20 um at 10 m,
-    so they get a looser rtol and the 8th-order steps need not follow the tiny (~1e-3 rad), fast
-    (~40 Hz) torque-driven nutation in detail. Measured against DOP853 at rtol 1e-11 the impact
-    differs by < 1e-7 m at 10 m (tests/physics and `puckapp bench`).
+    so they get a 100x looser rtol (at most 1e-3) and the 8th-order steps need not follow the tiny
+    (~1e-3 rad), fast (~40 Hz) torque-driven nutation in detail. At the default rtol the impact at
+    10 m differs from DOP853 at rtol 1e-11 by < 1e-6 m (tests/physics and `puckapp bench`).
     """
-    r = np.array([rtol] * 6 + [max(rtol, ORIENT_RTOL)] * 4 + [rtol] * 3 + [max(rtol, ORIENT_RTOL)])
-    a = np.array([1e-9] * 6 + [1e-4] * 4 + [1e-7] * 3 + [1e-2])
+    ro = min(1e-3, ORIENT_RTOL_FACTOR * rtol)
+    r = np.array([rtol] * 6 + [ro] * 4 + [rtol] * 3 + [ro])
+    a = np.array([min(1e-9, rtol * 1e-4)] * 6 + [ro / 10] * 4 + [ro * 1e-4] * 3 + [ro * 10])
     return np.repeat(r, n), np.repeat(a, n)
 
 
@@ -265,3 +266,17 @@ def _hermite_states(t0, t1, y0, y1, f0, f1, t) -> np.ndarray:
     c = _spline(t0, t1, y0, y1, f0, f1).c[:, 0]  # (4, 14, M)
     s = np.asarray(t) - t0
     return ((c[0] * s + c[1]) * s + c[2]) * s + c[3]
+
+
+def advance_state(y: np.ndarray, params: ModelParams, t0: float, t1: float, *,
+                  plane_y: float | None = None, rtol: float = DEFAULT_RTOL) -> tuple[float, np.ndarray, str]:
+    """Advance one state (14,) from t0 to t1, stopping early at the ice (or the plane if given).
+
+    Returns (t_stop, state, stopped_by) with stopped_by "time" when t1 was reached. This is the
+    stepping primitive for co-simulation (the FMU) and other callers that own the clock.
+    """
+    if not (math.isfinite(t0) and math.isfinite(t1) and t1 > t0):
+        raise PuckappError(f"advance_state needs finite t1 > t0, got {t0!r}, {t1!r}")
+    stop = Stop(plane_y=plane_y, time=None, max_time=t1)
+    t, out, code = _fly_chunk(np.asarray(y, float).reshape(N_STATE, 1), params, stop, rtol, t0)
+    return float(t[0]), out[:, 0], STOP_CODES[int(code[0])]
