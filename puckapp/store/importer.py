@@ -1,0 +1,211 @@
+"""Import captures into the store: analyse each file, then store it with its results, all or nothing.
+
+This is the one import path the CLI, the TUI and watch mode share. A file that cannot be read is
+reported and not stored; an excluded shot is stored with its reasons (it is a real attempt).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from puckapp.errors import PuckappError
+from puckapp.store.db import Store
+from puckapp.store.sessions import get_session
+from puckapp.store.shots import add_shot, get_shot, list_shots, update_shot_results
+from puckapp.store.players import get_player
+
+CAPTURE_SUFFIXES = (".csv", ".c3d", ".tsv")
+
+
+@dataclass(frozen=True)
+class ModelOptions:
+    """The flight-model choices stored with every shot, so a result can be traced and re-run."""
+
+    aero: bool = True
+    magnus: bool = False
+    cl_scale: float = 1.0
+    cd_scale: float = 1.0
+    cm_scale: float = 1.0
+    coefficients_csv: str | None = None  # path of a user table; None = the shipped default
+
+    def params(self, rho: float | None = None):
+        """ModelParams for these options at air density rho (None = the default 1.29 kg/m^3)."""
+        from puckapp.physics import ModelParams, default_table, load_table_csv
+
+        table = load_table_csv(self.coefficients_csv) if self.coefficients_csv else default_table()
+        kw = dict(aero=self.aero, magnus=self.magnus, cl_scale=self.cl_scale,
+                  cd_scale=self.cd_scale, cm_scale=self.cm_scale, coefficients=table)
+        if rho is not None:
+            kw["rho"] = rho
+        return ModelParams(**kw)
+
+    def to_json(self, rho: float | None = None) -> dict:
+        params = self.params(rho)
+        return {**asdict(self), "rho": params.rho, "magnus_k": params.magnus_k,
+                "coefficients": params.coefficients.name,
+                "coefficient_table": params.coefficients.to_csv_text(),
+                "spin_decay": params.coefficients.cn}
+
+    @classmethod
+    def from_json(cls, d: dict) -> "ModelOptions":
+        return cls(**{k: d[k] for k in ("aero", "magnus", "cl_scale", "cd_scale", "cm_scale",
+                                        "coefficients_csv") if k in d})
+
+
+@dataclass(frozen=True)
+class ImportOutcome:
+    """What happened to one file: stored ok / stored excluded (with reasons) / error (not stored)."""
+
+    file: str
+    status: str
+    shot_id: int | None
+    message: str
+    result: dict | None = field(default=None, compare=False)
+
+    def to_json(self) -> dict:
+        return {"file": self.file, "status": self.status, "shot_id": self.shot_id,
+                "message": self.message, "result": self.result}
+
+
+@dataclass(frozen=True)
+class MarkerInfo:
+    """A marker of a sample capture: how far it moves (mm) and how often it is seen (%)."""
+
+    label: str
+    motion_mm: float
+    visible_pct: float
+
+
+def capture_files(paths: Iterable[str | Path]) -> list[Path]:
+    """Expand folders into the capture files they hold (sorted); files are kept as given."""
+    out: list[Path] = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            out += sorted(f for f in p.iterdir() if f.is_file() and f.suffix.lower() in CAPTURE_SUFFIXES)
+        else:
+            out.append(p)
+    return out
+
+
+def peek_markers(path: str | Path, fmt: str = "auto") -> list[MarkerInfo]:
+    """The markers of a capture with their motion, stillest first (the reference marker candidate)."""
+    from puckapp.capture import read_capture
+
+    cap = read_capture(path, fmt)
+    out = []
+    for i, label in enumerate(cap.labels):
+        xyz = cap.xyz[:, i, :]
+        seen = np.all(np.isfinite(xyz), axis=1)
+        if seen.any():
+            pts = xyz[seen]
+            motion = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)) * 1000.0)
+        else:
+            motion = float("nan")
+        out.append(MarkerInfo(label, motion, float(seen.mean() * 100.0)))
+    return sorted(out, key=lambda m: (np.isnan(m.motion_mm), m.motion_mm))
+
+
+def _session_rho(session) -> float | None:
+    return session.air_density
+
+
+def analysis_record(res) -> dict:
+    """The store's analysis dict (add_shot keys) from a capture ShotAnalysis."""
+    j = res.to_json()
+    launch = dict(j.get("launch") or {})
+    if res.launch is not None:
+        st = res.launch.state
+        launch["state"] = {"position": list(st.position), "velocity": list(st.velocity),
+                           "orientation": list(st.orientation), "omega": list(st.omega)}
+    prediction = dict(j["impact"]) if j.get("impact") else None
+    if prediction is not None:
+        prediction["target_centre_m"] = [float(v) for v in res.target_centre_m]
+    measured = None
+    if j.get("measured"):
+        measured = dict(j["measured"])
+        if j.get("error"):
+            measured["error_x_cm"] = j["error"]["x_cm"]
+            measured["error_z_cm"] = j["error"]["z_cm"]
+    return {"format": getattr(res, "format", None) or Path(res.file).suffix.lstrip("."),
+            "launch": launch, "prediction": prediction, "measured": measured,
+            "status": j["status"], "exclusions": list(j.get("reasons") or []),
+            "rate_hz": j.get("rate_hz"), "release_frame": j.get("release_frame"),
+            "analysis": j}
+
+
+def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: int, player: str,
+                    shot_type: str, target: str, fmt: str = "auto",
+                    model_options: ModelOptions = ModelOptions(),
+                    progress: Callable[[int, int, ImportOutcome], None] | None = None) -> list[ImportOutcome]:
+    """Analyse and store each capture; one file's failure never stops or spoils the others."""
+    from puckapp.capture import AnalysisOptions, analyze_capture
+
+    session = get_session(store, session_id)
+    tgt = session.target(target)
+    get_player(store, player)  # unknown player: fail before touching any file
+    params = model_options.params(_session_rho(session))
+    options = AnalysisOptions(target_offset=tuple(tgt.offset), reference_marker=session.reference_marker,
+                              target_diameter_m=tgt.diameter_m, target_height_m=tgt.height_m, fmt=fmt)
+    stored_options = model_options.to_json(params.rho)
+    files = capture_files(paths)
+    outcomes: list[ImportOutcome] = []
+    for i, path in enumerate(files):
+        try:
+            res = analyze_capture(path, options, params)
+            record = analysis_record(res)
+            shot_id = add_shot(store, player=player, session_id=session.id, shot_type=shot_type,
+                               target=tgt.name, capture_path=path, analysis=record,
+                               model_options=stored_options, original_name=Path(path).name)
+            if res.status == "ok":
+                imp = record["prediction"]
+                msg = (f"x {imp['x_cm']:+.1f} cm, z {imp['z_cm']:+.1f} cm, radial {imp['radial_cm']:.1f} cm"
+                       + (" (hit the ice first)" if imp.get("hit_ice") else ""))
+            else:
+                msg = "excluded: " + "; ".join(res.reasons)
+            out = ImportOutcome(str(path), res.status, shot_id, msg, record["analysis"])
+        except PuckappError as exc:
+            out = ImportOutcome(str(path), "error", None, str(exc))
+        outcomes.append(out)
+        if progress is not None:
+            progress(i + 1, len(files), out)
+    return outcomes
+
+
+def _impact_dict(impact) -> dict:
+    keys = ("x_cm", "z_cm", "radial_cm", "time_s", "hit_ice")
+    return {k: (bool(getattr(impact, k)) if k == "hit_ice" else float(getattr(impact, k))) for k in keys}
+
+
+def rerun_model(store: Store, model_options: ModelOptions, *, session_id: int | None = None,
+                shot_ids: Iterable[int] | None = None) -> int:
+    """Re-fly stored launch states with other model options (no re-import); returns shots updated."""
+    from puckapp.capture import predict
+    from puckapp.physics import LaunchState
+
+    shots = [get_shot(store, i) for i in shot_ids] if shot_ids is not None else list_shots(store, session_id)
+    n = 0
+    sessions: dict[int, object] = {}
+    for shot in shots:
+        state = (shot.launch or {}).get("state")
+        if shot.status != "ok" or not state or not shot.prediction:
+            continue
+        session = sessions.setdefault(shot.session_id, get_session(store, shot.session_id))
+        params = model_options.params(_session_rho(session))
+        centre = np.asarray(shot.prediction["target_centre_m"], float)
+        eval_y = (shot.measured or {}).get("y_m")
+        impact, model_at_eval = predict(LaunchState(**{k: tuple(v) for k, v in state.items()}), centre,
+                                        params, eval_y)
+        prediction = {**_impact_dict(impact), "target_centre_m": list(map(float, centre))}
+        update = {"prediction": prediction}
+        if shot.measured and model_at_eval is not None:
+            m = dict(shot.measured)
+            m["error_x_cm"] = float((model_at_eval[0] - centre[0]) * 100 - m["x_cm"])
+            m["error_z_cm"] = float((model_at_eval[2] - centre[2]) * 100 - m["z_cm"])
+            update["measured"] = m
+        update_shot_results(store, shot.id, update, model_options.to_json(params.rho))
+        n += 1
+    return n
