@@ -93,7 +93,7 @@ def capture_files(paths: Iterable[str | Path]) -> list[Path]:
 
 def peek_markers(path: str | Path, fmt: str = "auto") -> list[MarkerInfo]:
     """The markers of a capture with their motion, stillest first (the reference marker candidate)."""
-    from puckapp.capture import read_capture
+    from puckapp.capture.io import read_capture
 
     cap = read_capture(path, fmt)
     out = []
@@ -142,7 +142,7 @@ def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: in
                     model_options: ModelOptions = ModelOptions(),
                     progress: Callable[[int, int, ImportOutcome], None] | None = None) -> list[ImportOutcome]:
     """Analyse and store each capture; one file's failure never stops or spoils the others."""
-    from puckapp.capture import AnalysisOptions, analyze_capture
+    from puckapp.capture.analyze import AnalysisOptions, analyze_capture
 
     session = get_session(store, session_id)
     tgt = session.target(target)
@@ -183,7 +183,7 @@ def _impact_dict(impact) -> dict:
 def rerun_model(store: Store, model_options: ModelOptions, *, session_id: int | None = None,
                 shot_ids: Iterable[int] | None = None) -> int:
     """Re-fly stored launch states with other model options (no re-import); returns shots updated."""
-    from puckapp.capture import predict
+    from puckapp.capture.analyze import predict
     from puckapp.physics import LaunchState
 
     shots = [get_shot(store, i) for i in shot_ids] if shot_ids is not None else list_shots(store, session_id)

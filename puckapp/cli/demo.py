@@ -1,0 +1,117 @@
+"""`puckapp demo`: build a fresh store from the shipped demo session, import it, write the reports."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+from puckapp.errors import PuckappError
+
+
+def default_demo_dir() -> Path:
+    """sessions/demo next to the package (a checkout or editable install), else ./sessions/demo."""
+    here = Path(__file__).resolve().parents[2] / "sessions" / "demo"
+    return here if (here / "manifest.json").is_file() else Path("sessions") / "demo"
+
+
+def register(sub) -> None:
+    p = sub.add_parser("demo", help="import the shipped demo session and write its reports",
+                       description="Build a fresh database in a temporary data directory from "
+                                   "sessions/demo/ (synthetic captures of two players, wrist and slap, "
+                                   "near and far, two sessions), import every capture and write each "
+                                   "player's PDF accuracy report.")
+    p.add_argument("--out", metavar="FILE.pdf",
+                   help="the first player's report (others beside it); default reports/<player>.pdf")
+    p.add_argument("--sessions", metavar="DIR", default=None, help="demo session folder (manifest.json)")
+    p.add_argument("--data", metavar="DIR", default=None,
+                   help="use this (new, empty) data directory instead of a temporary one, and keep it")
+    p.add_argument("--json", action="store_true", help="print a JSON summary")
+    p.set_defaults(func=run)
+
+
+def load_manifest(folder: Path) -> dict:
+    path = folder / "manifest.json"
+    try:
+        manifest = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise PuckappError(f"{path}: no demo manifest (pass --sessions DIR)") from None
+    except (OSError, ValueError) as exc:
+        raise PuckappError(f"{path}: cannot read the demo manifest ({exc})") from None
+    for key in ("players", "sessions", "targets"):
+        if key not in manifest:
+            raise PuckappError(f"{path}: manifest has no '{key}'")
+    return manifest
+
+
+def run_demo(folder: Path, data_dir: Path, out: Path | None = None) -> dict:
+    """Create players and sessions, import all captures, write one report per player."""
+    from puckapp.physics import air_density
+    from puckapp.report.build import default_report_path, write_player_report
+    from puckapp.store import TargetSpec, add_player, create_session, open_store
+    from puckapp.store.importer import import_captures
+
+    manifest = load_manifest(folder)
+    t0 = time.perf_counter()
+    summary = {"data_dir": str(data_dir), "sessions": [], "reports": {}, "outcomes": {"ok": 0, "excluded": 0, "error": 0}}
+    with open_store(data_dir) as store:
+        for p in manifest["players"]:
+            add_player(store, p["name"], p["hand"])
+        targets = [TargetSpec(t["name"], tuple(t["offset"]), t.get("diameter", 0.327), t.get("height", 0.76))
+                   for t in manifest["targets"]]
+        for sess in manifest["sessions"]:
+            s = create_session(store, date=sess["date"], facility=manifest.get("facility", ""),
+                               temperature_c=sess.get("temperature"), humidity_pct=sess.get("humidity"),
+                               pressure_pa=sess.get("pressure"), density_fn=air_density,
+                               reference_marker=manifest.get("reference_marker"), targets=targets)
+            groups: dict[tuple, list[Path]] = {}
+            for shot in sess["shots"]:
+                groups.setdefault((shot["player"], shot["shot_type"], shot["target"]), []).append(folder / shot["file"])
+            errors = []
+            for (player, kind, target), files in groups.items():
+                for o in import_captures(store, files, session_id=s.id, player=player, shot_type=kind, target=target):
+                    summary["outcomes"][o.status] += 1
+                    if o.status == "error":
+                        errors.append(o.message)
+            summary["sessions"].append({"id": s.id, "date": s.date, "errors": errors})
+        t_import = time.perf_counter() - t0
+        for i, p in enumerate(manifest["players"]):
+            path = None
+            if out is not None:
+                path = out if i == 0 else out.with_name(f"{out.stem}_{default_report_path(p['name'], 'all').stem}.pdf")
+            res = write_player_report(store, p["name"], None, path)
+            summary["reports"][p["name"]] = {"pdf": str(res.path), "n_shots": res.n_shots,
+                                             "cells": [c.to_json() for c in res.cells]}
+    summary["import_s"] = t_import
+    summary["total_s"] = time.perf_counter() - t0
+    return summary
+
+
+def run(args: argparse.Namespace) -> int:
+    folder = Path(args.sessions) if args.sessions else default_demo_dir()
+    if args.data:
+        data_dir = Path(args.data)
+        if data_dir.exists() and any(data_dir.iterdir()):
+            raise PuckappError(f"data directory {data_dir} is not empty: the demo builds a fresh database")
+        summary = run_demo(folder, data_dir, Path(args.out) if args.out else None)
+    else:
+        with tempfile.TemporaryDirectory(prefix="puckapp-demo-") as tmp:
+            summary = run_demo(folder, Path(tmp), Path(args.out) if args.out else None)
+            summary["data_dir"] = None
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    n = summary["outcomes"]
+    print(f"Demo: {sum(n.values())} captures from {folder}: {n['ok']} analysed, {n['excluded']} excluded "
+          f"(thesis exclusion criteria), {n['error']} unreadable; {summary['total_s']:.1f} s")
+    for name, rep in summary["reports"].items():
+        print(f"\n{name}: {rep['n_shots']} shots -> {rep['pdf']}")
+        for c in rep["cells"]:
+            print(f"  {c['shot_type']:5s} {c['target']:4s}  n={c['n']:2d}  left-right {c['mean_lr_cm']:+6.1f} cm"
+                  f"  vertical {c['mean_vertical_cm']:+6.1f} cm  radial {c['mean_radial_cm']:5.1f} cm"
+                  f"  grouping {c['grouping_cm']:5.1f} cm  on target {c['on_target_pct']:3.0f} %")
+    if summary["data_dir"]:
+        print(f"\nDatabase kept in {summary['data_dir']} (open it with: puckapp tui --data {summary['data_dir']})")
+    return 0
