@@ -11,8 +11,26 @@ import numpy as np
 
 from puckapp.cli.common import finite
 
-# Extra sections (capture analysis, study import, FMU) register here: name -> function(args) -> dict.
-SECTIONS: dict = {}
+def _sections() -> dict:
+    """Bench sections beyond the flight model: name -> function(args) -> dict of figures."""
+    from puckapp.cli.bench_study import bench_million, bench_study
+
+    out = {"study": bench_study}
+    try:
+        from puckapp.cli.bench_capture import bench_capture
+        out = {"capture": bench_capture, **out}
+    except ImportError:
+        pass
+    try:
+        from puckapp.cli.bench_fmu import bench_fmu
+        out["fmu"] = bench_fmu
+    except ImportError:
+        pass
+    return out
+
+
+SECTIONS: dict = _sections()
+OPT_IN = {"million": None}  # filled lazily: 10^6 shots take minutes, run with --only million
 
 
 def _count(text: str) -> int:
@@ -35,8 +53,8 @@ def register(sub) -> None:
     p.add_argument("--distance", type=finite, default=10.0, metavar="Y", help="target plane, m (10)")
     p.add_argument("--reference-shots", type=_count, default=200, metavar="M",
                    help="shots timed with the per-shot reference (>= 100, default 200)")
-    p.add_argument("--only", choices=["flight", *SECTIONS], default=None,
-                   help="run one section only")
+    p.add_argument("--only", choices=["flight", *SECTIONS, "million"], default=None,
+                   help="run one section only (million: 10^6 shots in chunks, peak memory; minutes)")
     p.add_argument("--json", action="store_true", help="print one JSON line")
     p.set_defaults(func=run)
 
@@ -100,6 +118,10 @@ def run(args: argparse.Namespace) -> int:
     for name, fn in SECTIONS.items():
         if args.only in (None, name):
             results.update(fn(args))
+    if args.only == "million":
+        from puckapp.cli.bench_study import bench_million
+
+        results.update(bench_million(args))
     if args.json:
         print(json.dumps(results))
         return 0
@@ -114,6 +136,6 @@ def run(args: argparse.Namespace) -> int:
               f"({r['compared_shots']} shots compared)")
         print(f"  single shot (median)    {r['single_shot_ms']:10.2f} ms")
     for key, value in results.items():
-        if key.startswith("capture_") or key.startswith("study_") or key.startswith("fmu_"):
+        if key.split("_")[0] in ("capture", "study", "fmu", "million"):
             print(f"  {key:30s} {value:.4g}" if isinstance(value, float) else f"  {key:30s} {value}")
     return 0

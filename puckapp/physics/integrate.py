@@ -243,7 +243,7 @@ def _hermite_root(t0, t1, a0, a1, d0, d1, level) -> np.ndarray:
     hi = np.full_like(c3, h)
     s = np.clip(-c3 / np.where((a1 - a0) != 0, (a1 - a0) / h, 1.0), 0.0, h)
     sign = np.sign(a1 - a0)
-    for _ in range(30):
+    for _ in range(40):
         g = ((c[0] * s + c[1]) * s + c[2]) * s + c3
         dg = (3 * c[0] * s + 2 * c[1]) * s + c[2]
         # Keep a bracket [lo, hi] with g(lo) < 0 <= g(hi) in the direction of motion.
@@ -254,7 +254,7 @@ def _hermite_root(t0, t1, a0, a1, d0, d1, level) -> np.ndarray:
         s_new = s - step
         bad = (s_new <= lo) | (s_new >= hi) | ~np.isfinite(s_new)
         s_new = np.where(bad, 0.5 * (lo + hi), s_new)
-        if np.all(np.abs(s_new - s) < 1e-15 + 1e-13 * h):
+        if np.all(np.abs(s_new - s) <= 1e-12 * h):
             s = s_new
             break
         s = s_new
