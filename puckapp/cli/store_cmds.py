@@ -65,7 +65,7 @@ def store_errors(func: Handler) -> Handler:
 
 
 def _print_json(value: Any) -> None:
-    sys.stdout.write(json.dumps(value, indent=2) + "\n")
+    sys.stdout.write(json.dumps(value) + "\n")
 
 
 def _fmt(value: float | None, spec: str, unit: str) -> str:
