@@ -1,0 +1,233 @@
+"""One capture -> launch state -> predicted impact and measured position: what `puckapp analyze` runs.
+
+Steps: identify the puck markers by distances (markerset), find the static reference marker and the
+target centre (target), track the puck (processing), find release and fit the initial flight phase
+(launch), apply the exclusion criteria, fly the launch state with the model to the target plane,
+and compare with where the capture itself still sees the puck at the evaluation plane.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from puckapp.capture.io import read_capture
+from puckapp.capture.launch import (ExclusionThresholds, PhaseDefinition, PhaseFit, check_coverage,
+                                    fit_phase, phase_rows, quality_reasons, reason_code, release_frame)
+from puckapp.capture.markerset import THESIS_TRIANGLE, MarkerSet, identify_markers
+from puckapp.capture.processing import ProcessingOptions, track_puck
+from puckapp.capture.target import Impact, find_reference, make_impact, plane_crossing, relative_cm
+from puckapp.capture.types import Capture
+from puckapp.errors import PuckappError
+from puckapp.physics import LaunchState, ModelParams, Stop, initial_state, observables, simulate
+
+
+@dataclass(frozen=True)
+class AnalysisOptions:
+    """Everything about the setup that is not in the capture file."""
+
+    target_offset: tuple[float, float, float]  # c of Appendix C, m, global axes
+    reference_marker: str | None = None
+    marker_set: MarkerSet | None = None  # default: the thesis triangle
+    evaluate_at: float | None = None  # y of the evaluation plane; default the target plane
+    target_diameter_m: float = 0.327
+    target_height_m: float = 0.76
+    fmt: str = "auto"
+    thresholds: ExclusionThresholds = field(default_factory=ExclusionThresholds)
+    marker_names: tuple[str, ...] | None = None  # recorded labels of the marker-set markers, in order
+    processing: ProcessingOptions = field(default_factory=ProcessingOptions)
+    phase: PhaseDefinition = field(default_factory=PhaseDefinition)
+
+    def __post_init__(self) -> None:
+        off = tuple(float(c) for c in self.target_offset)
+        if len(off) != 3 or not all(math.isfinite(c) for c in off):
+            raise PuckappError(f"target offset must be three finite numbers, got {self.target_offset!r}")
+        object.__setattr__(self, "target_offset", off)
+        if self.evaluate_at is not None and not math.isfinite(self.evaluate_at):
+            raise PuckappError(f"evaluation plane must be finite, got {self.evaluate_at!r}")
+
+    @property
+    def markers(self) -> MarkerSet:
+        ms = self.marker_set or THESIS_TRIANGLE
+        return ms.with_labels(self.marker_names) if self.marker_names is not None else ms
+
+
+@dataclass(frozen=True)
+class LaunchSummary:
+    """The launch state at the epoch and the numbers people read off it."""
+
+    speed_mps: float
+    spin_rps: float  # about the face normal, + counter-clockwise seen from +Z' (as in simulate)
+    aoa_deg: float  # + when the air meets the bottom face (as in simulate)
+    elevation_deg: float
+    azimuth_deg: float  # from +Y toward +X
+    advance_ratio: float  # r |omega_spin| / speed
+    position_m: tuple[float, float, float]
+    velocity_mps: tuple[float, float, float]
+    state: LaunchState
+    epoch_s: float  # te, s since the capture's first frame
+    release_time_s: float  # s since the capture's first frame
+    fit: PhaseFit
+
+    def to_json(self) -> dict:
+        return {"speed_mps": self.speed_mps, "spin_rps": self.spin_rps, "aoa_deg": self.aoa_deg,
+                "elevation_deg": self.elevation_deg, "azimuth_deg": self.azimuth_deg,
+                "advance_ratio": self.advance_ratio, "position_m": list(self.position_m),
+                "velocity_mps": list(self.velocity_mps),
+                "orientation_xyzw": list(self.state.orientation), "omega_radps": list(self.state.omega),
+                "epoch_s": self.epoch_s, "release_time_s": self.release_time_s,
+                "speed_change_mps": self.fit.speed_change_mps, "wobble_deg": self.fit.wobble_deg,
+                "fit_rms_mm": self.fit.fit_rms_m * 1e3}
+
+
+def summarize(state: LaunchState, params: ModelParams, epoch_s: float, release_time_s: float,
+              fit: PhaseFit) -> LaunchSummary:
+    """Speed, spin, angle of attack (computed exactly as `simulate` reports them), angles, advance ratio."""
+    obs = observables(initial_state(state, params)[:, None], params)
+    v = np.asarray(state.velocity)
+    speed = float(np.linalg.norm(v))
+    spin = float(obs.spin_rps[0])
+    return LaunchSummary(
+        speed, spin, float(obs.alpha_deg[0]),
+        math.degrees(math.asin(max(-1.0, min(1.0, v[2] / speed)))),
+        math.degrees(math.atan2(v[0], v[1])),
+        params.puck.radius * abs(2 * math.pi * spin) / speed,
+        state.position, state.velocity, state, epoch_s, release_time_s, fit)
+
+
+@dataclass(frozen=True)
+class ShotAnalysis:
+    """One file's outcome: "ok" or "excluded" (with reasons); launch/impact None when not computable."""
+
+    file: str
+    status: str
+    reasons: tuple[str, ...]
+    rate_hz: float
+    release_frame: int | None  # as the file numbers frames
+    launch: LaunchSummary | None
+    impact: Impact | None
+    measured: dict | None  # {"x_cm", "z_cm", "y_m", "time_s"}: the capture at the evaluation plane
+    error: dict | None  # {"x_cm", "z_cm"}: E - M
+    reference_position_m: tuple[float, float, float]
+    target_centre_m: tuple[float, float, float]
+    reference_marker: str
+    puck_markers: tuple[str, ...]  # recorded labels, in marker-set order
+    evaluate_at_m: float
+    model_at_eval: dict | None = None  # {"x_cm", "z_cm"}: E
+    phase_frames: tuple[int, int] | None = None  # first and last frame of the phase, file numbering
+
+    @property
+    def reason_codes(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(reason_code(r) for r in self.reasons))
+
+    def to_json(self) -> dict:
+        """The issue's contract keys (status, reasons, file, rate_hz, release_frame, launch, impact,
+        measured, error) plus a few extras."""
+        return {
+            "status": self.status,
+            "reasons": list(self.reasons),
+            "file": self.file,
+            "rate_hz": self.rate_hz,
+            "release_frame": self.release_frame,
+            "launch": self.launch.to_json() if self.launch else None,
+            "impact": self.impact.to_json() if self.impact else None,
+            "measured": self.measured,
+            "error": self.error,
+            "reason_codes": list(self.reason_codes),
+            "reference_marker": self.reference_marker,
+            "reference_position_m": list(self.reference_position_m),
+            "target_centre_m": list(self.target_centre_m),
+            "puck_markers": list(self.puck_markers),
+            "evaluate_at_m": self.evaluate_at_m,
+            "model_at_eval": self.model_at_eval,
+            "phase_frames": list(self.phase_frames) if self.phase_frames else None,
+        }
+
+
+def predict(launch_state: LaunchState, target_centre, params: ModelParams | None = None,
+            evaluate_at: float | None = None) -> tuple[Impact, np.ndarray | None]:
+    """Fly a stored launch state to the target plane: (impact, model position at y = evaluate_at or None).
+
+    The second value is None when the model's puck stops (ice) before the evaluation plane; with
+    evaluate_at None or equal to the target plane it is the impact position (if it reached the plane).
+    """
+    params = params or ModelParams()
+    centre = tuple(map(float, target_centre))
+    plane = centre[1]
+    if plane <= launch_state.position[1]:
+        raise PuckappError(f"the target plane y = {plane:.3f} m is not ahead of the launch position "
+                           f"(y = {launch_state.position[1]:.3f} m); check --target-offset")
+    flight = simulate(launch_state, params, Stop(plane_y=plane))
+    impact = make_impact(flight.position, flight.t, flight.stopped_by, plane, centre)
+    if evaluate_at is None or evaluate_at == plane:
+        at_eval = np.array(flight.position) if flight.stopped_by == "plane" else None
+        return impact, at_eval
+    if evaluate_at <= launch_state.position[1]:
+        return impact, None
+    ev = simulate(launch_state, params, Stop(plane_y=float(evaluate_at)))
+    return impact, (np.array(ev.position) if ev.stopped_by == "plane" else None)
+
+
+def analyze_capture(path: str | Path, options: AnalysisOptions, params: ModelParams | None = None) -> ShotAnalysis:
+    """Read one capture file and analyse it (PuckappError naming the file when it cannot be used)."""
+    capture = read_capture(path, options.fmt)
+    return analyze_loaded(capture, options, params, file=os.fspath(path))
+
+
+def analyze_loaded(capture: Capture, options: AnalysisOptions, params: ModelParams | None = None,
+                   *, file: str | None = None) -> ShotAnalysis:
+    """Analyse an in-memory capture (the same as analyze_capture after reading)."""
+    params = params or ModelParams()
+    file = file if file is not None else capture.path
+    where = file or "capture"
+    ms = options.markers
+    ident = identify_markers(capture.labels, capture.xyz, ms, where)
+    ref = find_reference(capture, ident.columns, options.reference_marker or ms.reference_marker)
+    centre = tuple(float(a + c) for a, c in zip(ref.position, options.target_offset))
+    eval_y = float(options.evaluate_at) if options.evaluate_at is not None else centre[1]
+    points = capture.xyz[:, list(ident.columns), :]
+    track = track_puck(points, ms.body, capture.rate_hz, options.processing)
+    common = dict(file=file, rate_hz=capture.rate_hz, reference_position_m=ref.position,
+                  target_centre_m=centre, reference_marker=ref.label, puck_markers=ident.labels,
+                  evaluate_at_m=eval_y)
+
+    release = release_frame(track, options.phase.release_tolerance_mps)
+    if release is None:
+        return ShotAnalysis(status="excluded", reasons=(
+            "insufficient data: the puck is never tracked (no two consecutive frames with a pose)",),
+            release_frame=None, launch=None, impact=None, measured=None, error=None, **common)
+    rows = phase_rows(release, capture.rate_hz, options.phase)
+    release_no = capture.first_frame + release
+    phase_no = (capture.first_frame + rows[0], capture.first_frame + rows[1] - 1)
+    reasons = check_coverage(track, release, rows, ms.names)
+    if reasons:
+        return ShotAnalysis(status="excluded", reasons=tuple(reasons), release_frame=release_no,
+                            launch=None, impact=None, measured=None, error=None, phase_frames=phase_no,
+                            **common)
+    fit = fit_phase(track, release, rows, params.gravity, points, ms.body)
+    reasons += quality_reasons(fit, options.thresholds)
+    state = LaunchState(fit.position, fit.velocity, fit.orientation, fit.omega)
+    launch = summarize(state, params, fit.epoch_s, float(track.t[release]), fit)
+    impact, at_eval = predict(state, centre, params, eval_y)
+    measured = error = model_at_eval = None
+    if at_eval is not None:
+        ex, ez = relative_cm(at_eval, centre)
+        model_at_eval = {"x_cm": ex, "z_cm": ez, "y_m": float(at_eval[1])}
+    hit = plane_crossing(track.t, track.com, track.valid, eval_y, rows[0])
+    if hit is not None:
+        t_m, pos_m = hit
+        mx, mz = relative_cm(pos_m, centre)
+        measured = {"x_cm": mx, "z_cm": mz, "y_m": float(pos_m[1]), "time_s": float(t_m - fit.epoch_s)}
+        if model_at_eval is not None:
+            error = {"x_cm": model_at_eval["x_cm"] - mx, "z_cm": model_at_eval["z_cm"] - mz}
+    return ShotAnalysis(status="excluded" if reasons else "ok", reasons=tuple(reasons),
+                        release_frame=release_no, launch=launch, impact=impact, measured=measured,
+                        error=error, model_at_eval=model_at_eval, phase_frames=phase_no, **common)
+
+
+__all__ = ["AnalysisOptions", "LaunchSummary", "ShotAnalysis", "analyze_capture", "analyze_loaded",
+           "predict", "summarize"]

@@ -1,0 +1,236 @@
+"""Release, initial flight phase, launch-state fit and the thesis's exclusion criteria (§4.3, §4.4.4).
+
+Definitions (at capture rate f):
+- release: the frame of maximum filtered centre-of-mass speed (the first frame within
+  `release_tolerance_mps`, 0.2 m/s, of the maximum: see release_frame);
+- initial flight phase: frames release + L ... release + L + N - 1 with L = round(0.020 f) and
+  N = max(round(0.054 f) + 1, 4): at 240 Hz L = 5 (20.8 ms) and N = 14 frames, whose first and last
+  are 13 frame intervals = 54.2 ms apart (the thesis's "54 ms, 13 frames" read as 54 ms of flight
+  between the phase's first and last samples);
+- epoch te: the time of the phase's middle frame (N odd) or the midpoint of the two middle frames.
+  All of the launch state is stated at te. Choosing the middle makes the gravity-only fit below
+  unbiased to first order when drag also decelerates the puck (a straight-line fit's slope is the
+  velocity at the middle of the fitted interval under any constant acceleration).
+
+Fit (instead of the thesis's plain averages):
+- centre of mass: least squares r(t) = r0 + v0 (t - te) - 1/2 g (t - te)^2 z over the phase's
+  centre-of-mass positions (numpy lstsq), giving position r0 and velocity v0 at te. Each frame's
+  centre of mass is its marker centroid minus the fitted orientation applied to the body centroid
+  (not the per-frame pose's, whose tilt noise times the 20 mm marker height is ~0.4 mm); the
+  13-point fit is itself the smoother, so these positions are not low-pass filtered (the filtered
+  track serves release detection and the |v| check);
+- angular velocity (global axes): the frame-to-frame relative rotations R[k+1] R[k]^-1 as rotation
+  vectors, accumulated and fitted with a straight line in time (the slope is omega);
+- orientation at te: the face normal is the mean of the phase frames' normals; the rotation about
+  it (spin phase) is the `Rotation.mean` of the frames' poses rotated back to te with the fitted
+  spin about that normal, exp(-[omega_s n] (t_k - te)) R_k, then swung onto the mean normal.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from puckapp.capture.processing import PuckTrack
+from puckapp.errors import PuckappError
+
+RELEASE_LAG_S = 0.020
+PHASE_S = 0.054
+MIN_PHASE_FRAMES = 4
+
+
+@dataclass(frozen=True)
+class ExclusionThresholds:
+    """Thesis §4.4.4 limits (and the aliasing guard)."""
+
+    max_speed_change_mps: float = 4.5
+    max_wobble_deg: float = 30.0
+    max_spin_per_frame_deg: float = 150.0  # above this the frame-to-frame rotation may alias
+
+    def __post_init__(self) -> None:
+        for name in ("max_speed_change_mps", "max_wobble_deg", "max_spin_per_frame_deg"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise PuckappError(f"{name} must be a positive number, got {v!r}")
+        if self.max_spin_per_frame_deg >= 180:
+            raise PuckappError("max_spin_per_frame_deg must be below 180 (a rotation of 180 deg or more "
+                               "a frame cannot be told from a slower one the other way)")
+
+
+@dataclass(frozen=True)
+class PhaseDefinition:
+    """Release lag and phase length, seconds; frames follow from the capture rate."""
+
+    lag_s: float = RELEASE_LAG_S
+    duration_s: float = PHASE_S
+    release_tolerance_mps: float = 0.2
+
+    def frames(self, rate_hz: float) -> tuple[int, int]:
+        """(lag frames L, phase frames N)."""
+        return (int(round(self.lag_s * rate_hz)),
+                max(int(round(self.duration_s * rate_hz)) + 1, MIN_PHASE_FRAMES))
+
+
+@dataclass(frozen=True)
+class PhaseFit:
+    """The launch state fitted over the initial flight phase, and the phase's quality measures."""
+
+    release_frame: int  # row index in the capture
+    phase: tuple[int, int]  # [start, stop) rows
+    epoch_s: float  # te, s since the capture's first frame
+    position: tuple[float, float, float]
+    velocity: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]
+    omega: tuple[float, float, float]
+    fit_rms_m: float
+    speed_change_mps: float  # max - min of |v| over the phase
+    wobble_deg: float  # largest angle between the face normals of two phase frames
+    max_rotation_per_frame_deg: float
+
+
+def release_frame(track: PuckTrack, tolerance_mps: float = 0.2, edge_frames: int = 3) -> int | None:
+    """First row whose filtered speed is within tolerance_mps of the maximum (None: no speed at all).
+
+    tolerance 0 is the thesis's strict "frame of maximum speed". After release a lofted puck slows by
+    only 0.005-0.03 m/s a frame (gravity, drag), less than the speed noise (~0.05 m/s at 0.5 mm
+    marker noise), so the strict maximum wanders many frames late; the stick's acceleration before
+    release is ~0.25 m/s a frame or more, so the first frame within 0.2 m/s of the maximum is the
+    release frame or a frame next to it. The edge_frames first and last frames of each tracked
+    segment are not searched (one-sided derivatives and filter padding make their speed unreliable).
+    """
+    speed = track.speed.copy()
+    for a, b in track.segments:  # one-sided derivatives and filter padding at segment ends
+        if b - a > 2 * edge_frames + 1:
+            speed[a:a + edge_frames] = np.nan
+            speed[b - edge_frames:b] = np.nan
+    if not np.isfinite(speed).any():
+        return None
+    top = np.nanmax(speed)
+    return int(np.flatnonzero(speed >= top - tolerance_mps)[0])
+
+
+def phase_rows(release: int, rate_hz: float, phase: PhaseDefinition = PhaseDefinition()) -> tuple[int, int]:
+    lag, n = phase.frames(rate_hz)
+    return release + lag, release + lag + n
+
+
+def check_coverage(track: PuckTrack, release: int, rows: tuple[int, int], labels: tuple[str, ...]) -> list[str]:
+    """Insufficient-data reasons for this phase (empty when the phase is fully covered)."""
+    a, b = rows
+    n = len(track.t)
+    reasons = []
+    seg = next(((s, e) for s, e in track.segments if s <= release < e), None)
+    if seg is not None and seg[0] == release and release > 0:
+        reasons.append("insufficient data: release not captured (the speed is highest at the first "
+                       "frame the puck is seen)")
+    if b > n:
+        last = int(np.flatnonzero(track.valid)[-1]) if track.valid.any() else -1
+        reasons.append(f"insufficient data: the capture ends {(b - n) / _rate(track):.3f} s before the "
+                       f"end of the initial flight phase (puck seen until row {last})")
+        return reasons
+    bad = ~track.valid[a:b]
+    if bad.any():
+        miss = ~track.visible[a:b] & bad[:, None]
+        names = [labels[j] for j in range(len(labels)) if miss[:, j].any()]
+        if names:
+            reasons.append(f"insufficient data: puck marker(s) {', '.join(names)} missing in "
+                           f"{int(bad.sum())} of {b - a} frames of the initial flight phase "
+                           f"(gaps too long to fill)")
+        else:
+            reasons.append(f"insufficient data: no puck pose in {int(bad.sum())} frames of the "
+                           f"initial flight phase")
+    return reasons
+
+
+def _rate(track: PuckTrack) -> float:
+    return 1.0 / (track.t[1] - track.t[0]) if len(track.t) > 1 else 1.0
+
+
+def fit_phase(track: PuckTrack, release: int, rows: tuple[int, int], gravity: float,
+              points: np.ndarray | None = None, body: np.ndarray | None = None) -> PhaseFit:
+    """Least-squares launch state at the phase's mid time from a fully covered phase.
+
+    points (n_frames, k, 3) / body (k, 3): the raw puck markers and the marker set; with them the
+    centre of mass of each phase frame is recomputed from the marker centroid and the fitted (smooth)
+    orientation, which removes the per-frame orientation noise the 20 mm marker height puts into a
+    per-frame pose's centre of mass. Without them the track's filtered centre of mass is fitted.
+    """
+    a, b = rows
+    idx = np.arange(a, b)
+    t = track.t[idx]
+    te = 0.5 * (t[0] + t[-1])
+    dt = t - te
+
+    rots = Rotation.from_quat(track.quat[idx])
+    steps = (rots[1:] * rots[:-1].inv()).as_rotvec()
+    per_frame = np.degrees(np.linalg.norm(steps, axis=1))
+    cum = np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
+    design = np.column_stack([np.ones_like(dt), dt])
+    slope, *_ = np.linalg.lstsq(design, cum, rcond=None)
+    omega = slope[1]
+    # Back-rotate with the spin about the mean face normal only: the transverse part of a fitted
+    # omega is noise-dominated (~1 rad/s at 0.5 mm marker noise), and rotating the ~45 deg frame
+    # steps about a slightly wrong axis would tilt the normals it should leave alone.
+    normals = rots.apply([0.0, 0.0, 1.0])
+    n_mean = normals.mean(axis=0)
+    n_mean /= np.linalg.norm(n_mean)
+    spin_axis = float(np.dot(omega, n_mean)) * n_mean
+    back = Rotation.from_rotvec(-np.outer(dt, spin_axis)) * rots
+    orient = back.mean()
+    # The face normal is the plain mean of the frames' normals (constant in global axes over the
+    # phase); back-rotating would turn each frame's normal error about n_mean and spoil that mean.
+    n_back = orient.apply([0.0, 0.0, 1.0])
+    swing, _ = Rotation.align_vectors(n_mean[None, :], n_back[None, :])
+    orient = swing * orient
+    q = orient.as_quat()
+    if q[3] < 0:
+        q = -q
+
+    pos = track.com[idx].copy()
+    if points is not None and body is not None:
+        smooth = Rotation.from_rotvec(np.outer(dt, spin_axis)) * orient
+        for i, k in enumerate(idx):
+            vis = ~np.isnan(points[k]).any(axis=1)
+            if vis.sum() >= 3:
+                pos[i] = points[k][vis].mean(axis=0) - smooth[i].apply(body[vis].mean(axis=0))
+    pos[:, 2] += 0.5 * gravity * dt**2
+    coef, *_ = np.linalg.lstsq(design, pos, rcond=None)
+    r0, v0 = coef[0], coef[1]
+    resid = pos - design @ coef
+    fit_rms = float(np.sqrt(np.mean(np.sum(resid**2, axis=1))))
+
+    cosines = np.clip(normals @ normals.T, -1.0, 1.0)
+    wobble = float(np.degrees(np.arccos(cosines.min())))
+    speed = track.speed[idx]
+    return PhaseFit(release, (a, b), float(te), tuple(map(float, r0)), tuple(map(float, v0)),
+                    tuple(map(float, q)), tuple(map(float, omega)), fit_rms,
+                    float(np.nanmax(speed) - np.nanmin(speed)), wobble, float(per_frame.max()))
+
+
+def quality_reasons(fit: PhaseFit, thresholds: ExclusionThresholds) -> list[str]:
+    """Measurement-error, wobble and aliasing reasons for a fitted phase."""
+    reasons = []
+    if fit.speed_change_mps > thresholds.max_speed_change_mps:
+        reasons.append(f"measurement error: |v| varied by {fit.speed_change_mps:.2f} m/s in the initial "
+                       f"flight phase (limit {thresholds.max_speed_change_mps:g} m/s)")
+    if fit.wobble_deg > thresholds.max_wobble_deg:
+        reasons.append(f"excessive wobble: Z' varied by {fit.wobble_deg:.1f} deg in the initial flight "
+                       f"phase (limit {thresholds.max_wobble_deg:g} deg)")
+    if fit.max_rotation_per_frame_deg > thresholds.max_spin_per_frame_deg:
+        reasons.append(f"insufficient data: the puck turns up to {fit.max_rotation_per_frame_deg:.0f} deg "
+                       f"between frames (limit {thresholds.max_spin_per_frame_deg:g}); the capture rate "
+                       f"is too low to measure the spin without aliasing")
+    return reasons
+
+
+REASON_CODES = {"insufficient data": "insufficient_data", "measurement error": "measurement_error",
+                "excessive wobble": "excessive_wobble"}
+
+
+def reason_code(reason: str) -> str:
+    """Short machine-readable code of a reason string ("insufficient_data", ...)."""
+    head = reason.split(":", 1)[0]
+    return REASON_CODES.get(head, head.replace(" ", "_"))

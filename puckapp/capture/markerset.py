@@ -1,0 +1,283 @@
+"""The puck's marker set (body-frame marker positions) and telling recorded markers apart by distances.
+
+Body frame: origin at the puck's centre of mass, Z' normal to the faces, markers on the +Z' face.
+The default is the thesis's 30-40-50 mm scalene triangle with the midpoint of the 50 mm base over
+the centre (Fig. 3). Because the triangle is scalene, the inter-marker distances alone say which
+recorded marker is which, so labels in the file need no renaming.
+
+Marker-set file (JSON, lengths in mm unless "units" is "m"):
+
+    {
+      "units": "mm",                      optional, "mm" (default) or "m"
+      "tolerance_mm": 3.0,                optional, distance match tolerance
+      "reference_marker": "ref",          optional, recorded label of the static reference marker
+      "markers": [
+        {"name": "base_left",  "position": [-25, 0, 20], "label": "puck:m1"},
+        {"name": "base_right", "position": [25, 0, 20]},
+        {"name": "apex",       "position": [-7, 24, 20]}
+      ]
+    }
+
+"label" (the recorded marker to use, skipping the distance search) is optional, for all markers
+or none. At least three non-collinear markers are needed for a unique rigid-body pose.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+from dataclasses import dataclass
+from typing import Final
+
+import numpy as np
+
+from puckapp.errors import PuckappError
+
+DEFAULT_TOLERANCE_M: Final[float] = 0.003
+
+
+@dataclass(frozen=True)
+class MarkerSet:
+    """Body-frame marker positions (metres), their names, and optional recorded labels."""
+
+    names: tuple[str, ...]
+    positions: tuple[tuple[float, float, float], ...]
+    tolerance_m: float = DEFAULT_TOLERANCE_M
+    labels: tuple[str, ...] | None = None
+    reference_marker: str | None = None
+    source: str = "thesis triangle"
+
+    def __post_init__(self) -> None:
+        where = f"{self.source}: " if self.source else ""
+        names = tuple(str(n) for n in self.names)
+        pos = tuple(tuple(float(c) for c in p) for p in self.positions)
+        object.__setattr__(self, "names", names)
+        object.__setattr__(self, "positions", pos)
+        if len(names) != len(pos):
+            raise PuckappError(f"{where}{len(names)} marker names for {len(pos)} positions")
+        if len(names) < 3:
+            raise PuckappError(f"{where}a marker set needs at least 3 markers for a unique pose, "
+                               f"got {len(names)}")
+        if len(set(names)) != len(names):
+            raise PuckappError(f"{where}duplicated marker names in the marker set")
+        if any(len(p) != 3 or not all(math.isfinite(c) for c in p) for p in pos):
+            raise PuckappError(f"{where}each marker position must be three finite numbers")
+        if not (math.isfinite(self.tolerance_m) and self.tolerance_m > 0):
+            raise PuckappError(f"{where}tolerance must be positive, got {self.tolerance_m!r}")
+        arr = np.array(pos)
+        centred = arr - arr.mean(axis=0)
+        sv = np.linalg.svd(centred, compute_uv=False)
+        if sv[1] < 1e-3 * max(sv[0], 1e-12) or sv[0] < 1e-6:
+            raise PuckappError(f"{where}marker positions are collinear (or coincide): no unique pose")
+        if self.labels is not None:
+            labels = tuple(str(lab) for lab in self.labels)
+            object.__setattr__(self, "labels", labels)
+            if len(labels) != len(names):
+                raise PuckappError(f"{where}{len(labels)} labels for {len(names)} markers "
+                                   f"(give a label for every marker or none)")
+            if len(set(labels)) != len(labels):
+                raise PuckappError(f"{where}the same recorded label is given to two markers")
+
+    @property
+    def body(self) -> np.ndarray:
+        """(n, 3) body-frame positions in metres."""
+        return np.array(self.positions, dtype=np.float64)
+
+    @property
+    def n(self) -> int:
+        return len(self.names)
+
+    def distances(self) -> np.ndarray:
+        """(n, n) inter-marker distances in metres."""
+        b = self.body
+        return np.linalg.norm(b[:, None, :] - b[None, :, :], axis=2)
+
+    def with_labels(self, labels: tuple[str, ...] | list[str] | None) -> "MarkerSet":
+        from dataclasses import replace
+
+        return replace(self, labels=None if labels is None else tuple(labels))
+
+
+THESIS_TRIANGLE: Final[MarkerSet] = MarkerSet(
+    names=("base_left", "base_right", "apex"),
+    positions=((-0.025, 0.0, 0.020), (0.025, 0.0, 0.020), (-0.007, 0.024, 0.020)),
+)
+"""The thesis's scalene 30-40-50 mm triangle (sides: apex-base_left 30, apex-base_right 40, base 50)."""
+
+
+def _symmetric(body: np.ndarray, tol: float) -> bool:
+    """True when a non-identity relabelling preserves all distances within 2 tol."""
+    d = np.linalg.norm(body[:, None] - body[None, :], axis=2)
+    n = len(body)
+    for perm in itertools.permutations(range(n)):
+        if perm == tuple(range(n)):
+            continue
+        if np.all(np.abs(d[np.ix_(perm, perm)] - d) <= 2 * tol):
+            return True
+    return False
+
+
+def load_marker_set(path: str | os.PathLike[str]) -> MarkerSet:
+    """Read a marker-set JSON file (format in the module docstring); one-line errors name the file."""
+    p = os.fspath(path)
+    try:
+        with open(p, encoding="utf-8") as fh:
+            doc = json.load(fh)
+    except FileNotFoundError:
+        raise PuckappError(f"{p}: no such marker-set file") from None
+    except OSError as exc:
+        raise PuckappError(f"{p}: cannot read ({exc.strerror or exc})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise PuckappError(f"{p}: not a JSON marker-set file ({str(exc).splitlines()[0]})") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("markers"), list):
+        raise PuckappError(f'{p}: expected a JSON object with a "markers" list')
+    unknown = set(doc) - {"units", "tolerance_mm", "reference_marker", "markers"}
+    if unknown:
+        raise PuckappError(f"{p}: unknown key(s) {', '.join(sorted(unknown))}")
+    units = doc.get("units", "mm")
+    if units not in ("mm", "m"):
+        raise PuckappError(f'{p}: units must be "mm" or "m", got {units!r}')
+    scale = 1e-3 if units == "mm" else 1.0
+    tol_mm = doc.get("tolerance_mm", DEFAULT_TOLERANCE_M * 1e3)
+    if not isinstance(tol_mm, (int, float)) or isinstance(tol_mm, bool) or not tol_mm > 0:
+        raise PuckappError(f"{p}: tolerance_mm must be a positive number, got {tol_mm!r}")
+    names, positions, labels = [], [], []
+    for i, m in enumerate(doc["markers"]):
+        if not isinstance(m, dict) or "position" not in m:
+            raise PuckappError(f'{p}: marker {i + 1} must be an object with a "position"')
+        extra = set(m) - {"name", "position", "label"}
+        if extra:
+            raise PuckappError(f"{p}: marker {i + 1}: unknown key(s) {', '.join(sorted(extra))}")
+        pos = m["position"]
+        if (not isinstance(pos, list) or len(pos) != 3
+                or not all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
+                           for c in pos)):
+            raise PuckappError(f"{p}: marker {i + 1}: position must be three finite numbers, got {pos!r}")
+        names.append(str(m.get("name", f"m{i + 1}")))
+        positions.append(tuple(scale * float(c) for c in pos))
+        labels.append(m.get("label"))
+    given = [lab is not None for lab in labels]
+    if any(given) and not all(given):
+        raise PuckappError(f"{p}: give a recorded label for every marker or for none")
+    ref = doc.get("reference_marker")
+    if ref is not None and not isinstance(ref, str):
+        raise PuckappError(f"{p}: reference_marker must be a string")
+    try:
+        return MarkerSet(tuple(names), tuple(positions), tolerance_m=float(tol_mm) * 1e-3,
+                         labels=tuple(map(str, labels)) if all(given) and labels else None,
+                         reference_marker=ref, source=p)
+    except PuckappError as exc:
+        msg = str(exc)
+        raise PuckappError(msg if msg.startswith(p) else f"{p}: {msg}") from None
+
+
+def pair_distances(xyz: np.ndarray) -> np.ndarray:
+    """(m, m) median distance between recorded markers over frames where both are seen (NaN if never)."""
+    m = xyz.shape[1]
+    out = np.full((m, m), np.nan)
+    for i in range(m):
+        d = np.linalg.norm(xyz[:, i + 1:, :] - xyz[:, i:i + 1, :], axis=2)  # (frames, m-i-1)
+        if d.size:
+            with np.errstate(all="ignore"):
+                ok = np.isfinite(d).any(axis=0)
+                med = np.full(d.shape[1], np.nan)
+                if ok.any():
+                    med[ok] = np.nanmedian(d[:, ok], axis=0)
+            out[i, i + 1:] = med
+            out[i + 1:, i] = med
+    np.fill_diagonal(out, 0.0)
+    return out
+
+
+@dataclass(frozen=True)
+class Identification:
+    """Which recorded marker column plays each marker-set marker, and how well distances agree."""
+
+    columns: tuple[int, ...]  # column in the capture for marker_set.names[k]
+    labels: tuple[str, ...]
+    max_distance_error_m: float
+
+
+def identify_markers(labels: tuple[str, ...], xyz: np.ndarray, marker_set: MarkerSet,
+                     path: str = "") -> Identification:
+    """Match the marker set to recorded markers by inter-marker distances (or by explicit labels)."""
+    where = f"{path}: " if path else ""
+    body_d = marker_set.distances()
+    tol = marker_set.tolerance_m
+    rec_d = pair_distances(xyz)
+    if marker_set.labels is not None:
+        cols = []
+        for lab in marker_set.labels:
+            hits = [i for i, l in enumerate(labels) if l == lab or l.rsplit(":", 1)[-1] == lab]
+            if len(hits) != 1:
+                what = "is ambiguous" if hits else "is not in the file"
+                raise PuckappError(f"{where}puck marker {lab!r} {what} (markers: {', '.join(labels)})")
+            cols.append(hits[0])
+        if len(set(cols)) != len(cols):
+            raise PuckappError(f"{where}two puck markers name the same recorded marker")
+        err = np.abs(rec_d[np.ix_(cols, cols)] - body_d)
+        if np.isnan(err).any():
+            raise PuckappError(f"{where}named puck markers {', '.join(marker_set.labels)} are never seen together")
+        worst = float(err.max())
+        if worst > tol:
+            i, j = np.unravel_index(int(np.argmax(err)), err.shape)
+            raise PuckappError(
+                f"{where}named markers {labels[cols[i]]} and {labels[cols[j]]} are "
+                f"{rec_d[cols[i], cols[j]] * 1e3:.1f} mm apart, the marker set says "
+                f"{body_d[i, j] * 1e3:.1f} mm (tolerance {tol * 1e3:g} mm)")
+        return Identification(tuple(cols), tuple(labels[c] for c in cols), worst)
+
+    if _symmetric(marker_set.body, tol):
+        raise PuckappError(f"{where}the marker set is symmetric, so distances cannot tell its markers "
+                           f"apart: give recorded labels for them")
+    n, m = marker_set.n, len(labels)
+    found: list[tuple[float, tuple[int, ...]]] = []
+    best_partial: tuple[int, ...] = ()
+
+    def extend(assigned: tuple[int, ...]) -> None:
+        nonlocal best_partial
+        if len(assigned) > len(best_partial):
+            best_partial = assigned
+        k = len(assigned)
+        if k == n:
+            err = np.abs(rec_d[np.ix_(assigned, assigned)] - body_d)
+            found.append((float(err.max()), assigned))
+            return
+        for c in range(m):
+            if c in assigned:
+                continue
+            ok = all(abs(rec_d[c, a] - body_d[k, j]) <= tol for j, a in enumerate(assigned))
+            if ok:
+                extend(assigned + (c,))
+
+    for c in range(m):
+        extend((c,))
+    if not found:
+        sides = ", ".join(f"{d * 1e3:.1f}" for d in sorted(body_d[np.triu_indices(n, 1)]))
+        if len(best_partial) < 2:  # the search extends body markers in order; try every pair too
+            for i, j in itertools.combinations(range(n), 2):
+                hit = np.argwhere(np.abs(rec_d - body_d[i, j]) <= tol)
+                hit = [(a, b) for a, b in hit.tolist() if a < b]
+                if hit:
+                    best_partial = hit[0]
+                    break
+        if len(best_partial) >= 2:
+            got = ", ".join(labels[c] for c in best_partial)
+            raise PuckappError(
+                f"{where}only {len(best_partial)} of the {n} puck markers found ({got}); the marker "
+                f"set (sides {sides} mm, tolerance {tol * 1e3:g} mm) needs all {n} for a pose")
+        raise PuckappError(
+            f"{where}no recorded markers match the marker set's distances (sides {sides} mm within "
+            f"{tol * 1e3:g} mm); use --marker-set for another puck or name the markers")
+    found.sort()
+    best_err, best = found[0]
+    # A second, different set of recorded markers also matching: two pucks (or a lookalike) in view.
+    others = [f for f in found[1:] if set(f[1]) != set(best)]
+    if others:
+        a = ", ".join(labels[c] for c in best)
+        b = ", ".join(labels[c] for c in others[0][1])
+        raise PuckappError(f"{where}two sets of markers match the puck's marker set ({a} and {b}); "
+                           f"name the puck markers in a marker-set file")
+    return Identification(best, tuple(labels[c] for c in best), best_err)
