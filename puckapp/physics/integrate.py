@@ -22,6 +22,7 @@ from puckapp.physics.model import LaunchState, ModelParams
 
 DEFAULT_RTOL = 1e-5
 DEFAULT_CHUNK = 2048
+RESTART_FRACTION = 0.75  # go on with a smaller system once a quarter of the chunk has stopped
 STOP_CODES = ("plane", "ice", "time")
 
 
@@ -130,6 +131,8 @@ def fly_batch(y0: np.ndarray, params: ModelParams, stop: Stop, *, rtol: float = 
     """Integrate stacked states y0 (14, N) until each shot stops; chunks of `chunk` shots."""
     y0 = np.asarray(y0, dtype=float).reshape(N_STATE, -1)
     n = y0.shape[1]
+    if chunk < 1:
+        raise PuckappError(f"chunk must be at least 1 shot, got {chunk!r}")
     t_out = np.empty(n)
     y_out = np.empty((N_STATE, n))
     code = np.empty(n, dtype=np.int8)
@@ -210,7 +213,7 @@ def _fly_chunk(y0: np.ndarray, params: ModelParams, stop: Stop, rtol: float, t0:
             n_live = int(live.sum())
         if not n_live:
             return t_out, y_out, code
-        if recorder is None and n_live < 0.5 * live.size and live.size > 64:
+        if recorder is None and n_live < RESTART_FRACTION * live.size and live.size > 64:
             # Most shots have stopped: go on with the rest as a smaller system.
             keep = active[live]
             t_r, y_r, c_r = _fly_chunk(y_new[:, live].copy(), params, stop, rtol, t_new,
@@ -243,21 +246,21 @@ def _hermite_root(t0, t1, a0, a1, d0, d1, level) -> np.ndarray:
     hi = np.full_like(c3, h)
     s = np.clip(-c3 / np.where((a1 - a0) != 0, (a1 - a0) / h, 1.0), 0.0, h)
     sign = np.sign(a1 - a0)
-    for _ in range(40):
+    for _ in range(60):
         g = ((c[0] * s + c[1]) * s + c[2]) * s + c3
         dg = (3 * c[0] * s + 2 * c[1]) * s + c[2]
-        # Keep a bracket [lo, hi] with g(lo) < 0 <= g(hi) in the direction of motion.
+        # Keep a bracket [lo, hi] with g(lo) < 0 <= g(hi) in the direction of motion; Newton steps
+        # that leave it fall back to bisection.
         below = sign * g < 0
         lo = np.where(below, s, lo)
         hi = np.where(below, hi, s)
-        step = np.where(dg != 0, g / np.where(dg != 0, dg, 1.0), 0.0)
-        s_new = s - step
-        bad = (s_new <= lo) | (s_new >= hi) | ~np.isfinite(s_new)
-        s_new = np.where(bad, 0.5 * (lo + hi), s_new)
-        if np.all(np.abs(s_new - s) <= 1e-12 * h):
-            s = s_new
-            break
+        s_new = s - g / np.where(dg != 0, dg, np.inf)
+        out = (s_new < lo) | (s_new > hi) | ~np.isfinite(s_new)
+        s_new = np.where(out, 0.5 * (lo + hi), s_new)
+        done = np.abs(s_new - s) <= 1e-12 * h
         s = s_new
+        if done.all():
+            break
     return t0 + s
 
 
