@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
@@ -13,11 +14,14 @@ from puckapp.errors import PuckappError
 # Each module defines register(subparsers) that adds its parser(s) with set_defaults(func=...).
 COMMAND_MODULES: tuple[str, ...] = (
     "puckapp.cli.simulate",
+    "puckapp.cli.analyze",
     "puckapp.cli.sensitivity",
     "puckapp.cli.bench",
     "puckapp.cli.store_cmds",
     "puckapp.cli.shots_cmds",
+    "puckapp.cli.demo",
     "puckapp.cli.fmu_cmd",
+    "puckapp.cli.tui_cmd",
 )
 
 
@@ -67,6 +71,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("puckapp: interrupted\n")
         return 130
+    except Exception as exc:  # never a traceback for users; PUCKAPP_DEBUG=1 shows it
+        if os.environ.get("PUCKAPP_DEBUG"):
+            raise
+        sys.stderr.write(f"puckapp: error: unexpected {type(exc).__name__}: {exc} "
+                         f"(set PUCKAPP_DEBUG=1 for details)\n")
+        return 1
 
 
 if __name__ == "__main__":

@@ -169,6 +169,9 @@ def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: in
             out = ImportOutcome(str(path), res.status, shot_id, msg, record["analysis"])
         except PuckappError as exc:
             out = ImportOutcome(str(path), "error", None, str(exc))
+        except Exception as exc:  # a capture no check foresaw must not stop the other files
+            out = ImportOutcome(str(path), "error", None,
+                                f"{path}: cannot analyse this capture ({type(exc).__name__}: {exc})")
         outcomes.append(out)
         if progress is not None:
             progress(i + 1, len(files), out)

@@ -1,0 +1,31 @@
+"""`puckapp tui [--data DIR]`: the terminal UI for facility staff (also what `puckapp` alone opens)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from typing import Any
+
+from puckapp.store import ENV_DATA, resolve_data_dir
+
+
+def _tui(args: argparse.Namespace) -> int:
+    from puckapp.tui.app import PuckApp
+    from puckapp.tui.core import Core
+
+    explicit = bool(args.data) or bool(os.environ.get(ENV_DATA, "").strip())
+    core = Core.open(resolve_data_dir(args.data), create_parents=not explicit)  # PuckappError -> exit 2
+    try:
+        PuckApp(core).run()
+    finally:
+        core.close()
+    return 0
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser("tui", help="open the terminal UI (the default with no command)",
+                              description="Players, sessions, import, watch mode, shots and reports "
+                                          "in a terminal UI.")
+    p.add_argument("--data", metavar="DIR", default=None,
+                   help=f"data directory (default: ${ENV_DATA} or the platform user data dir)")
+    p.set_defaults(func=_tui)

@@ -1,0 +1,88 @@
+"""Air conditions inputs with the density shown as they are typed."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from textual.app import ComposeResult
+from textual.containers import Horizontal, Vertical
+from textual.message import Message
+from textual.widgets import Input, Label, Static
+
+from puckapp.errors import PuckappError
+
+
+@dataclass(frozen=True)
+class Conditions:
+    temperature_c: float | None
+    humidity_pct: float | None
+    pressure_pa: float | None
+    air_density: float | None
+    error: str | None
+
+
+def _num(text: str) -> float | None:
+    text = text.strip().replace(",", ".")
+    return float(text) if text else None
+
+
+class AirConditions(Vertical):
+    """Temperature (°C), humidity (%) and pressure (Pa); posts Changed on every keystroke."""
+
+    DEFAULT_CSS = """
+    AirConditions { height: auto; }
+    AirConditions Horizontal { height: auto; }
+    AirConditions Vertical { height: auto; width: 1fr; padding: 0 1 0 0; }
+    AirConditions #rho { height: auto; padding: 0 1; }
+    """
+
+    class Changed(Message):
+        def __init__(self, conditions: Conditions) -> None:
+            super().__init__()
+            self.conditions = conditions
+
+    def compose(self) -> ComposeResult:
+        with Horizontal():
+            with Vertical():
+                yield Label("Temperature °C")
+                yield Input(placeholder="e.g. 15", id="temperature", compact=True)
+            with Vertical():
+                yield Label("Humidity %")
+                yield Input(placeholder="e.g. 40", id="humidity", compact=True)
+            with Vertical():
+                yield Label("Pressure Pa")
+                yield Input(placeholder="e.g. 101325", id="pressure", compact=True)
+        yield Static("air density: give all three, or leave all empty", id="rho")
+
+    def read(self) -> Conditions:
+        """The values as typed, the density they give, or the problem with them."""
+        from puckapp.physics import air_density
+
+        try:
+            t, rh, p = (_num(self.query_one(f"#{k}", Input).value) for k in ("temperature", "humidity", "pressure"))
+        except ValueError:
+            return Conditions(None, None, None, None, "conditions must be numbers")
+        given = [v is not None for v in (t, rh, p)]
+        if not any(given):
+            return Conditions(None, None, None, None, None)
+        if not all(given):
+            missing = [n for n, g in zip(("temperature", "humidity", "pressure"), given) if not g]
+            return Conditions(t, rh, p, None, "also give " + ", ".join(missing))
+        try:
+            rho = air_density(t, rh, p)  # type: ignore[arg-type]
+        except PuckappError as exc:
+            hint = " (pressure in pascals, e.g. 101325)" if p is not None and p < 2000 else ""
+            return Conditions(t, rh, p, None, str(exc) + hint)
+        return Conditions(t, rh, p, rho, None)
+
+    def on_input_changed(self, event: Input.Changed) -> None:
+        event.stop()
+        cond = self.read()
+        rho = self.query_one("#rho", Static)
+        if cond.error:
+            rho.update(f"[red]air density: {cond.error}[/]")
+        elif cond.air_density is None:
+            rho.update("air density: give all three, or leave all empty (default 1.29 kg/m³)")
+        else:
+            rho.update(f"[green]air density: {cond.air_density:.4f} kg/m³[/]")
+        self.post_message(self.Changed(cond))

@@ -1,0 +1,101 @@
+"""Choosing capture files: a folder tree showing only capture files, a path box, the chosen list."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Vertical
+from textual.message import Message
+from textual.widgets import DataTable, DirectoryTree, Input, Label
+
+CAPTURE_SUFFIXES = (".csv", ".c3d", ".tsv")
+
+
+def _suffixes() -> tuple[str, ...]:
+    try:
+        from puckapp.store.importer import CAPTURE_SUFFIXES as found
+        return tuple(found)
+    except ImportError:  # pragma: no cover
+        return CAPTURE_SUFFIXES
+
+
+class CaptureTree(DirectoryTree):
+    """A DirectoryTree listing folders and capture files only (no hidden entries)."""
+
+    def filter_paths(self, paths: Iterable[Path]) -> Iterable[Path]:
+        suffixes = _suffixes()
+        return [p for p in paths if not p.name.startswith(".")
+                and (p.is_dir() or p.suffix.lower() in suffixes)]
+
+
+class FilePicker(Vertical):
+    """Enter on a file or folder in the tree (or a typed path) adds it; x clears. Posts Changed."""
+
+    DEFAULT_CSS = """
+    FilePicker { height: 1fr; }
+    FilePicker CaptureTree { height: 2fr; min-height: 5; }
+    FilePicker DataTable { height: 1fr; min-height: 3; }
+    """
+    BINDINGS = [Binding("a", "add_highlighted", "Add file/folder"), Binding("x", "clear", "Clear files")]
+
+    class Changed(Message):
+        def __init__(self, paths: list[Path]) -> None:
+            super().__init__()
+            self.paths = paths
+
+    def __init__(self, root: Path, *, id: str | None = None) -> None:
+        super().__init__(id=id)
+        self.root = root
+        self.paths: list[Path] = []
+
+    def compose(self) -> ComposeResult:
+        yield Label("Files: [b]enter[/] adds a file, [b]a[/] adds the highlighted file or whole folder")
+        yield Input(placeholder="path of a capture file or folder, then enter", id="path-input", compact=True)
+        yield CaptureTree(self.root, id="tree")
+        table = DataTable(id="chosen", cursor_type="row")
+        table.add_columns("chosen", "path")
+        yield table
+
+    def add(self, path: Path) -> None:
+        """Add a file, or every capture file in a folder."""
+        path = Path(path).expanduser()
+        if path.is_dir():
+            found = sorted(p for p in path.iterdir() if p.is_file() and p.suffix.lower() in _suffixes())
+            if not found:
+                self.app.notify(f"{path}: no capture files ({', '.join(_suffixes())})", severity="warning",
+                                markup=False)
+            new = found
+        elif path.exists():
+            new = [path]
+        else:
+            self.app.notify(f"{path}: no such file or folder", severity="error", markup=False)
+            return
+        table = self.query_one("#chosen", DataTable)
+        for p in new:
+            if p not in self.paths:
+                self.paths.append(p)
+                table.add_row(p.name, str(p.parent))
+        self.post_message(self.Changed(list(self.paths)))
+
+    def action_clear(self) -> None:
+        self.paths = []
+        self.query_one("#chosen", DataTable).clear()
+        self.post_message(self.Changed([]))
+
+    def action_add_highlighted(self) -> None:
+        node = self.query_one(CaptureTree).cursor_node
+        if node is not None and node.data is not None:
+            self.add(node.data.path)
+
+    def on_directory_tree_file_selected(self, event: DirectoryTree.FileSelected) -> None:
+        event.stop()
+        self.add(event.path)
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        event.stop()
+        if event.value.strip():
+            self.add(Path(event.value.strip()))
+            event.input.value = ""

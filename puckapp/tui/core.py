@@ -1,0 +1,118 @@
+"""The TUI's link to the core: one open Store guarded by a lock, plus fresh Stores for long jobs.
+
+Threading: the Store does not serialise access, so every short call (lists, add/edit/delete, a shot
+lookup) goes through `Core.run`, which holds `Core.lock` around one call on the shared Store. Long
+jobs (an import, the watch loop, writing a PDF) open their own Store with `Core.fresh()` (a second
+SQLite connection; WAL lets the UI keep reading while they write), so they never block the UI's
+short calls. No textual import here: this module is plain Python, called from worker threads.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, TypeVar
+
+from puckapp.store import Store, open_store
+
+T = TypeVar("T")
+
+
+class Core:
+    """The data directory, its shared Store and the lock that serialises use of that Store."""
+
+    def __init__(self, store: Store) -> None:
+        self.store = store
+        self.data_dir: Path = store.data_dir
+        self.lock = threading.Lock()
+
+    @classmethod
+    def open(cls, data_dir: str | Path, *, create_parents: bool = False) -> "Core":
+        """Open (creating if needed) the store in data_dir; PuckappError if it cannot be used."""
+        return cls(open_store(data_dir, create=True, create_parents=create_parents))
+
+    def run(self, fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
+        """fn(store, *args, **kwargs) on the shared Store, one caller at a time."""
+        with self.lock:
+            return fn(self.store, *args, **kwargs)
+
+    @contextmanager
+    def fresh(self) -> Iterator[Store]:
+        """A Store of its own for a long job (import, watch, report), closed afterwards."""
+        store = open_store(self.data_dir, create=True)
+        try:
+            yield store
+        finally:
+            store.close()
+
+    def close(self) -> None:
+        with self.lock:
+            self.store.close()
+
+
+# ------------------------------------------------------------------ display helpers (pure, no I/O)
+
+def fmt(value: Any, spec: str = ".1f", missing: str = "–") -> str:
+    """A number formatted for a table cell; None / NaN become a dash."""
+    if value is None:
+        return missing
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        return str(value)
+    if math.isnan(x):
+        return missing
+    return format(int(round(x)), spec) if spec.endswith("d") else format(x, spec)
+
+
+def impact_cm(shot: Any) -> tuple[float, float] | None:
+    """(x, z) of a shot's predicted impact relative to the target centre in cm, or None."""
+    p = getattr(shot, "prediction", None) or {}
+    if "x_cm" in p and "z_cm" in p and p["x_cm"] is not None and p["z_cm"] is not None:
+        return float(p["x_cm"]), float(p["z_cm"])
+    if "x_m" in p and "z_m" in p and p["x_m"] is not None and p["z_m"] is not None:
+        return 100.0 * float(p["x_m"]), 100.0 * float(p["z_m"])
+    return None
+
+
+def radial_cm(shot: Any) -> float | None:
+    p = getattr(shot, "prediction", None) or {}
+    if p.get("radial_cm") is not None:
+        return float(p["radial_cm"])
+    xz = impact_cm(shot)
+    return None if xz is None else math.hypot(*xz)
+
+
+def shot_flight(shot: Any, rho: float | None = None):
+    """The shot's launch state flown to its target plane with its stored model options (a Flight
+    with trajectory), or None if the shot has no usable launch state. Runs the physics: call it
+    in a worker."""
+    from puckapp.physics import LaunchState, ModelParams, Stop, launch_from_angles, simulate
+
+    launch = getattr(shot, "launch", None) or {}
+    state = launch.get("state")
+    try:
+        if state:
+            ls = LaunchState(**{k: tuple(map(float, v)) for k, v in state.items()})
+        elif launch.get("speed_mps"):
+            ls = launch_from_angles(float(launch["speed_mps"]), float(launch.get("elevation_deg", 0.0)),
+                                    float(launch.get("azimuth_deg", 0.0)), float(launch.get("aoa_deg", 0.0)),
+                                    float(launch.get("spin_rps", 0.0)),
+                                    tuple(launch.get("position_m") or (0.0, 0.0, 0.0127)))
+        else:
+            return None
+    except (TypeError, ValueError):
+        return None
+    opts = getattr(shot, "model_options", None) or {}
+    try:
+        from puckapp.store.importer import ModelOptions
+
+        params = ModelOptions.from_json(opts).params(rho or opts.get("rho"))
+    except ImportError:  # pragma: no cover - importer missing
+        params = ModelParams(**({"rho": rho} if rho else {}))
+    centre = (getattr(shot, "prediction", None) or {}).get("target_centre_m")
+    stop = Stop(plane_y=float(centre[1])) if centre else Stop()
+    return simulate(ls, params, stop, trajectory=True, sample_dt=0.004)

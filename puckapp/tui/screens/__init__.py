@@ -1,0 +1,1 @@
+"""The screens of the puckapp TUI: layout and wiring only; the work is done by core functions in workers."""

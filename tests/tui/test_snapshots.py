@@ -1,0 +1,101 @@
+"""Snapshots of the main screens at 100x30 with fixed data (fixed dates, relative paths, no toasts).
+
+Update after a deliberate UI change with: python -m pytest tests/tui/test_snapshots.py --snapshot-update
+"""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+from textual.widgets import Input
+
+from puckapp.store import add_player
+from tests.tui.conftest import idle, make_app, needs_import
+
+SIZE = (100, 30)
+
+
+@pytest.fixture(autouse=True)
+def _in_tmp(tmp_path, monkeypatch):
+    """Run in tmp_path so the relative `captures` start folder is the test's own copy."""
+    monkeypatch.chdir(tmp_path)
+
+
+def _goto(*keys, then=None):
+    async def run_before(pilot):
+        app = pilot.app
+        for k in keys:
+            await pilot.press(k)
+            await idle(app, pilot)
+        if then is not None:
+            await then(pilot)
+            await idle(app, pilot)
+        app.clear_notifications()
+        await pilot.pause()
+    return run_before
+
+
+def test_players_screen(snap_compare, seeded):
+    add_player(seeded.store, "Sam Okafor", "R", "goalie coach's pick")
+    assert snap_compare(make_app(seeded), terminal_size=SIZE, run_before=_goto())
+
+
+def test_sessions_screen_with_target_sketch(snap_compare, seeded):
+    assert snap_compare(make_app(seeded), terminal_size=SIZE, run_before=_goto("2"))
+
+
+def test_new_session_form(snap_compare, core):
+    async def fill(pilot):
+        s = pilot.app.screen
+        for wid, value in (("#s-facility", "Lab A"), ("#temperature", "15"), ("#humidity", "40"),
+                           ("#pressure", "101325"), ("#s-ref", "REF")):
+            s.query_one(wid, Input).value = value
+        s.query_one("#t-name", Input).value = "near"
+        s.query_one("#t-dx", Input).value = "2"
+        s.query_one("#t-dy", Input).value = "6"
+        s.query_one("#t-dz", Input).value = "0.76"
+        await pilot.pause()
+        await pilot.press("ctrl+t")
+        s.query_one("#t-name", Input).value = "far"
+        s.query_one("#t-dx", Input).value = "2"
+        s.query_one("#t-dy", Input).value = "13.5"
+        s.query_one("#t-dz", Input).value = "0.76"
+        await pilot.pause()
+        s.query_one("#s-notes", Input).focus()
+    assert snap_compare(make_app(core), terminal_size=SIZE, run_before=_goto("2", "n", then=fill))
+
+
+@needs_import
+def test_import_screen_after_import(snap_compare, seeded, captures_dir):
+    async def run(pilot):
+        s = pilot.app.screen
+        s.query_one("FilePicker").add(captures_dir.relative_to(os.getcwd()))
+        s.query_one("ShotAssignment").select(session_id=1, player="Alex Tremblay", shot_type="wrist", target="near")
+        await pilot.press("ctrl+r")
+    assert snap_compare(make_app(seeded), terminal_size=SIZE, run_before=_goto("3", then=run))
+
+
+def test_watch_screen(snap_compare, seeded, captures_dir):
+    assert snap_compare(make_app(seeded), terminal_size=SIZE, run_before=_goto("4"))
+
+
+@needs_import
+def test_shots_screen(snap_compare, imported):
+    assert snap_compare(make_app(imported), terminal_size=SIZE, run_before=_goto("5"))
+
+
+@needs_import
+def test_shot_view(snap_compare, imported):
+    assert snap_compare(make_app(imported), terminal_size=SIZE, run_before=_goto("5", "enter"))
+
+
+@needs_import
+def test_reports_screen_metrics(snap_compare, imported):
+    async def pick(pilot):
+        pilot.app.screen.select(player="Alex Tremblay", session_id=1)
+    assert snap_compare(make_app(imported), terminal_size=SIZE, run_before=_goto("6", then=pick))
+
+
+def test_help_screen(snap_compare, core):
+    assert snap_compare(make_app(core), terminal_size=SIZE, run_before=_goto("question_mark"))
