@@ -50,6 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
+    if args_list and args_list[0] == "--data" or (args_list and args_list[0].startswith("--data=")):
+        args_list = ["tui", *args_list]  # `puckapp --data DIR` opens the TUI on that store
     if not args_list:
         if "tui" in parser._subparsers._group_actions[0].choices:  # type: ignore[union-attr]
             args_list = ["tui"]

@@ -78,6 +78,7 @@ class MarkerInfo:
     label: str
     motion_mm: float
     visible_pct: float
+    position_m: tuple[float, float, float] | None = None  # mean position where seen
 
 
 def capture_files(paths: Iterable[str | Path]) -> list[Path]:
@@ -100,13 +101,24 @@ def peek_markers(path: str | Path, fmt: str = "auto") -> list[MarkerInfo]:
     for i, label in enumerate(cap.labels):
         xyz = cap.xyz[:, i, :]
         seen = np.all(np.isfinite(xyz), axis=1)
+        position = None
         if seen.any():
             pts = xyz[seen]
             motion = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)) * 1000.0)
+            position = tuple(float(v) for v in pts.mean(axis=0))
         else:
             motion = float("nan")
-        out.append(MarkerInfo(label, motion, float(seen.mean() * 100.0)))
+        out.append(MarkerInfo(label, motion, float(seen.mean() * 100.0), position))
     return sorted(out, key=lambda m: (np.isnan(m.motion_mm), m.motion_mm))
+
+
+def session_reference_position(store: Store, session_id: int) -> tuple[float, float, float] | None:
+    """Where the session's reference marker was seen (from its first analysed shot), or None."""
+    for shot in list_shots(store, session_id):
+        pos = ((shot.extra or {}).get("analysis") or {}).get("reference_position_m")
+        if pos:
+            return tuple(float(v) for v in pos)
+    return None
 
 
 def _session_rho(session) -> float | None:

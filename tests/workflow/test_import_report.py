@@ -129,3 +129,20 @@ def test_demo_end_to_end(tmp_path, capsys):
     assert out.exists() and len(summary["reports"]) == 2
     left = summary["reports"]["Alex Tremblay"]["cells"]
     assert {c["target"] for c in left} == {"near", "far"} and {c["shot_type"] for c in left} == {"wrist", "slap"}
+
+
+def test_reference_marker_position_from_sample_and_from_stored_shots(data, capsys):
+    from puckapp.store import open_store
+    from puckapp.store.importer import peek_markers, session_reference_position
+
+    d, sid = data
+    sample = shots_of("Alex Tremblay", "wrist", "near")[0]
+    markers = peek_markers(sample)
+    assert markers[0].label == "REF" and markers[0].motion_mm < 5
+    assert markers[0].position_m == pytest.approx((-2.0, 1.5, 0.0), abs=0.002)
+    with open_store(d) as store:
+        assert session_reference_position(store, sid) is None
+    run(capsys, "import", sample, "--session", str(sid), "--player", "Alex Tremblay", "--shot-type", "wrist",
+        "--target", "near", "--data", str(d))
+    with open_store(d) as store:
+        assert session_reference_position(store, sid) == pytest.approx((-2.0, 1.5, 0.0), abs=0.002)

@@ -59,7 +59,7 @@ class TargetSketch(Widget):
         lines = []
         for a, b in zip(left.split("\n"), right.split("\n")):
             lines.append(Text.assemble(a, Text("│", AXIS), b))
-        note = ("R from the sample capture" if self.reference_m is not None
+        note = ("R where a capture saw it" if self.reference_m is not None
                 else "R drawn at O until a sample capture gives its position")
         lines.append(Text.assemble(("O", ORIGIN), " release  ", ("R", REF), " reference  ",
                                    ("●", TARGET), " target = R + c   ", (note, AXIS), no_wrap=True,

@@ -79,6 +79,15 @@ class SessionsScreen(MainScreen):
         self.query_one("#session-info", Static).update(describe(s))
         self.query_one(TargetSketch).show(sketch_targets(s.targets))
 
+        def job():
+            from puckapp.store.importer import session_reference_position
+            return self.papp.core.run(session_reference_position, s.id)
+
+        def place(ref) -> None:
+            if ref is not None:
+                self.query_one(TargetSketch).show(sketch_targets(s.targets), ref)
+        self.papp.background(job, place, what="reference marker")
+
     def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
         if 0 <= event.cursor_row < len(self.sessions):
             self._show(self.sessions[event.cursor_row])
@@ -102,6 +111,7 @@ class NewSessionScreen(MainScreen):
         super().__init__()
         self.today = today
         self.reference_m: tuple[float, float, float] | None = None
+        self._marker_info: dict = {}
 
     def compose(self) -> ComposeResult:
         yield Static("New session   [dim]ctrl+s save · esc cancel · tab next field[/]", classes="screen-title")
@@ -166,6 +176,7 @@ class NewSessionScreen(MainScreen):
         self.papp.background(job, self._markers, what="sample capture")
 
     def _markers(self, markers) -> None:
+        self._marker_info = {m.label: m for m in markers}
         ol = self.query_one("#s-markers", OptionList)
         ol.clear_options()
         for m in markers:
@@ -180,6 +191,10 @@ class NewSessionScreen(MainScreen):
     def on_option_list_option_selected(self, event: OptionList.OptionSelected) -> None:
         if event.option_list.id == "s-markers" and event.option.id:
             self.query_one("#s-ref", Input).value = event.option.id
+            info = self._marker_info.get(event.option.id)
+            if info is not None and info.position_m is not None:
+                self.reference_m = info.position_m
+                self._sketch()
             event.option_list.add_class("hidden")  # chosen: make room for the targets and the sketch
             self.query_one("#t-name", Input).focus()
 
