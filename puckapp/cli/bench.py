@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from puckapp.cli.common import finite
+from puckapp.cli.common import finite, whole_at_least
 
 def _sections() -> dict:
     """Bench sections beyond the flight model: name -> function(args) -> dict of figures."""
@@ -30,17 +30,9 @@ def _sections() -> dict:
 
 
 SECTIONS: dict = _sections()
-OPT_IN = {"million": None}  # filled lazily: 10^6 shots take minutes, run with --only million
 
 
-def _count(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if n < 100:
-        raise argparse.ArgumentTypeError("need at least 100 shots")
-    return n
+_count = whole_at_least(100, "need at least 100 shots")
 
 
 def register(sub) -> None:

@@ -33,6 +33,19 @@ def non_negative(text: str) -> float:
     return value
 
 
+def whole_at_least(minimum: int, why: str):
+    """argparse type: a whole number >= minimum (why: the message when it is smaller)."""
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+        if n < minimum:
+            raise argparse.ArgumentTypeError(why)
+        return n
+    return parse
+
+
 def vector3(text: str) -> tuple[float, float, float]:
     """argparse type: 'X,Y,Z' as three finite floats."""
     parts = text.split(",")

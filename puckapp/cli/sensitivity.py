@@ -5,17 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 
-from puckapp.cli.common import add_air_options, air_rho, finite
+from puckapp.cli.common import add_air_options, air_rho, finite, whole_at_least
 
 
-def _count(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if n < 2:
-        raise argparse.ArgumentTypeError("need at least 2 shots for paired statistics")
-    return n
+_count = whole_at_least(2, "need at least 2 shots for paired statistics")
 
 
 def register(sub) -> None:
