@@ -22,6 +22,7 @@ from puckapp.physics.model import LaunchState, ModelParams
 
 DEFAULT_RTOL = 1e-5
 DEFAULT_CHUNK = 2048
+FIRST_STEP = 0.005  # s; the flight has no faster scale at launch than the ~40 Hz nutation
 RESTART_FRACTION = 0.75  # go on with a smaller system once a quarter of the chunk has stopped
 STOP_CODES = ("plane", "ice", "time")
 
@@ -163,7 +164,7 @@ def _fly_chunk(y0: np.ndarray, params: ModelParams, stop: Stop, rtol: float, t0:
     fun = Derivative(params)
     rt, at = _tolerances(active.size, rtol)
     solver = DOP853(fun, t0, y0[:, active].ravel(), stop.t_bound, rtol=rt, atol=at,
-                    first_step=None if first_step is None else min(first_step, stop.t_bound - t0))
+                    first_step=min(first_step or FIRST_STEP, stop.t_bound - t0))
     t_prev, y_prev = solver.t, y0[:, active]
     f_prev = solver.f.reshape(N_STATE, -1).copy()
     if recorder is not None:

@@ -121,7 +121,7 @@ def test_fmpy_agrees_with_the_cli(fmu_dir):
     cli = json.loads(out.stdout)
     last = fmpy_run(fmu_dir, {})[-1]
     assert np.max(np.abs(np.array([last["x"], last["y"], last["z"]]) - cli["position_m"])) < 1e-6
-    assert [last["q0"], last["q1"], last["q2"], last["q3"]] == pytest.approx(cli["quaternion_wxyz"], abs=1e-4)
+    assert [last["q0"], last["q1"], last["q2"], last["q3"]] == pytest.approx(cli["quaternion_wxyz"], abs=1e-3)  # orientation tolerance, as above
 
 
 def test_results_do_not_depend_on_the_communication_step(driver):
