@@ -23,7 +23,7 @@ from puckapp.physics.model import LaunchState, ModelParams
 DEFAULT_RTOL = 1e-5
 DEFAULT_CHUNK = 2048
 FIRST_STEP = 0.005  # s; the flight has no faster scale at launch than the ~40 Hz nutation
-RESTART_FRACTION = 0.75  # go on with a smaller system once a quarter of the chunk has stopped
+RESTART_FRACTION = 0.5  # go on with a smaller system once half of the chunk has stopped
 STOP_CODES = ("plane", "ice", "time")
 
 
