@@ -86,7 +86,10 @@ def capture_files(paths: Iterable[str | Path]) -> list[Path]:
     out: list[Path] = []
     for p in map(Path, paths):
         if p.is_dir():
-            out += sorted(f for f in p.iterdir() if f.is_file() and f.suffix.lower() in CAPTURE_SUFFIXES)
+            found = sorted(f for f in p.iterdir() if f.is_file() and f.suffix.lower() in CAPTURE_SUFFIXES)
+            if not found:
+                raise PuckappError(f"{p}: folder holds no capture files ({', '.join(CAPTURE_SUFFIXES)})")
+            out += found
         else:
             out.append(p)
     return out

@@ -146,3 +146,13 @@ def test_reference_marker_position_from_sample_and_from_stored_shots(data, capsy
         "--target", "near", "--data", str(d))
     with open_store(d) as store:
         assert session_reference_position(store, sid) == pytest.approx((-2.0, 1.5, 0.0), abs=0.002)
+
+
+def test_a_folder_without_captures_is_an_error(data, capsys, tmp_path):
+    d, sid = data
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    (empty / "notes.txt").write_text("nothing here")
+    code, _, err = run(capsys, "import", str(empty), "--session", str(sid), "--player", "Alex Tremblay",
+                       "--shot-type", "wrist", "--target", "near", "--data", str(d))
+    assert code == 2 and "holds no capture files" in err and err.count("\n") == 1
