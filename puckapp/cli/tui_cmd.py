@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 from typing import Any
 
 from puckapp.store import ENV_DATA, resolve_data_dir
@@ -16,7 +17,7 @@ def _tui(args: argparse.Namespace) -> int:
     explicit = bool(args.data) or bool(os.environ.get(ENV_DATA, "").strip())
     core = Core.open(resolve_data_dir(args.data), create_parents=not explicit)  # PuckappError -> exit 2
     try:
-        PuckApp(core).run()
+        PuckApp(core, report_dir=Path(args.reports).expanduser() if args.reports else None).run()
     finally:
         core.close()
     return 0
@@ -28,4 +29,6 @@ def register(subparsers: Any) -> None:
                                           "in a terminal UI.")
     p.add_argument("--data", metavar="DIR", default=None,
                    help=f"data directory (default: ${ENV_DATA} or the platform user data dir)")
+    p.add_argument("--reports", metavar="DIR", default=None,
+                   help="folder for PDF reports (default: ./reports, as `puckapp report`)")
     p.set_defaults(func=_tui)

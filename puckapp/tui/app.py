@@ -51,7 +51,7 @@ class PuckApp(App):
         self.core = core
         self.today = today or date.today().isoformat()
         self.start_dir = Path(start_dir or Path.cwd())
-        self.report_dir = Path(report_dir or core.data_dir / "reports")
+        self.report_dir = Path(report_dir or Path.cwd() / "reports")  # as the CLI: ./reports
         self.watch_poll_s = watch_poll_s
         self.stop_events: set[threading.Event] = set()
         self.sub_title = str(core.data_dir)
