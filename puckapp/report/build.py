@@ -30,7 +30,11 @@ def _point(shot, player, session) -> ShotPoint | None:
         return None
     tgt = session.target(shot.target)
     m = shot.measured or {}
-    has_m = "x_cm" in m and "error_x_cm" in m
+    # The report's validation takes the impact as E, so a measurement counts only when it was taken
+    # on the target plane itself (as every import does; `analyze --evaluate-at` may differ).
+    plane = pred.get("plane_y_m")
+    same_plane = plane is None or m.get("y_m") is None or abs(m["y_m"] - plane) < 1e-3
+    has_m = "x_cm" in m and "error_x_cm" in m and same_plane
     return ShotPoint(
         shot_type=shot.shot_type, target=shot.target, x_m=pred["x_cm"] / 100.0, z_m=pred["z_cm"] / 100.0,
         speed_mps=float((shot.launch or {}).get("speed_mps", float("nan"))),
