@@ -169,9 +169,13 @@ def _circle_pts(cx: float, cy: float, r: float, n: int = 90) -> list[float]:
 
 
 def shot_chart(points: Sequence[ShotPoint], target: TargetSpec, width: float,
-               max_height: float) -> Drawing:
-    """Shots on the target face (x right, z up, cm, equal scale) with target disc and virtual net."""
-    pts = [p for p in points if p.target == target.name]
+               max_height: float, *, measured: bool = False) -> Drawing:
+    """Shots on the target face (x right, z up, cm, equal scale) with target disc and virtual net.
+
+    measured=True draws thesis Fig. 6 instead: each shot's model estimate E joined by a dotted
+    line to its measured position M (open circle), for the shots that have a measurement.
+    """
+    pts = [p for p in points if p.target == target.name and (p.has_measurement or not measured)]
     r_cm = 50.0 * target.diameter_m
     h_cm = 100.0 * target.height_m
     net_x0 = 100.0 * (target.net_offset_x_m - NET_WIDTH_M / 2)
@@ -187,6 +191,10 @@ def shot_chart(points: Sequence[ShotPoint], target: TargetSpec, width: float,
             circles[st] = minimum_enclosing_circle(sel)
     ext_x = [net_x0, net_x1, -r_cm, r_cm] + xs
     ext_z = [net_z0 - 6.0, net_z1, -r_cm, r_cm] + zs
+    if measured:
+        ext_x += [100.0 * p.measured_x_m for p in pts]
+        ext_z += [100.0 * p.measured_z_m for p in pts]
+        circles = {}
     for c in circles.values():
         ext_x += [c.cx - c.r, c.cx + c.r]
         ext_z += [c.cy - c.r, c.cy + c.r]
@@ -246,8 +254,13 @@ def shot_chart(points: Sequence[ShotPoint], target: TargetSpec, width: float,
             ring = [ax.px(v) if i % 2 == 0 else ax.py(v) for i, v in enumerate(ring)]
             d.add(PolyLine(ring, strokeColor=col, strokeWidth=0.8, strokeDashArray=[1.5, 2.5]))
         for p in sel:
+            if measured:
+                mx, mz = ax.px(100 * p.measured_x_m), ax.py(100 * p.measured_z_m)
+                d.add(Line(ax.px(100 * p.x_m), ax.py(100 * p.z_m), mx, mz, strokeColor=INK,
+                           strokeWidth=0.7, strokeDashArray=[1.2, 1.8]))
+                d.add(Circle(mx, mz, msize / 2, fillColor=colors.white, strokeColor=INK, strokeWidth=0.9))
             d.add(marker(kind, ax.px(100 * p.x_m), ax.py(100 * p.z_m), msize, col))
-    for st in order:   # mean points of impact on top
+    for st in ([] if measured else order):   # mean points of impact on top
         col, _ = type_style(st, order)
         sel = [p for p in pts if p.shot_type == st]
         mx = ax.px(100 * sum(p.x_m for p in sel) / len(sel))
@@ -263,17 +276,22 @@ def shot_chart(points: Sequence[ShotPoint], target: TargetSpec, width: float,
         n = sum(1 for p in pts if p.shot_type == st)
         items.append((lambda dd, x, y, k=kind, c=col: dd.add(marker(k, x, y, 7, c)),
                       f"{st.capitalize()} shot (n = {n})"))
-        items.append((lambda dd, x, y, c=col: [dd.add(Line(x - 5, y - 5, x + 5, y + 5,
-                      strokeColor=c, strokeWidth=1.8)), dd.add(Line(x - 5, y + 5, x + 5, y - 5,
-                      strokeColor=c, strokeWidth=1.8))], f"{st} mean"))
+        if not measured:
+            items.append((lambda dd, x, y, c=col: [dd.add(Line(x - 5, y - 5, x + 5, y + 5,
+                          strokeColor=c, strokeWidth=1.8)), dd.add(Line(x - 5, y + 5, x + 5, y - 5,
+                          strokeColor=c, strokeWidth=1.8))], f"{st} mean"))
+    if measured:
+        items.append((lambda dd, x, y: dd.add(Circle(x, y, 3, fillColor=colors.white, strokeColor=INK)),
+                      "Measured M (dotted line to the model's E)"))
     items.append((lambda dd, x, y: dd.add(Circle(x, y, 5, fillColor=TARGET_FILL,
                   strokeColor=colors.HexColor("#b8860b"))),
                   f"Target \u00d8 {100 * target.diameter_m:.0f} cm"))
     items.append((lambda dd, x, y: dd.add(Line(x - 7, y, x + 7, y, strokeColor=colors.HexColor(
         "#444444"), strokeWidth=1.4, strokeDashArray=[4, 2])),
         f"Net opening {100 * NET_WIDTH_M:.0f} \u00d7 {100 * NET_HEIGHT_M:.0f} cm"))
-    items.append((lambda dd, x, y: dd.add(Line(x - 7, y, x + 7, y, strokeColor=AXIS,
-                  strokeWidth=0.8, strokeDashArray=[1.5, 2.5])), "Grouping circle"))
+    if not measured:
+        items.append((lambda dd, x, y: dd.add(Line(x - 7, y, x + 7, y, strokeColor=AXIS,
+                      strokeWidth=0.8, strokeDashArray=[1.5, 2.5])), "Grouping circle"))
     _legend(d, items, left, legend_h - 14, plot_w)
     if not pts:
         d.add(String(ax.left + ax.width / 2, ax.bottom + ax.height * 0.75, "No shots at this target",

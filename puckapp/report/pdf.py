@@ -405,6 +405,23 @@ def validation_section(v: ValidationSummary, width: float, frame_h: float,
     return out
 
 
+def measured_section(data: ReportData, width: float, frame_h: float) -> list:
+    """Thesis Fig. 6: the model's estimate E and the measured position M of each shot, per target."""
+    targets = [t for t in data.resolved_targets()
+               if any(p.target == t.name and p.has_measurement for p in data.points)]
+    if not targets:
+        return []
+    out: list = [PageBreak(), P("Model and Measurement on the Target Face", "h2"),
+                 P("Each shot's model estimate E (filled symbol) joined by a dotted line to the "
+                   "position M the cameras measured on the same plane (open circle), as in the "
+                   "thesis's Fig. 6.", "small"), Spacer(1, 4)]
+    h = (frame_h - 60) / min(len(targets), 2) - 20
+    for t in targets:
+        out += [P(f"<b>{t.name.capitalize()} target</b>", "body"),
+                shot_chart(data.points, t, width, h, measured=True), Spacer(1, 6)]
+    return out
+
+
 # ----------------------------------------------------------------------------- document
 
 def _sessions_for_trend(data: ReportData) -> list[SessionAccuracy]:
@@ -457,6 +474,7 @@ def write_report(data: ReportData, out_path: str | Path, *, compress: bool = Tru
         if hand and not any(h.n_left and h.n_right for h in hand):
             hand = ()
         story += [PageBreak(), *validation_section(v, width, frame_h, hand)]
+        story += measured_section(data, width, frame_h)
 
     footer_text = f"{data.title} {DASH} {data.player}"
 

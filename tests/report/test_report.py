@@ -123,11 +123,12 @@ def test_full_report_with_measurements_study_and_trends(tmp_path):
     data = player_data(pts, study_points=tuple(pts))
     out = write_report(data, tmp_path / "full.pdf", compress=False)
     assert_valid_pdf(out)
-    # summary, charts, study averages + trends, validation tables, Bland-Altman plots
-    assert page_count(out) == 5
+    # summary, charts, study averages + trends, validation tables, Bland-Altman plots, E vs M (Fig. 6)
+    assert page_count(out) == 6
     text = pdf_text(out)
     for label in ("Average Values for All Study Participants", "Trends by Session",
-                  "Model Validation", "Bland-Altman Plots", "Mean absolute error", "Handedness"):
+                  "Model Validation", "Bland-Altman Plots", "Mean absolute error", "Handedness",
+                  "Model and Measurement on the Target Face"):
         assert label in text, label
     v = validate(data.points)
     for c in v.mae:
