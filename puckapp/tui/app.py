@@ -92,6 +92,21 @@ class PuckApp(App):
             pass
 
     # ------------------------------------------------------------------------------------- actions
+    def action_rerun(self, magnus: bool) -> None:
+        """Re-fly every stored shot with or without the Magnus force (no re-import)."""
+        def job() -> int:
+            from puckapp.store.importer import ModelOptions, rerun_model
+            with self.core.fresh() as store:
+                return rerun_model(store, ModelOptions(magnus=magnus))
+
+        def done(n: int) -> None:
+            self.notify(f"Re-ran the model {'with' if magnus else 'without'} the Magnus force on "
+                        f"{n} shot(s); tables and reports now use it", markup=False)
+            refresh = getattr(self.screen, "reload", None)
+            if callable(refresh):
+                refresh()
+        self.background(job, done, what="re-run the model", group="rerun", exclusive=True)
+
     def action_help(self) -> None:
         if not isinstance(self.screen, HelpModal):
             self.push_screen(HelpModal())

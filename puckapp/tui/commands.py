@@ -19,6 +19,10 @@ ENTRIES: tuple[tuple[str, str, str | None, str], ...] = (
     ("Watch a folder", "watch", None, "analyse each new capture as it lands"),
     ("Shots: table of a session", "shots", None, "launch, impact and status of each shot"),
     ("Reports: metrics and PDF", "reports", None, "Appendix B metrics; g writes the PDF"),
+    ("Model: re-run all shots with the Magnus force", "", "rerun(True)",
+     "fly the stored launch states again, with the side force (no re-import)"),
+    ("Model: re-run all shots without the Magnus force", "", "rerun(False)",
+     "back to the thesis's forces: drag, lift, pitch moment, spin decay"),
     ("Help: keys", "", "help", "all key bindings"),
 )
 

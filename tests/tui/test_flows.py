@@ -360,3 +360,23 @@ def test_tui_command_with_unusable_data_dir_is_a_one_line_error(tmp_path, capsys
     assert main(["tui", "--data", str(blocker)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("puckapp: error:") and "not a directory" in err
+
+
+@needs_import
+async def test_rerun_with_magnus_from_the_command_palette(imported, tmp_path):
+    before = {s.id: s.prediction["x_cm"] for s in list_shots(imported.store, session_id=1) if s.status == "ok"}
+    app = make_app(imported, tmp_path)
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.press("ctrl+p")
+        await pilot.pause()
+        await pilot.press(*"re-run all shots with the Magnus")
+        await pilot.pause(0.3)
+        await pilot.press("enter")
+        await idle(app, pilot)
+        after = {s.id: s for s in list_shots(imported.store, session_id=1) if s.status == "ok"}
+        assert set(after) == set(before)
+        for sid, shot in after.items():
+            assert shot.model_options["magnus"] is True
+            # the imported demo shots are left-handed: Magnus moves them left
+            assert shot.prediction["x_cm"] < before[sid]
+        assert any("Magnus" in n.message for n in app._notifications)
