@@ -30,11 +30,10 @@ from puckapp.capture.types import (
     DEFAULT_MAX_BYTES,
     DEFAULT_MAX_FRAMES,
     Capture,
-    check_input_file,
+    read_mapped,
     check_labels,
     check_rate,
     line_at,
-    open_mapped,
     parse_numeric_block,
 )
 from puckapp.errors import PuckappError
@@ -63,12 +62,7 @@ def read_qtm_tsv(
     max_bytes: int = DEFAULT_MAX_BYTES,
 ) -> Capture:
     """Read a QTM 3D TSV export (positions converted from mm to metres)."""
-    p, _ = check_input_file(path, max_bytes)
-    buf = open_mapped(p)
-    try:
-        return _read(buf, p, max_frames)
-    finally:
-        buf.close()
+    return read_mapped(path, max_bytes, _read, max_frames)
 
 
 def _int_key(header: dict[str, list[str]], key: str, p: str) -> int | None:

@@ -171,6 +171,16 @@ def check_input_file(path: str | os.PathLike[str], max_bytes: int = DEFAULT_MAX_
     return p, size
 
 
+def read_mapped(path, max_bytes: int, parse, max_frames: int):
+    """Check the file, memory-map it and parse(buf, path, max_frames) it; the map is always closed."""
+    p, _ = check_input_file(path, max_bytes)
+    buf = open_mapped(p)
+    try:
+        return parse(buf, p, max_frames)
+    finally:
+        buf.close()
+
+
 def open_mapped(path: str) -> mmap.mmap:
     """Memory-map a file read-only (so large files are paged in, not copied)."""
     try:

@@ -26,11 +26,10 @@ from puckapp.capture.types import (
     DEFAULT_MAX_FRAMES,
     UNIT_SCALE,
     Capture,
-    check_input_file,
+    read_mapped,
     check_labels,
     check_rate,
     line_at,
-    open_mapped,
     parse_numeric_block,
 )
 from puckapp.errors import PuckappError
@@ -48,12 +47,7 @@ def read_vicon_csv(
     max_bytes: int = DEFAULT_MAX_BYTES,
 ) -> Capture:
     """Read the Trajectories section of a Vicon Nexus CSV export (positions converted to metres)."""
-    p, _ = check_input_file(path, max_bytes)
-    buf = open_mapped(p)
-    try:
-        return _read(buf, p, max_frames)
-    finally:
-        buf.close()
+    return read_mapped(path, max_bytes, _read, max_frames)
 
 
 def _cells(line: str | None) -> list[str]:

@@ -62,13 +62,6 @@ def register(sub) -> None:
     add_model_options(p, scale=False)
     p.add_argument("--json", action="store_true", help="one JSON object per file per line")
     p.set_defaults(func=run)
-    try:  # the capture section of `puckapp bench`
-        from puckapp.cli.bench import SECTIONS
-        from puckapp.cli.bench_capture import bench_capture
-
-        SECTIONS.setdefault("capture", bench_capture)
-    except ImportError:  # pragma: no cover
-        pass
 
 
 def build_options(args: argparse.Namespace):

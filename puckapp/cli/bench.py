@@ -13,20 +13,11 @@ from puckapp.cli.common import finite, whole_at_least
 
 def _sections() -> dict:
     """Bench sections beyond the flight model: name -> function(args) -> dict of figures."""
-    from puckapp.cli.bench_study import bench_million, bench_study
+    from puckapp.cli.bench_capture import bench_capture
+    from puckapp.cli.bench_fmu import bench_fmu
+    from puckapp.cli.bench_study import bench_study
 
-    out = {"study": bench_study}
-    try:
-        from puckapp.cli.bench_capture import bench_capture
-        out = {"capture": bench_capture, **out}
-    except ImportError:
-        pass
-    try:
-        from puckapp.cli.bench_fmu import bench_fmu
-        out["fmu"] = bench_fmu
-    except ImportError:
-        pass
-    return out
+    return {"capture": bench_capture, "study": bench_study, "fmu": bench_fmu}
 
 
 SECTIONS: dict = _sections()

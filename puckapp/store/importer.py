@@ -124,10 +124,6 @@ def session_reference_position(store: Store, session_id: int) -> tuple[float, fl
     return None
 
 
-def _session_rho(session) -> float | None:
-    return session.air_density
-
-
 def analysis_record(res) -> dict:
     """The store's analysis dict (add_shot keys) from a capture ShotAnalysis."""
     j = res.to_json()
@@ -162,7 +158,7 @@ def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: in
     session = get_session(store, session_id)
     tgt = session.target(target)
     get_player(store, player)  # unknown player: fail before touching any file
-    params = model_options.params(_session_rho(session))
+    params = model_options.params(session.air_density)
     options = AnalysisOptions(target_offset=tuple(tgt.offset), reference_marker=session.reference_marker,
                               target_diameter_m=tgt.diameter_m, target_height_m=tgt.height_m, fmt=fmt)
     stored_options = model_options.to_json(params.rho)
@@ -212,7 +208,7 @@ def rerun_model(store: Store, model_options: ModelOptions, *, session_id: int | 
         if shot.status != "ok" or not state or not shot.prediction:
             continue
         session = sessions.setdefault(shot.session_id, get_session(store, shot.session_id))
-        params = model_options.params(_session_rho(session))
+        params = model_options.params(session.air_density)
         centre = np.asarray(shot.prediction["target_centre_m"], float)
         eval_y = (shot.measured or {}).get("y_m")
         impact, model_at_eval = predict(LaunchState(**{k: tuple(v) for k, v in state.items()}), centre,
