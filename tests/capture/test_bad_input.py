@@ -15,7 +15,7 @@ import pytest
 from puckapp.capture.io import detect_format, read_capture
 from puckapp.errors import PuckappError
 
-C3D_FIXTURE = Path("/work/shared/fixtures/pyomeca/markers_analogs.c3d")
+C3D_FIXTURE = Path(__file__).resolve().parents[1] / "fixtures" / "pyomeca" / "markers_analogs.c3d"
 
 GOOD_VICON = "Trajectories\n100\n,,s:a,,,s:b,,\nFrame,Sub Frame,X,Y,Z,X,Y,Z\n,,mm,mm,mm,mm,mm,mm\n"
 ROWS = "1,0,1,2,3,4,5,6\n2,0,1,2,3,,,\n3,0,1,2,3,4,5,6\n"

@@ -14,7 +14,7 @@ from puckapp.capture.io import detect_format, read_capture
 from puckapp.capture.types import Capture
 from puckapp.errors import PuckappError
 
-FIXTURES = Path("/work/shared/fixtures/pyomeca")
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "pyomeca"
 CSV = FIXTURES / "markers.csv"
 C3D = FIXTURES / "markers_analogs.c3d"
 needs_fixtures = pytest.mark.skipif(not CSV.exists() or not C3D.exists(), reason="pyomeca fixtures missing")
