@@ -21,7 +21,7 @@ from puckapp.capture.launch import (ExclusionThresholds, PhaseDefinition, PhaseF
 from puckapp.capture.markerset import THESIS_TRIANGLE, MarkerSet, identify_markers
 from puckapp.capture.processing import ProcessingOptions, track_puck
 from puckapp.capture.target import Impact, find_reference, make_impact, plane_crossing, relative_cm
-from puckapp.capture.types import Capture
+from puckapp.capture.types import DEFAULT_MAX_BYTES, DEFAULT_VOLUME_M, Capture, mask_outside
 from puckapp.errors import PuckappError
 from puckapp.physics import LaunchState, ModelParams, Stop, initial_state, observables, simulate
 
@@ -41,8 +41,12 @@ class AnalysisOptions:
     marker_names: tuple[str, ...] | None = None  # recorded labels of the marker-set markers, in order
     processing: ProcessingOptions = field(default_factory=ProcessingOptions)
     phase: PhaseDefinition = field(default_factory=PhaseDefinition)
+    capture_volume_m: float = DEFAULT_VOLUME_M  # marker positions beyond +- this (any axis) are missing
+    max_bytes: int = DEFAULT_MAX_BYTES  # capture files larger than this are refused before reading
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.capture_volume_m) and self.capture_volume_m > 0):
+            raise PuckappError(f"capture volume must be a positive number of metres, got {self.capture_volume_m!r}")
         off = tuple(float(c) for c in self.target_offset)
         if len(off) != 3 or not all(math.isfinite(c) for c in off):
             raise PuckappError(f"target offset must be three finite numbers, got {self.target_offset!r}")
@@ -119,6 +123,7 @@ class ShotAnalysis:
     evaluate_at_m: float
     model_at_eval: dict | None = None  # {"x_cm", "z_cm"}: E
     phase_frames: tuple[int, int] | None = None  # first and last frame of the phase, file numbering
+    notes: tuple[str, ...] = ()  # what reading and cleaning changed (a dropped cut row, outliers), one line each
 
     @property
     def reason_codes(self) -> tuple[str, ...]:
@@ -145,6 +150,7 @@ class ShotAnalysis:
             "evaluate_at_m": self.evaluate_at_m,
             "model_at_eval": self.model_at_eval,
             "phase_frames": list(self.phase_frames) if self.phase_frames else None,
+            "notes": list(self.notes),
         }
 
 
@@ -174,7 +180,7 @@ def predict(launch_state: LaunchState, target_centre, params: ModelParams | None
 
 def analyze_capture(path: str | Path, options: AnalysisOptions, params: ModelParams | None = None) -> ShotAnalysis:
     """Read one capture file and analyse it (PuckappError naming the file when it cannot be used)."""
-    capture = read_capture(path, options.fmt)
+    capture = read_capture(path, options.fmt, max_bytes=options.max_bytes, volume_m=options.capture_volume_m)
     return analyze_loaded(capture, options, params, file=os.fspath(path))
 
 
@@ -184,6 +190,7 @@ def analyze_loaded(capture: Capture, options: AnalysisOptions, params: ModelPara
     params = params or ModelParams()
     file = file if file is not None else capture.path
     where = file or "capture"
+    capture = mask_outside(capture, options.capture_volume_m)
     ms = options.markers
     ident = identify_markers(capture.labels, capture.xyz, ms, where)
     ref = find_reference(capture, ident.columns, options.reference_marker or ms.reference_marker)
@@ -191,9 +198,16 @@ def analyze_loaded(capture: Capture, options: AnalysisOptions, params: ModelPara
     eval_y = float(options.evaluate_at) if options.evaluate_at is not None else centre[1]
     points = capture.xyz[:, list(ident.columns), :]
     track = track_puck(points, ms.body, capture.rate_hz, options.processing)
+    notes = capture.notes
+    if track.n_rejected:
+        points = np.where(track.rejected[:, :, None], np.nan, points)
+        frames = int(track.rejected.any(axis=1).sum())
+        notes += (f"{track.n_rejected} puck marker position(s) in {frames} frame(s) broke the marker set's "
+                  f"distances by more than {options.processing.outlier_tolerance_m * 1e3:g} mm and were "
+                  f"treated as missing",)
     common = dict(file=file, rate_hz=capture.rate_hz, reference_position_m=ref.position,
                   target_centre_m=centre, reference_marker=ref.label, puck_markers=ident.labels,
-                  evaluate_at_m=eval_y)
+                  evaluate_at_m=eval_y, notes=notes)
 
     release = release_frame(track, options.phase.release_tolerance_mps)
     if release is None:

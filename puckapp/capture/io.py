@@ -7,7 +7,8 @@ from collections.abc import Callable
 
 from puckapp.capture.c3d import C3D_KEY, read_c3d, write_c3d
 from puckapp.capture.qtm import HEADER_KEYS, read_qtm_tsv, write_qtm_tsv
-from puckapp.capture.types import DEFAULT_MAX_BYTES, DEFAULT_MAX_FRAMES, FORMATS, Capture, check_input_file
+from puckapp.capture.types import (DEFAULT_MAX_BYTES, DEFAULT_MAX_FRAMES, DEFAULT_VOLUME_M, FORMATS, Capture,
+                                   check_input_file, mask_outside)
 from puckapp.capture.vicon import SECTION_TITLES, read_vicon_csv, write_vicon_csv
 from puckapp.errors import PuckappError
 
@@ -36,7 +37,10 @@ def detect_format(path: str | os.PathLike[str]) -> str:
         raise PuckappError(f"{p}: cannot read ({exc.strerror or exc})") from None
     if len(head) >= 2 and head[1] == C3D_KEY:
         return "c3d"
-    text = head.removeprefix(b"\xef\xbb\xbf").decode("latin-1")
+    if head[:2] in (b"\xff\xfe", b"\xfe\xff"):  # UTF-16 with a byte-order mark (Excel's "Unicode text")
+        text = head[:len(head) // 2 * 2].decode("utf-16", errors="replace")
+    else:
+        text = head.removeprefix(b"\xef\xbb\xbf").decode("latin-1")
     lines = text.splitlines()
     if len(head) == _SNIFF_BYTES and lines:
         lines = lines[:-1]  # the last line may be cut
@@ -67,15 +71,20 @@ def read_capture(
     *,
     max_frames: int = DEFAULT_MAX_FRAMES,
     max_bytes: int = DEFAULT_MAX_BYTES,
+    volume_m: float | None = DEFAULT_VOLUME_M,
 ) -> Capture:
-    """Read a capture file; fmt "auto" detects the format from the content, otherwise it is forced."""
+    """Read a capture file; fmt "auto" detects the format from the content, otherwise it is forced.
+
+    Marker positions beyond +-volume_m (any axis) are set missing, with a note (None keeps them).
+    """
     p = os.fspath(path)
     if fmt == "auto":
         fmt = detect_format(p)
     reader = _READERS.get(fmt)
     if reader is None:
-        raise PuckappError(f"{p}: unknown capture format {fmt!r} (choose auto, {', '.join(FORMATS)})")
-    return reader(p, max_frames=max_frames, max_bytes=max_bytes)
+        raise PuckappError(f"{p}: unknown capture format {str(fmt)[:40]!r} (choose auto, {', '.join(FORMATS)})")
+    capture = reader(p, max_frames=max_frames, max_bytes=max_bytes)
+    return capture if volume_m is None else mask_outside(capture, volume_m)
 
 
 def write_capture(capture: Capture, path: str | os.PathLike[str], fmt: str, *, units: str = "mm") -> None:

@@ -36,6 +36,8 @@ import numpy as np
 from puckapp.errors import PuckappError
 
 DEFAULT_TOLERANCE_M: Final[float] = 0.003
+MAX_SET_MARKERS: Final[int] = 8
+"""A marker set has at most this many markers (its symmetry check tries every relabelling)."""
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,8 @@ class MarkerSet:
         if len(names) < 3:
             raise PuckappError(f"{where}a marker set needs at least 3 markers for a unique pose, "
                                f"got {len(names)}")
+        if len(names) > MAX_SET_MARKERS:
+            raise PuckappError(f"{where}a marker set has at most {MAX_SET_MARKERS} markers, got {len(names)}")
         if len(set(names)) != len(names):
             raise PuckappError(f"{where}duplicated marker names in the marker set")
         if any(len(p) != 3 or not all(math.isfinite(c) for c in p) for p in pos):
@@ -174,7 +178,10 @@ def load_marker_set(path: str | os.PathLike[str]) -> MarkerSet:
 
 
 def pair_distances(xyz: np.ndarray) -> np.ndarray:
-    """(m, m) median distance between recorded markers over frames where both are seen (NaN if never)."""
+    """(m, m) median distance between recorded markers over frames where both are seen (NaN if never).
+
+    Quadratic in the number of markers: identification uses candidate_pairs instead.
+    """
     m = xyz.shape[1]
     out = np.full((m, m), np.nan)
     for i in range(m):
@@ -200,24 +207,117 @@ class Identification:
     max_distance_error_m: float
 
 
+DENSE_PAIR_LIMIT: Final[int] = 4_000_000
+"""Up to this many (pair x frame) distances, every pair of recorded markers is measured directly."""
+
+MAX_CANDIDATE_PAIRS: Final[int] = 2_000_000
+"""More recorded marker pairs than this within puck size of each other: refused (a cloud, not markers)."""
+
+_MAX_SEARCH_STEPS = 200_000
+
+
+def _median_distances(xyz: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Median distance of recorded pairs (i[k], j[k]) over the frames where both are seen (NaN if never)."""
+    out = np.full(len(i), np.nan)
+    n_frames = max(xyz.shape[0], 1)
+    step = max(1, DENSE_PAIR_LIMIT // n_frames)
+    for a in range(0, len(i), step):
+        ii, jj = i[a:a + step], j[a:a + step]
+        with np.errstate(all="ignore"):
+            d = np.linalg.norm(xyz[:, ii, :] - xyz[:, jj, :], axis=2)  # (frames, pairs)
+            ok = np.isfinite(d).any(axis=0)
+            if ok.any():
+                med = np.full(len(ii), np.nan)
+                med[ok] = np.nanmedian(d[:, ok], axis=0)
+                out[a:a + step] = med
+    return out
+
+
+def candidate_pairs(xyz: np.ndarray, radius_m: float, where: str = "") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Recorded marker pairs (i < j) that could belong to one rigid body of size radius_m, with their
+    median distance over the frames where both are seen.
+
+    Few markers: every pair is measured. Many: a KD-tree (scipy cKDTree) per frame (every frame, or
+    an even sample of frames for very large captures) lists the pairs closer than radius_m, so the
+    cost grows with the number of markers, not its square. More than MAX_CANDIDATE_PAIRS such pairs
+    is refused.
+    """
+    n_frames, m = xyz.shape[0], xyz.shape[1]
+    if m < 2:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, np.zeros(0)
+    if m * (m - 1) // 2 * max(n_frames, 1) <= DENSE_PAIR_LIMIT:
+        i, j = np.triu_indices(m, 1)
+    else:
+        from scipy.spatial import cKDTree
+
+        seen = ~np.isnan(xyz).any(axis=2)
+        budget = max(24, (DENSE_PAIR_LIMIT // 4) // m)  # frames to query: ~10^6 marker positions in all
+        frames = np.unique(np.linspace(0, n_frames - 1, min(n_frames, budget)).round().astype(np.int64))
+        codes: list[np.ndarray] = []
+        total = 0
+        for f in frames:
+            idx = np.flatnonzero(seen[f])
+            if len(idx) < 2:
+                continue
+            tree = cKDTree(xyz[f, idx])
+            near = int(tree.query_ball_point(xyz[f, idx], radius_m, return_length=True).sum()) - len(idx)
+            if near // 2 > MAX_CANDIDATE_PAIRS:
+                raise PuckappError(f"{where}{near // 2} recorded marker pairs lie within {radius_m * 1e3:.0f} mm of "
+                                   f"each other in one frame (more than {MAX_CANDIDATE_PAIRS}); cannot tell the "
+                                   f"puck's markers apart")
+            pairs = tree.query_pairs(radius_m, output_type="ndarray")
+            if len(pairs):
+                a, b = idx[pairs[:, 0]], idx[pairs[:, 1]]
+                codes.append(np.minimum(a, b) * m + np.maximum(a, b))
+                total += len(pairs)
+            if total > 4 * MAX_CANDIDATE_PAIRS:
+                codes = [np.unique(np.concatenate(codes))]
+                total = len(codes[0])
+                if total > MAX_CANDIDATE_PAIRS:
+                    raise PuckappError(f"{where}more than {MAX_CANDIDATE_PAIRS} recorded marker pairs lie within "
+                                       f"{radius_m * 1e3:.0f} mm of each other; cannot tell the puck's markers apart")
+        code = np.unique(np.concatenate(codes)) if codes else np.zeros(0, dtype=np.int64)
+        if len(code) > MAX_CANDIDATE_PAIRS:
+            raise PuckappError(f"{where}more than {MAX_CANDIDATE_PAIRS} recorded marker pairs lie within "
+                               f"{radius_m * 1e3:.0f} mm of each other; cannot tell the puck's markers apart")
+        i, j = code // m, code % m
+    d = _median_distances(xyz, i, j)
+    keep = np.isfinite(d)
+    return i[keep], j[keep], d[keep]
+
+
 def identify_markers(labels: tuple[str, ...], xyz: np.ndarray, marker_set: MarkerSet,
                      path: str = "") -> Identification:
-    """Match the marker set to recorded markers by inter-marker distances (or by explicit labels)."""
+    """Match the marker set to recorded markers by inter-marker distances (or by explicit labels).
+
+    Cost grows about linearly with the number of recorded markers (candidate_pairs prunes by the
+    marker set's size); more than MAX_MARKERS recorded markers are refused.
+    """
+    from puckapp.capture.types import MAX_MARKERS
+
     where = f"{path}: " if path else ""
+    if len(labels) > MAX_MARKERS:
+        raise PuckappError(f"{where}{len(labels)} markers; puckapp identifies the puck among at most "
+                           f"{MAX_MARKERS} markers")
     body_d = marker_set.distances()
     tol = marker_set.tolerance_m
-    rec_d = pair_distances(xyz)
     if marker_set.labels is not None:
         cols = []
         for lab in marker_set.labels:
             hits = [i for i, l in enumerate(labels) if l == lab or l.rsplit(":", 1)[-1] == lab]
             if len(hits) != 1:
                 what = "is ambiguous" if hits else "is not in the file"
-                raise PuckappError(f"{where}puck marker {lab!r} {what} (markers: {', '.join(labels)})")
+                shown = ", ".join(labels[:20]) + (", ..." if len(labels) > 20 else "")
+                raise PuckappError(f"{where}puck marker {lab!r} {what} (markers: {shown})")
             cols.append(hits[0])
         if len(set(cols)) != len(cols):
             raise PuckappError(f"{where}two puck markers name the same recorded marker")
-        err = np.abs(rec_d[np.ix_(cols, cols)] - body_d)
+        n = len(cols)
+        ii, jj = np.triu_indices(n, 1)
+        sub = np.zeros((n, n))
+        sub[ii, jj] = sub[jj, ii] = _median_distances(xyz, np.array(cols)[ii], np.array(cols)[jj])
+        err = np.abs(sub - body_d)
         if np.isnan(err).any():
             raise PuckappError(f"{where}named puck markers {', '.join(marker_set.labels)} are never seen together")
         worst = float(err.max())
@@ -225,51 +325,72 @@ def identify_markers(labels: tuple[str, ...], xyz: np.ndarray, marker_set: Marke
             i, j = np.unravel_index(int(np.argmax(err)), err.shape)
             raise PuckappError(
                 f"{where}named markers {labels[cols[i]]} and {labels[cols[j]]} are "
-                f"{rec_d[cols[i], cols[j]] * 1e3:.1f} mm apart, the marker set says "
+                f"{sub[i, j] * 1e3:.1f} mm apart, the marker set says "
                 f"{body_d[i, j] * 1e3:.1f} mm (tolerance {tol * 1e3:g} mm)")
         return Identification(tuple(cols), tuple(labels[c] for c in cols), worst)
 
     if _symmetric(marker_set.body, tol):
         raise PuckappError(f"{where}the marker set is symmetric, so distances cannot tell its markers "
                            f"apart: give recorded labels for them")
-    n, m = marker_set.n, len(labels)
+    n = marker_set.n
+    sides = body_d[np.triu_indices(n, 1)]
+    pi, pj, pd = candidate_pairs(xyz, float(sides.max()) + tol, where)
+    # Keep only the recorded pairs whose distance matches some side of the marker set.
+    fits = (np.abs(pd[:, None] - sides[None, :]) <= tol).any(axis=1)
+    pi, pj, pd = pi[fits], pj[fits], pd[fits]
+    adjacency: dict[int, dict[int, float]] = {}
+    for a, b, d in zip(pi.tolist(), pj.tolist(), pd.tolist()):
+        adjacency.setdefault(a, {})[b] = d
+        adjacency.setdefault(b, {})[a] = d
+
     found: list[tuple[float, tuple[int, ...]]] = []
     best_partial: tuple[int, ...] = ()
+    steps = 0
+
+    def distinct_sets() -> int:
+        return len({frozenset(f[1]) for f in found})
 
     def extend(assigned: tuple[int, ...]) -> None:
-        nonlocal best_partial
+        nonlocal best_partial, steps
+        steps += 1
+        if steps > _MAX_SEARCH_STEPS:
+            raise PuckappError(f"{where}too many recorded markers fit the marker set's distances; cannot tell "
+                               f"the puck's markers apart (name them in a marker-set file)")
         if len(assigned) > len(best_partial):
             best_partial = assigned
         k = len(assigned)
         if k == n:
-            err = np.abs(rec_d[np.ix_(assigned, assigned)] - body_d)
-            found.append((float(err.max()), assigned))
+            errs = [abs(adjacency[assigned[a]][assigned[b]] - body_d[a, b]) for a, b in zip(*np.triu_indices(n, 1))]
+            found.append((float(max(errs)), assigned))
             return
-        for c in range(m):
+        for c in sorted(adjacency.get(assigned[0], {})):
             if c in assigned:
                 continue
-            ok = all(abs(rec_d[c, a] - body_d[k, j]) <= tol for j, a in enumerate(assigned))
-            if ok:
+            row = adjacency[c]
+            if all(a in row and abs(row[a] - body_d[k, j]) <= tol for j, a in enumerate(assigned)):
                 extend(assigned + (c,))
+                if distinct_sets() > 1:
+                    return
 
-    for c in range(m):
+    for c in sorted(adjacency):
         extend((c,))
+        if distinct_sets() > 1:
+            break
     if not found:
-        sides = ", ".join(f"{d * 1e3:.1f}" for d in sorted(body_d[np.triu_indices(n, 1)]))
+        shown = ", ".join(f"{d * 1e3:.1f}" for d in sorted(sides))
         if len(best_partial) < 2:  # the search extends body markers in order; try every pair too
             for i, j in itertools.combinations(range(n), 2):
-                hit = np.argwhere(np.abs(rec_d - body_d[i, j]) <= tol)
-                hit = [(a, b) for a, b in hit.tolist() if a < b]
-                if hit:
-                    best_partial = hit[0]
+                hit = np.flatnonzero(np.abs(pd - body_d[i, j]) <= tol)
+                if hit.size:
+                    best_partial = (int(pi[hit[0]]), int(pj[hit[0]]))
                     break
         if len(best_partial) >= 2:
             got = ", ".join(labels[c] for c in best_partial)
             raise PuckappError(
                 f"{where}only {len(best_partial)} of the {n} puck markers found ({got}); the marker "
-                f"set (sides {sides} mm, tolerance {tol * 1e3:g} mm) needs all {n} for a pose")
+                f"set (sides {shown} mm, tolerance {tol * 1e3:g} mm) needs all {n} for a pose")
         raise PuckappError(
-            f"{where}no recorded markers match the marker set's distances (sides {sides} mm within "
+            f"{where}no recorded markers match the marker set's distances (sides {shown} mm within "
             f"{tol * 1e3:g} mm); use --marker-set for another puck or name the markers")
     found.sort()
     best_err, best = found[0]

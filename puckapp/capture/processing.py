@@ -2,6 +2,11 @@
 
 Order of operations (and why):
 
+0. Outliers: in each frame, a puck marker whose distances to the other visible puck markers differ
+   from the marker set's by more than `outlier_tolerance_m` (10 mm, ~20x the marker noise, 3x the
+   identification tolerance) is treated as missing in that frame (the marker breaking the most
+   distances goes first). A ghost reconstruction or a swapped label then costs one frame, which the
+   gap filling and the thesis's coverage rules handle honestly, instead of bending the pose.
 1. Pose per frame by least squares (Kabsch, scipy `Rotation.align_vectors`) from the visible puck
    markers; a pose needs >= 3 visible markers (with 2 the rotation about their line is free).
 2. Short gaps (<= `max_gap_frames` frames without a pose, with poses on both sides) are filled at
@@ -43,8 +48,11 @@ class ProcessingOptions:
     pass_order: int = 2  # Butterworth order of one pass; forward + backward = 4th-order response
     max_gap_frames: int = 3
     min_filter_frames: int = 10
+    outlier_tolerance_m: float = 0.010  # per-frame rigid-body distance tolerance (see step 0)
 
     def __post_init__(self) -> None:
+        if not (np.isfinite(self.outlier_tolerance_m) and self.outlier_tolerance_m > 0):
+            raise PuckappError(f"outlier tolerance must be positive, got {self.outlier_tolerance_m!r}")
         if not (np.isfinite(self.cutoff_hz) and self.cutoff_hz > 0):
             raise PuckappError(f"filter cutoff must be positive, got {self.cutoff_hz!r}")
         if self.pass_order < 1:
@@ -67,6 +75,11 @@ class PuckTrack:
     segments: tuple[tuple[int, int], ...]  # [start, stop) runs of valid frames
     visible: np.ndarray  # (n, k) bool: which puck markers were seen
     filtered: np.ndarray  # (n,) bool: frame belongs to a filtered segment
+    rejected: np.ndarray | None = None  # (n, k) bool: marker seen but treated as missing (outlier)
+
+    @property
+    def n_rejected(self) -> int:
+        return 0 if self.rejected is None else int(self.rejected.sum())
 
     @property
     def speed(self) -> np.ndarray:
@@ -74,6 +87,39 @@ class PuckTrack:
 
     def rotations(self, frames: np.ndarray) -> Rotation:
         return Rotation.from_quat(self.quat[frames])
+
+
+def reject_outliers(points: np.ndarray, body: np.ndarray, tolerance_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(points with outliers set missing, (n, k) bool of the markers removed), per frame.
+
+    A visible pair of markers is broken when its distance differs from the marker set's by more
+    than tolerance_m; while a frame has broken pairs, the marker in the most of them (then the one
+    with the largest summed error) is removed.
+    """
+    n, k = points.shape[:2]
+    vis = ~np.isnan(points).any(axis=2)
+    bd = np.linalg.norm(body[:, None, :] - body[None, :, :], axis=2)
+    with np.errstate(invalid="ignore", over="ignore"):
+        err = np.abs(np.linalg.norm(points[:, :, None, :] - points[:, None, :, :], axis=3) - bd)
+    err = np.where(vis[:, :, None] & vis[:, None, :], err, 0.0)
+    err = np.where(np.isfinite(err), err, np.inf)
+    bad = err > tolerance_m
+    removed = np.zeros((n, k), dtype=bool)
+    for _ in range(k):
+        count = bad.sum(axis=2)
+        frames = np.flatnonzero(count.max(axis=1) > 0)
+        if not frames.size:
+            break
+        c, e = count[frames], np.where(bad[frames], np.minimum(err[frames], 1e6), 0.0).sum(axis=2)
+        worst = np.argmax(c * 1e9 + e, axis=1)
+        removed[frames, worst] = True
+        bad[frames, worst, :] = False
+        bad[frames, :, worst] = False
+    if not removed.any():
+        return points, removed
+    out = points.copy()
+    out[removed] = np.nan
+    return out, removed
 
 
 def rigid_body_poses(points: np.ndarray, body: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -161,6 +207,7 @@ def track_puck(points: np.ndarray, body: np.ndarray, rate_hz: float,
     """Pose, gap fill, filter and differentiate the puck (points (n, k, 3) in marker-set order)."""
     n = points.shape[0]
     t = np.arange(n) / rate_hz
+    points, rejected = reject_outliers(points, body, options.outlier_tolerance_m)
     ok, com_raw, quat = rigid_body_poses(points, body)
     valid = fill_pose_gaps(t, ok, com_raw, quat, options.max_gap_frames)
     com = np.full_like(com_raw, np.nan)
@@ -178,4 +225,4 @@ def track_puck(points: np.ndarray, body: np.ndarray, rate_hz: float,
             vel[a:b] = np.gradient(seg, 1.0 / rate_hz, axis=0)
     com_raw = np.where(valid[:, None], com_raw, np.nan)
     return PuckTrack(t, ok, valid, com_raw, com, quat, vel, segments,
-                     ~np.isnan(points).any(axis=2), filtered)
+                     ~np.isnan(points).any(axis=2), filtered, rejected)

@@ -26,15 +26,15 @@ from datetime import datetime
 import numpy as np
 import pandas as pd
 
+from puckapp.capture.textio import (TextSource, check_frame_numbers, cut_note, decode, parse_numeric_block,
+                                    read_text_capture)
 from puckapp.capture.types import (
     DEFAULT_MAX_BYTES,
     DEFAULT_MAX_FRAMES,
+    MAX_MARKERS,
     Capture,
-    read_mapped,
     check_labels,
     check_rate,
-    line_at,
-    parse_numeric_block,
 )
 from puckapp.errors import PuckappError
 
@@ -53,6 +53,7 @@ HEADER_KEYS = (
     "TRAJECTORY_TYPES",
 )
 _KEY = re.compile(r"^[A-Z][A-Z0-9_]*$")
+MAX_HEADER_LINES = 1000
 
 
 def read_qtm_tsv(
@@ -62,10 +63,10 @@ def read_qtm_tsv(
     max_bytes: int = DEFAULT_MAX_BYTES,
 ) -> Capture:
     """Read a QTM 3D TSV export (positions converted from mm to metres)."""
-    return read_mapped(path, max_bytes, _read, max_frames)
+    return read_text_capture(path, max_bytes, _read, max_frames)
 
 
-def _int_key(header: dict[str, list[str]], key: str, p: str) -> int | None:
+def _int_key(header: dict[str, list[str]], key: str, p: str, limit: int) -> int | None:
     if key not in header:
         return None
     cells = header[key]
@@ -74,46 +75,51 @@ def _int_key(header: dict[str, list[str]], key: str, p: str) -> int | None:
     except ValueError:
         value = None
     if value is None or value < 0:
-        raise PuckappError(f"{p}: {key} is {(cells or [''])[0]!r}, not a count")
+        raise PuckappError(f"{p}: {key} is {(cells or [''])[0][:40]!r}, not a count")
+    if value > limit:
+        raise PuckappError(f"{p}: {key} is {value}, more than the {limit} puckapp reads")
     return value
 
 
-def _read(buf, p: str, max_frames: int) -> Capture:
+def _read(src: TextSource, p: str, max_frames: int, max_values: int) -> Capture:
     header: dict[str, list[str]] = {}
-    pos, line_no = 0, 0
     while True:
-        line, nxt = line_at(buf, pos)
-        if line is None:
+        raw = src.readline_raw()
+        if raw is None:
             break
-        cells = line.split("\t")
+        cells = decode(raw).split("\t")
         key = cells[0].strip()
         if not _KEY.match(key):
+            src.push_back(raw)
             break
+        if src.line_no > MAX_HEADER_LINES:
+            raise PuckappError(f"{p}: more than {MAX_HEADER_LINES} header lines; not a QTM 3D export")
         values = [c.strip() for c in cells[1:]]
         while values and not values[-1]:
             values.pop()
         header.setdefault(key, values)  # first occurrence wins (TIME_STAMP may repeat)
-        pos, line_no = nxt, line_no + 1
+    line_no = src.line_no
     if "MARKER_NAMES" not in header and "NO_OF_FRAMES" not in header:
         raise PuckappError(f"{p}: not a QTM TSV export (no NO_OF_FRAMES / MARKER_NAMES header)")
     if "MARKER_NAMES" not in header:
         raise PuckappError(f"{p}: QTM header has no MARKER_NAMES line")
     included = header.get("DATA_INCLUDED", ["3D"])
     if included and included[0].upper() != "3D":
-        raise PuckappError(f"{p}: DATA_INCLUDED is {included[0]!r}; only 3D marker exports are supported")
+        raise PuckappError(f"{p}: DATA_INCLUDED is {included[0][:20]!r}; only 3D marker exports are supported")
     freq = header.get("FREQUENCY")
     rate = check_rate(freq[0] if freq else None, p, "FREQUENCY")
     labels = check_labels(header["MARKER_NAMES"], p)
     n_markers = len(labels)
-    declared_markers = _int_key(header, "NO_OF_MARKERS", p)
+    declared_markers = _int_key(header, "NO_OF_MARKERS", p, MAX_MARKERS)
     if declared_markers is not None and declared_markers != n_markers:
         raise PuckappError(f"{p}: NO_OF_MARKERS is {declared_markers} but MARKER_NAMES lists {n_markers}")
-    declared_frames = _int_key(header, "NO_OF_FRAMES", p)
+    declared_frames = _int_key(header, "NO_OF_FRAMES", p, max_frames)
 
     # Optional column header row ("Frame  Time  a X  a Y  a Z ...").
-    line, nxt = line_at(buf, pos)
+    line = src.peekline()
     frame_col: int | None = None
     if line is not None and line.strip() and not _is_number(line.split("\t")[0]):
+        src.readline()
         names = [c.strip() for c in line.split("\t")]
         while names and not names[-1]:
             names.pop()
@@ -123,11 +129,11 @@ def _read(buf, p: str, max_frames: int) -> Capture:
             for axis in "XYZ":
                 name = f"{label} {axis}"
                 if name not in where:
-                    raise PuckappError(f"{p}: line {line_no + 1}: column header has no {name!r} column")
+                    raise PuckappError(f"{p}: line {line_no + 1}: column header has no {name[:60]!r} column")
                 columns.append(where[name])
         frame_col = where.get("Frame")
         n_cols = len(names)
-        pos, line_no = nxt, line_no + 1
+        line_no += 1
     else:
         # No column header: 3 columns per marker, optionally preceded by Frame and Time.
         n_fields = len(line.rstrip("\r\n").split("\t")) if line is not None else 0
@@ -136,35 +142,29 @@ def _read(buf, p: str, max_frames: int) -> Capture:
         columns = list(range(lead, n_cols))
         frame_col = 0 if lead else None
 
-    values, end = parse_numeric_block(buf, pos, "\t", n_cols, p, max_rows=max_frames, stop_at_title=False)
-    rest = buf[end:]
-    if rest.strip(b" \t\r\n"):
-        extra = buf[:end].count(b"\n") + 1 + next(i for i, ln in enumerate(rest.splitlines()) if ln.strip())
+    values = parse_numeric_block(src, "\t", n_cols, max_rows=max_frames, max_values=max_values,
+                                 stop_at_title=False)
+    notes = cut_note(src)
+    extra = src.rest_is_blank()
+    if extra is not None:
         raise PuckappError(f"{p}: line {extra}: data continues after a blank line")
     if len(values) == 0:
-        raise PuckappError(f"{p}: no data rows")
+        raise PuckappError(f"{p}: no data rows" + (" (its only row has no line ending and was dropped)"
+                                                   if notes else ""))
     if declared_frames is not None and declared_frames != len(values):
-        raise PuckappError(f"{p}: NO_OF_FRAMES is {declared_frames} but the file holds {len(values)} data rows")
+        if not (notes and declared_frames == len(values) + 1):
+            raise PuckappError(f"{p}: NO_OF_FRAMES is {declared_frames} but the file holds {len(values)} data rows"
+                               + (" (and a last row cut short)" if notes else ""))
 
     first_frame = 1
     if frame_col is not None:
-        frames = values[:, frame_col]
-        first_line = line_no + 1
-        if np.isnan(frames).any() or not np.array_equal(frames, np.round(frames)):
-            i = int(np.flatnonzero(np.isnan(frames) | (frames != np.round(frames)))[0])
-            raise PuckappError(f"{p}: line {first_line + i}: frame number is missing or not an integer")
-        jumps = np.flatnonzero(np.diff(frames) != 1)
-        if jumps.size:
-            i = int(jumps[0])
-            raise PuckappError(
-                f"{p}: line {first_line + i + 1}: frame numbers jump from {frames[i]:g} to {frames[i + 1]:g}"
-            )
-        first_frame = int(frames[0])
+        first_frame = check_frame_numbers(values[:, frame_col], p, line_no + 1)
 
     xyz = values[:, columns].reshape(len(values), n_markers, 3) * 1e-3
     gap = np.isnan(xyz).any(axis=2) | (xyz == 0.0).all(axis=2)
     xyz[gap] = np.nan
-    return Capture(path=p, format=FORMAT, rate_hz=rate, first_frame=first_frame, labels=labels, xyz=xyz)
+    return Capture(path=p, format=FORMAT, rate_hz=rate, first_frame=first_frame, labels=labels, xyz=xyz,
+                   notes=notes)
 
 
 def _is_number(text: str) -> bool:

@@ -1,22 +1,19 @@
 """The Capture value (marker trajectories in metres) and the small shared helpers the readers use.
 
-The helpers here (path checks, a chunked numeric-table parser) are private to the capture package:
-they exist so that the Vicon CSV and QTM TSV readers validate input the same way and never build
-per-cell Python objects for large files.
+The helpers here (path, rate and label checks, the limits every reader enforces) are private to the
+capture package: they exist so that the three readers validate input the same way. The streaming
+text parser the Vicon CSV and QTM TSV readers share is in textio.
 """
 
 from __future__ import annotations
 
-import csv
-import io as _io
-import mmap
+import errno
 import os
-from collections.abc import Callable
+import unicodedata
 from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
-import pandas as pd
 
 from puckapp.errors import PuckappError
 
@@ -26,8 +23,17 @@ FORMATS: Final[tuple[str, ...]] = ("vicon-csv", "c3d", "qtm-tsv")
 DEFAULT_MAX_FRAMES: Final[int] = 1_000_000
 """Readers refuse captures with more frames than this (a puck shot is ~1 s; this is a safety bound)."""
 
-DEFAULT_MAX_BYTES: Final[int] = 1 << 30
-"""Readers refuse files larger than this (1 GiB) before reading them."""
+DEFAULT_MAX_BYTES: Final[int] = 256 << 20
+"""Readers refuse files larger than this (256 MiB) before reading them (`--max-file-mb` raises it)."""
+
+MAX_MARKERS: Final[int] = 10_000
+"""Readers and marker identification refuse captures with more markers than this."""
+
+RATE_RANGE_HZ: Final[tuple[float, float]] = (1.0, 100_000.0)
+"""Capture rates outside this range are refused (motion-capture cameras run at ~50 Hz to ~10 kHz)."""
+
+DEFAULT_VOLUME_M: Final[float] = 50.0
+"""A marker coordinate farther than this from the origin (any axis, metres) is treated as missing."""
 
 UNIT_SCALE: Final[dict[str, float]] = {"mm": 1e-3, "m": 1.0}
 """File length unit -> metres per unit."""
@@ -43,6 +49,7 @@ class Capture:
     first_frame: int
     labels: tuple[str, ...]
     xyz: np.ndarray
+    notes: tuple[str, ...] = ()  # what the reader changed or dropped, one line each (e.g. a cut last row)
 
     def __post_init__(self) -> None:
         labels = tuple(str(label) for label in self.labels)
@@ -66,6 +73,7 @@ class Capture:
         object.__setattr__(self, "rate_hz", float(self.rate_hz))
         object.__setattr__(self, "first_frame", int(self.first_frame))
         object.__setattr__(self, "path", str(self.path))
+        object.__setattr__(self, "notes", tuple(str(n) for n in self.notes))
 
     @property
     def n_frames(self) -> int:
@@ -130,236 +138,93 @@ def _duplicates(labels: tuple[str, ...] | list[str]) -> str:
 
 
 def check_labels(labels: list[str] | tuple[str, ...], path: str) -> tuple[str, ...]:
-    """Refuse empty or duplicated marker labels, naming the file."""
+    """Refuse empty, duplicated or control-character marker labels and more than MAX_MARKERS, naming the file."""
+    if len(labels) > MAX_MARKERS:
+        raise PuckappError(f"{path}: {len(labels)} markers; puckapp reads at most {MAX_MARKERS} markers per capture")
     for i, label in enumerate(labels):
         if not label:
             raise PuckappError(f"{path}: marker {i + 1} has an empty label")
+        bad = next((ch for ch in label if unicodedata.category(ch) == "Cc"), None)
+        if bad is not None:
+            raise PuckappError(f"{path}: marker {i + 1} label {label[:40]!r} holds a control character")
     if len(set(labels)) != len(labels):
-        raise PuckappError(f"{path}: duplicated marker labels {_duplicates(labels)}")
+        raise PuckappError(f"{path}: duplicated marker labels {_duplicates(labels)[:200]}")
     return tuple(labels)
 
 
 def check_rate(value: str | float | None, path: str, what: str) -> float:
-    """Parse a capture rate; refuse missing, non-numeric, zero, negative or infinite rates."""
+    """Parse a capture rate; refuse missing, non-numeric or non-finite rates and rates outside RATE_RANGE_HZ."""
     if value is None or (isinstance(value, str) and not value.strip()):
         raise PuckappError(f"{path}: capture rate is missing ({what})")
     try:
         rate = float(value)
-    except ValueError:
-        raise PuckappError(f"{path}: capture rate {value!r} is not a number ({what})") from None
+    except (TypeError, ValueError):
+        raise PuckappError(f"{path}: capture rate {str(value)[:40]!r} is not a number ({what})") from None
     if not np.isfinite(rate) or rate <= 0:
-        raise PuckappError(f"{path}: capture rate must be positive, got {value!r} ({what})")
+        raise PuckappError(f"{path}: capture rate must be positive, got {str(value)[:40]!r} ({what})")
+    lo, hi = RATE_RANGE_HZ
+    if not lo <= rate <= hi:
+        raise PuckappError(f"{path}: capture rate {rate:g} Hz is outside {lo:g}-{hi:g} Hz ({what})")
     return rate
+
+
+def check_count(value: int, limit: int, path: str, what: str) -> int:
+    """A declared count (frames, markers, ...) that must be whole, >= 0 and <= limit."""
+    if value < 0 or value > limit:
+        raise PuckappError(f"{path}: {what} is {value}, outside 0-{limit}")
+    return value
+
+
+def _path_error(p: str, exc: OSError) -> PuckappError:
+    if exc.errno == errno.ENAMETOOLONG:
+        longest = max((len(os.fsencode(part)) for part in p.split(os.sep)), default=0)
+        limit = (f"a file or folder name is {longest} bytes, above the system limit of 255"
+                 if longest > 255 else f"the path is {len(os.fsencode(p))} bytes, above the system "
+                                       f"limit (PATH_MAX {os.pathconf('/', 'PC_PATH_MAX')} bytes)")
+        return PuckappError(f"{p}: path too long: {limit}")
+    return PuckappError(f"{p}: cannot read ({exc.strerror or exc})")
 
 
 def check_input_file(path: str | os.PathLike[str], max_bytes: int = DEFAULT_MAX_BYTES) -> tuple[str, int]:
     """Return (path as str, size) for a readable, non-empty regular file no larger than max_bytes."""
+    import stat
+
     p = os.fspath(path)
-    if not os.path.exists(p):
-        raise PuckappError(f"{p}: no such file")
-    if os.path.isdir(p):
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        raise PuckappError(f"{p}: no such file") from None
+    except NotADirectoryError:
+        raise PuckappError(f"{p}: no such file (a parent is not a folder)") from None
+    except OSError as exc:
+        raise _path_error(p, exc) from None
+    if stat.S_ISDIR(st.st_mode):
         raise PuckappError(f"{p}: is a directory, not a capture file")
-    if not os.path.isfile(p):
+    if not stat.S_ISREG(st.st_mode):
         raise PuckappError(f"{p}: not a regular file")
-    size = os.path.getsize(p)
+    size = st.st_size
     if size == 0:
         raise PuckappError(f"{p}: file is empty")
     if size > max_bytes:
-        raise PuckappError(f"{p}: file is {size / 2**20:.0f} MiB, above the {max_bytes / 2**20:.0f} MiB limit")
+        raise PuckappError(f"{p}: file is {size / 2**20:.1f} MiB, above the {max_bytes / 2**20:g} MiB limit "
+                           f"(raise it with --max-file-mb)")
     if not os.access(p, os.R_OK):
         raise PuckappError(f"{p}: permission denied")
     return p, size
 
 
-def read_mapped(path, max_bytes: int, parse, max_frames: int):
-    """Check the file, memory-map it and parse(buf, path, max_frames) it; the map is always closed."""
-    p, _ = check_input_file(path, max_bytes)
-    buf = open_mapped(p)
-    try:
-        return parse(buf, p, max_frames)
-    finally:
-        buf.close()
-
-
-def open_mapped(path: str) -> mmap.mmap:
-    """Memory-map a file read-only (so large files are paged in, not copied)."""
-    try:
-        with open(path, "rb") as f:
-            return mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
-    except OSError as exc:
-        raise PuckappError(f"{path}: cannot read ({exc.strerror or exc})") from None
-
-
-def decode(raw: bytes) -> str:
-    """Text of a header line: UTF-8 (BOM dropped), else Latin-1, without the line ending."""
-    if raw.startswith(b"\xef\xbb\xbf"):
-        raw = raw[3:]
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        text = raw.decode("latin-1")
-    return text.rstrip("\r\n")
-
-
-def line_at(buf: mmap.mmap | bytes, pos: int) -> tuple[str | None, int]:
-    """(decoded line starting at pos or None at end of file, offset of the next line)."""
-    if pos >= len(buf):
-        return None, pos
-    nl = buf.find(b"\n", pos)
-    end = len(buf) if nl < 0 else nl + 1
-    return decode(buf[pos:end]), end
-
-
-_CHUNK_BYTES: Final[int] = 1 << 22
-_LETTERS: Final[np.ndarray] = np.zeros(256, dtype=bool)
-_LETTERS[ord("A") : ord("Z") + 1] = True
-_LETTERS[ord("a") : ord("z") + 1] = True
-
-
-def parse_numeric_block(
-    buf: mmap.mmap | bytes,
-    start: int,
-    sep: str,
-    n_cols: int,
-    path: str,
-    *,
-    max_rows: int,
-    stop_at_title: bool,
-) -> tuple[np.ndarray, int]:
-    """Parse separator-delimited numeric rows from byte offset `start` up to a blank line or EOF.
-
-    Returns (values float64 of shape (rows, n_cols), byte offset where the block ended). Empty cells
-    (or "nan") become NaN. A row with fewer than n_cols cells, a non-numeric or infinite cell, or
-    non-empty cells beyond n_cols raise PuckappError naming the file line. With stop_at_title, a
-    line that starts with a letter and holds nothing else (a Vicon section title such as "Devices")
-    also ends the block. Works in chunks of a few MiB so memory stays bounded; refuses more than
-    max_rows rows as soon as they are counted.
-    """
-    sep_byte = ord(sep)
-    blank = np.zeros(256, dtype=bool)
-    blank[[sep_byte, ord(" "), ord("\t"), ord("\r"), ord("\n")]] = True
-    size = len(buf)
-
-    def line_no(offset: int) -> int:
-        return buf[:offset].count(b"\n") + 1
-
-    parts: list[np.ndarray] = []
-    n_rows = 0
-    pos = start
-    while pos < size:
-        end = min(pos + _CHUNK_BYTES, size)
-        if end < size:
-            nl = buf.find(b"\n", end)
-            end = size if nl < 0 else nl + 1
-        raw = buf[pos:end]
-        arr = np.frombuffer(raw, dtype=np.uint8)
-        starts = np.concatenate(([0], np.flatnonzero(arr == 10) + 1))
-        if starts[-1] == len(arr):
-            starts = starts[:-1]
-        nonblank = np.add.reduceat(~blank[arr], starts, dtype=np.int64)
-        stop = nonblank == 0
-        if stop_at_title:
-            stop |= _LETTERS[arr[starts]]
-        stops = np.flatnonzero(stop)
-        k = int(stops[0]) if stops.size else len(starts)
-        block_end = pos + (int(starts[k]) if k < len(starts) else len(arr))
-        if stops.size and nonblank[k] > 0:
-            # A line starting with a letter: a section title only if nothing follows its first cell.
-            title, _ = line_at(buf, block_end)
-            cells = [c.strip() for c in (title or "").split(sep)]
-            extra = [c for c in cells[1:] if c]
-            if extra:
-                raise PuckappError(
-                    f"{path}: line {line_no(block_end)}: non-numeric cell {cells[0]!r} in the data rows"
-                )
-        if n_rows + k > max_rows:
-            raise PuckappError(
-                f"{path}: more than {max_rows} frames; refusing to read a capture this long "
-                f"(raise max_frames if it is really wanted)"
-            )
-        if k:
-            data = raw[: block_end - pos]
-            counts = np.add.reduceat((arr[: len(data)] == sep_byte), starts[:k], dtype=np.int64) + 1
-            short = np.flatnonzero(counts < n_cols)
-            if short.size:
-                i = int(short[0])
-                raise PuckappError(
-                    f"{path}: line {line_no(pos + int(starts[i]))} has {int(counts[i])} columns, "
-                    f"expected {n_cols}"
-                )
-            def line_of(i: int, base: int = pos, offsets: np.ndarray = starts) -> int:
-                return line_no(base + int(offsets[i]))
-
-            parts.append(_parse_rows(data, sep, n_cols, int(counts.max()), path, line_of))
-            n_rows += k
-        if stops.size:
-            return _stack(parts, n_cols), block_end
-        pos = end
-    return _stack(parts, n_cols), size
-
-
-def _stack(parts: list[np.ndarray], n_cols: int) -> np.ndarray:
-    if not parts:
-        return np.empty((0, n_cols), dtype=np.float64)
-    return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=0)
-
-
-def _parse_rows(
-    data: bytes, sep: str, n_cols: int, max_cols: int, path: str, line_of: Callable[[int], int]
-) -> np.ndarray:
-    """Rows of `data` (no blank lines, each with >= n_cols cells) as a (rows, n_cols) float array."""
-    frame = pd.read_csv(
-        _io.BytesIO(data),
-        sep=sep,
-        header=None,
-        names=range(max_cols),
-        quoting=csv.QUOTE_NONE,
-        keep_default_na=False,
-        na_values=[""],
-        skip_blank_lines=False,
-        engine="c",
-        encoding="latin-1",
-    )
-    if all(pd.api.types.is_numeric_dtype(t) for t in frame.dtypes):  # the usual case: one conversion
-        table = frame.to_numpy(dtype=np.float64, na_value=np.nan)
-        if max_cols > n_cols and not np.isnan(table[:, n_cols:]).all():
-            i, j = np.argwhere(~np.isnan(table[:, n_cols:]))[0]
-            raise PuckappError(
-                f"{path}: line {line_of(int(i))} has a value in column {n_cols + int(j) + 1}, beyond the "
-                f"{n_cols} columns the header declares"
-            )
-        table = table[:, :n_cols]
-        if np.isinf(table).any():
-            i, j = np.argwhere(np.isinf(table))[0]
-            raise PuckappError(f"{path}: line {line_of(int(i))}, column {int(j) + 1}: infinite value")
-        return table
-    out = np.empty((len(frame), n_cols), dtype=np.float64)
-    for j in range(max_cols):
-        col = frame[j]
-        if pd.api.types.is_numeric_dtype(col.dtype):
-            values = col.to_numpy(dtype=np.float64, na_value=np.nan)
-        else:
-            text = col.astype("string").str.strip()
-            num = pd.to_numeric(text, errors="coerce")
-            bad = num.isna() & text.notna() & (text != "") & (text.str.lower() != "nan")
-            if bad.any():
-                i = int(np.flatnonzero(bad.to_numpy(dtype=bool))[0])
-                raise PuckappError(
-                    f"{path}: line {line_of(i)}, column {j + 1}: non-numeric cell {str(text.iloc[i])!r}"
-                )
-            values = num.to_numpy(dtype=np.float64, na_value=np.nan)
-        if j >= n_cols:
-            filled = np.flatnonzero(~np.isnan(values))
-            if filled.size:
-                i = int(filled[0])
-                raise PuckappError(
-                    f"{path}: line {line_of(i)} has a value in column {j + 1}, beyond the {n_cols} columns "
-                    f"the header declares"
-                )
-            continue
-        inf = np.flatnonzero(np.isinf(values))
-        if inf.size:
-            i = int(inf[0])
-            raise PuckappError(f"{path}: line {line_of(i)}, column {j + 1}: infinite value")
-        out[:, j] = values
-    return out
+def mask_outside(capture: Capture, volume_m: float = DEFAULT_VOLUME_M) -> Capture:
+    """The capture with every marker position beyond +-volume_m on any axis set missing (with a note)."""
+    if not (np.isfinite(volume_m) and volume_m > 0):
+        raise PuckappError(f"capture volume must be a positive number of metres, got {volume_m!r}")
+    with np.errstate(invalid="ignore"):
+        outside = (np.abs(capture.xyz) > volume_m).any(axis=2)
+    n = int(outside.sum())
+    if not n:
+        return capture
+    xyz = capture.xyz.copy()
+    xyz[outside] = np.nan
+    note = (f"{n} marker position(s) outside the capture volume (+-{volume_m:g} m on an axis) "
+            f"treated as missing")
+    return Capture(capture.path, capture.format, capture.rate_hz, capture.first_frame, capture.labels, xyz,
+                   capture.notes + (note,))

@@ -21,23 +21,23 @@ import re
 import numpy as np
 import pandas as pd
 
+from puckapp.capture.textio import (TextSource, check_frame_numbers, cut_note, parse_numeric_block,
+                                    read_text_capture)
 from puckapp.capture.types import (
     DEFAULT_MAX_BYTES,
     DEFAULT_MAX_FRAMES,
+    MAX_MARKERS,
     UNIT_SCALE,
     Capture,
-    read_mapped,
     check_labels,
     check_rate,
-    line_at,
-    parse_numeric_block,
 )
 from puckapp.errors import PuckappError
 
 FORMAT = "vicon-csv"
 SECTION_TITLES = ("Trajectories", "Devices", "Model Outputs", "Segments", "Joints")
 
-_SECTION = re.compile(rb"(?m)^(?:\xef\xbb\xbf)?[ \t]*Trajectories[ \t]*(?:,[, \t]*)?\r?$")
+_SECTION = re.compile(rb"[ \t]*Trajectories[ \t]*(?:,[, \t]*)?\r?\n?$")
 
 
 def read_vicon_csv(
@@ -47,7 +47,7 @@ def read_vicon_csv(
     max_bytes: int = DEFAULT_MAX_BYTES,
 ) -> Capture:
     """Read the Trajectories section of a Vicon Nexus CSV export (positions converted to metres)."""
-    return read_mapped(path, max_bytes, _read, max_frames)
+    return read_text_capture(path, max_bytes, _read, max_frames)
 
 
 def _cells(line: str | None) -> list[str]:
@@ -60,37 +60,38 @@ def _trim(cells: list[str]) -> list[str]:
     return cells
 
 
-def _read(buf, p: str, max_frames: int) -> Capture:
-    match = _SECTION.search(buf)
-    if match is None:
+def _read(src: TextSource, p: str, max_frames: int, max_values: int) -> Capture:
+    if not src.skip_to_line(lambda raw: _SECTION.match(raw) is not None, b"T"):
         raise PuckappError(f"{p}: no 'Trajectories' section (not a Vicon Nexus trajectories CSV export)")
-    pos = match.end()
-    pos = pos + 1 if buf[pos : pos + 1] == b"\n" else pos
-    section_line = buf[: match.start()].count(b"\n") + 1
+    src.readline()
+    section_line = src.line_no
 
-    rate_line, pos = line_at(buf, pos)
+    rate_line = src.readline()
     rate_cells = _cells(rate_line)
     rate = check_rate(rate_cells[0] if rate_cells else None, p, f"line {section_line + 1}, after 'Trajectories'")
 
-    label_line, pos = line_at(buf, pos)
-    header_line, pos = line_at(buf, pos)
-    units_line, pos = line_at(buf, pos)
+    label_line = src.readline()
+    header_line = src.readline()
+    units_line = src.readline()
     if units_line is None:
         raise PuckappError(f"{p}: Trajectories section ends before its header rows (labels, columns, units)")
 
     header = _trim(_cells(header_line))
     if len(header) < 2 or header[0].lower() != "frame" or header[1].lower() != "sub frame":
+        shown = ",".join(header[:5])[:60]
         raise PuckappError(
-            f"{p}: line {section_line + 3}: expected the column header 'Frame,Sub Frame,X,Y,Z,...', "
-            f"got {','.join(header[:5])!r}"
+            f"{p}: line {section_line + 3}: expected the column header 'Frame,Sub Frame,X,Y,Z,...', got {shown!r}"
         )
     axes = header[2:]
+    if len(axes) > 3 * MAX_MARKERS:
+        raise PuckappError(f"{p}: line {section_line + 3}: {len(axes) // 3} markers; puckapp reads at most "
+                           f"{MAX_MARKERS} markers per capture")
     if not axes or len(axes) % 3:
         raise PuckappError(f"{p}: line {section_line + 3}: {len(axes)} coordinate columns, not a multiple of 3")
     for j, name in enumerate(axes):
         if name.upper() != "XYZ"[j % 3]:
             raise PuckappError(
-                f"{p}: line {section_line + 3}, column {j + 3}: expected {'XYZ'[j % 3]!r}, got {name!r}"
+                f"{p}: line {section_line + 3}, column {j + 3}: expected {'XYZ'[j % 3]!r}, got {name[:40]!r}"
             )
     n_markers = len(axes) // 3
     n_cols = 2 + 3 * n_markers
@@ -100,7 +101,7 @@ def _read(buf, p: str, max_frames: int) -> Capture:
     labels = [label_cells[2 + 3 * k] for k in range(n_markers)]
     stray = [c for j, c in enumerate(label_cells) if c and (j < 2 or (j - 2) % 3 or j >= n_cols)]
     if stray:
-        raise PuckappError(f"{p}: line {section_line + 2}: label {stray[0]!r} is not above an X column")
+        raise PuckappError(f"{p}: line {section_line + 2}: label {stray[0][:40]!r} is not above an X column")
     check_labels(labels, p)
 
     unit_cells = _cells(units_line)
@@ -110,30 +111,20 @@ def _read(buf, p: str, max_frames: int) -> Capture:
         unit = unit_cells[2 + j]
         if unit not in UNIT_SCALE:
             raise PuckappError(
-                f"{p}: line {section_line + 4}, column {j + 3}: unit {unit!r} is not supported (use mm or m)"
+                f"{p}: line {section_line + 4}, column {j + 3}: unit {unit[:20]!r} is not supported (use mm or m)"
             )
         scale[j] = UNIT_SCALE[unit]
 
-    values, _ = parse_numeric_block(buf, pos, ",", n_cols, p, max_rows=max_frames, stop_at_title=True)
+    values = parse_numeric_block(src, ",", n_cols, max_rows=max_frames, max_values=max_values, stop_at_title=True)
+    notes = cut_note(src)
     if len(values) == 0:
-        raise PuckappError(f"{p}: Trajectories section has no data rows")
-    frames = values[:, 0]
-    first_data_line = section_line + 5
-    if np.isnan(frames).any():
-        i = int(np.flatnonzero(np.isnan(frames))[0])
-        raise PuckappError(f"{p}: line {first_data_line + i}: frame number is missing")
-    if not np.array_equal(frames, np.round(frames)):
-        i = int(np.flatnonzero(frames != np.round(frames))[0])
-        raise PuckappError(f"{p}: line {first_data_line + i}: frame number {frames[i]:g} is not an integer")
-    jumps = np.flatnonzero(np.diff(frames) != 1)
-    if jumps.size:
-        i = int(jumps[0])
-        raise PuckappError(
-            f"{p}: line {first_data_line + i + 1}: frame numbers jump from {frames[i]:g} to {frames[i + 1]:g}"
-        )
+        extra = " (its only row has no line ending and was dropped)" if notes else ""
+        raise PuckappError(f"{p}: Trajectories section has no data rows{extra}")
+    first_frame = check_frame_numbers(values[:, 0], p, section_line + 5)
     xyz = (values[:, 2:n_cols] * scale).reshape(len(values), n_markers, 3)
     xyz[np.isnan(xyz).any(axis=2)] = np.nan  # a marker with any empty coordinate is missing as a whole
-    return Capture(path=p, format=FORMAT, rate_hz=rate, first_frame=int(frames[0]), labels=tuple(labels), xyz=xyz)
+    return Capture(path=p, format=FORMAT, rate_hz=rate, first_frame=first_frame, labels=tuple(labels), xyz=xyz,
+                   notes=notes)
 
 
 def write_vicon_csv(capture: Capture, path: str | os.PathLike[str], units: str = "mm") -> None:

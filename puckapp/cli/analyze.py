@@ -58,6 +58,12 @@ def register(sub) -> None:
                    help="largest face-normal variation in the initial flight phase, deg (default 30)")
     g.add_argument("--max-gap-frames", type=_frames, default=3, metavar="N",
                    help="longest gap filled by interpolation, frames (default 3)")
+    g = p.add_argument_group("input limits")
+    g.add_argument("--capture-volume", type=positive, default=50.0, metavar="M",
+                   help="marker positions farther than this from the origin on any axis are treated as "
+                        "missing, m (default 50)")
+    g.add_argument("--max-file-mb", type=positive, default=256.0, metavar="MB",
+                   help="refuse capture files larger than this, MiB (default 256)")
     add_air_options(p)
     add_model_options(p, scale=False)
     p.add_argument("--json", action="store_true", help="one JSON object per file per line")
@@ -80,11 +86,13 @@ def build_options(args: argparse.Namespace):
         evaluate_at=args.evaluate_at, fmt=args.fmt, marker_names=args.marker_names,
         thresholds=ExclusionThresholds(max_speed_change_mps=args.max_speed_change,
                                        max_wobble_deg=args.max_wobble),
-        processing=ProcessingOptions(max_gap_frames=args.max_gap_frames))
+        processing=ProcessingOptions(max_gap_frames=args.max_gap_frames),
+        capture_volume_m=args.capture_volume, max_bytes=int(args.max_file_mb * 2**20))
 
 
 def run(args: argparse.Namespace) -> int:
     from puckapp.capture.analyze import analyze_capture
+    from puckapp.display import printable
 
     params = model_params(args)
     options = build_options(args)
@@ -96,15 +104,22 @@ def run(args: argparse.Namespace) -> int:
             msg = str(exc)
             if path not in msg:
                 msg = f"{path}: {msg}"
-            sys.stderr.write(f"puckapp: error: {msg}\n")
+            sys.stderr.write(f"puckapp: error: {printable(msg)}\n")
             sys.stderr.flush()
             rc = 2
             continue
         if args.json:
             print(json.dumps(result.to_json()), flush=True)
         else:
-            print(summary_text(result, params), flush=True)
+            print(printable_lines(summary_text(result, params)), flush=True)
     return rc
+
+
+def printable_lines(text: str) -> str:
+    """Each line of text made terminal-safe (labels and file names come from the wild)."""
+    from puckapp.display import printable
+
+    return "\n".join(printable(line) for line in text.split("\n"))
 
 
 def summary_text(r, params) -> str:
@@ -113,6 +128,8 @@ def summary_text(r, params) -> str:
              f"reference {r.reference_marker}, puck markers {', '.join(r.puck_markers)})"]
     for reason in r.reasons:
         lines.append(f"  excluded: {reason}")
+    for note in getattr(r, "notes", ()):
+        lines.append(f"  note: {note}")
     c = r.target_centre_m
     lines.append(f"  target   centre x {c[0]:.3f} m  y {c[1]:.3f} m  z {c[2]:.3f} m")
     if r.launch:

@@ -6,10 +6,11 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 
 from puckapp import __version__
-from puckapp.errors import PuckappError
+from puckapp.errors import PuckappError, PuckappWarning
 
 # Each module defines register(subparsers) that adds its parser(s) with set_defaults(func=...).
 COMMAND_MODULES: tuple[str, ...] = (
@@ -34,7 +35,9 @@ class _Parser(argparse.ArgumentParser):
     """ArgumentParser whose errors are one line and exit code 2."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        sys.stderr.write(f"puckapp: error: {message}\n")
+        from puckapp.display import printable
+
+        sys.stderr.write(f"puckapp: error: {printable(message)}\n")
         raise SystemExit(2)
 
 
@@ -47,7 +50,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    from puckapp.display import printable
+
+    sys.stderr.write(f"puckapp: warning: {printable(message)}\n")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; library warnings are silenced and puckapp's own are one line each."""
+    with warnings.catch_warnings():
+        if not os.environ.get("PUCKAPP_DEBUG"):
+            warnings.simplefilter("ignore")
+            warnings.simplefilter("default", PuckappWarning)
+            warnings.showwarning = _show_warning
+        return _main(argv)
+
+
+def _main(argv: Sequence[str] | None = None) -> int:
+    from puckapp.display import printable
+
     args_list = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     if args_list and args_list[0] == "--data" or (args_list and args_list[0].startswith("--data=")):
@@ -68,7 +89,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except PuckappError as exc:
-        sys.stderr.write(f"puckapp: error: {exc}\n")
+        sys.stderr.write(f"puckapp: error: {printable(exc)}\n")
         return 2
     except KeyboardInterrupt:
         sys.stderr.write("puckapp: interrupted\n")
@@ -76,7 +97,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as exc:  # never a traceback for users; PUCKAPP_DEBUG=1 shows it
         if os.environ.get("PUCKAPP_DEBUG"):
             raise
-        sys.stderr.write(f"puckapp: error: unexpected {type(exc).__name__}: {exc} "
+        sys.stderr.write(f"puckapp: error: unexpected {type(exc).__name__}: {printable(exc)} "
                          f"(set PUCKAPP_DEBUG=1 for details)\n")
         return 1
 

@@ -61,7 +61,6 @@ def test_unknown_format_name_and_unrecognised_content(tmp_path):
     "name, text, pattern",
     [
         ("short_row", GOOD_VICON + "1,0,1,2,3,4,5,6\n2,0,1,2,3\n", "line 7 has 5 columns, expected 8"),
-        ("cut_mid_row", GOOD_VICON + "1,0,1,2,3,4,5,6\n2,0,1,2", "line 7 has 4 columns, expected 8"),
         ("non_numeric", GOOD_VICON + "1,0,1,2,3,4,5,6\n2,0,1,abc,3,4,5,6\n",
          "line 7, column 4: non-numeric cell 'abc'"),
         ("letter_row", GOOD_VICON + "1,0,1,2,3,4,5,6\nx,0,1,2,3,4,5,6\n", "line 7: non-numeric cell 'x'"),
@@ -152,11 +151,11 @@ def test_c3d_that_ezc3d_cannot_parse(tmp_path):
     expect_error(noise, "c3d")  # auto: extension hint, then the C3D reader says what is wrong
     expect_error(noise, "not a C3D file", "c3d")
     keyed = bytearray(rng.integers(0, 256, 5000, dtype=np.uint8).tobytes())
-    keyed[0], keyed[1] = 2, 0x50  # passes the signature check, so ezc3d itself must fail
+    keyed[0], keyed[1] = 2, 0x50  # passes the signature check; the parameter section check refuses it
     fake = tmp_path / "keyed.c3d"
     fake.write_bytes(bytes(keyed))
     assert detect_format(fake) == "c3d"
-    expect_error(fake, "cannot parse C3D file")
+    expect_error(fake, "C3D parameter section has processor type")
 
 
 @pytest.mark.skipif(not C3D_FIXTURE.exists(), reason="pyomeca fixture missing")
