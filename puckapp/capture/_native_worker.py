@@ -60,6 +60,7 @@ def _read_exact(stream, n: int) -> bytes | None:
 
 def main() -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    signal.signal(signal.SIGALRM, signal.SIG_DFL)
     stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
     # Native code may print: keep it off the protocol pipe and off the user's terminal.
     out_fd = os.dup(1)
@@ -77,7 +78,10 @@ def main() -> int:
         body = _read_exact(stdin, struct.unpack("<Q", head)[0])
         if body is None:
             return 0
-        name, args = pickle.loads(body)
+        name, args, limit_s = pickle.loads(body)
+        # A reader still running well past its limit ends this process even if the parent is gone
+        # (SIGALRM's default action; native code holding the interpreter cannot block it).
+        signal.alarm(max(1, int(limit_s) + 5))
         try:
             reply = ("ok", FUNCTIONS[name](*args))
         except MemoryError:
@@ -85,6 +89,7 @@ def main() -> int:
         except Exception as exc:  # noqa: BLE001 - every reader failure goes back to the parent as text
             text = str(exc).strip().splitlines()
             reply = ("error", f"{type(exc).__name__}: {text[0] if text else 'no details'}")
+        signal.alarm(0)
         _send(stdout, reply)
 
 

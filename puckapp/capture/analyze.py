@@ -24,6 +24,7 @@ from puckapp.capture.target import Impact, find_reference, make_impact, plane_cr
 from puckapp.capture.types import DEFAULT_MAX_BYTES, DEFAULT_VOLUME_M, Capture, mask_outside
 from puckapp.errors import PuckappError
 from puckapp.physics import LaunchState, ModelParams, Stop, initial_state, observables, simulate
+from puckapp.physics.model import check_launch_ranges
 
 
 @dataclass(frozen=True)
@@ -178,6 +179,20 @@ def predict(launch_state: LaunchState, target_centre, params: ModelParams | None
     return impact, (np.array(ev.position) if ev.stopped_by == "plane" else None)
 
 
+def _unflyable(fit: PhaseFit) -> str | None:
+    """Why the fitted launch cannot be flown (not finite, or outside the model's physical range), or None."""
+    values = (*fit.position, *fit.velocity, *fit.orientation, *fit.omega)
+    if not all(math.isfinite(v) for v in values):
+        return "the launch-state fit is not finite (degenerate phase)"
+    speed = float(np.linalg.norm(fit.velocity))
+    spin = float(np.linalg.norm(fit.omega)) / (2 * math.pi)
+    try:
+        check_launch_ranges(fit.position, speed, spin)
+    except PuckappError as exc:
+        return f"{exc} (fitted launch state)"
+    return None
+
+
 def analyze_capture(path: str | Path, options: AnalysisOptions, params: ModelParams | None = None) -> ShotAnalysis:
     """Read one capture file and analyse it (PuckappError naming the file when it cannot be used)."""
     capture = read_capture(path, options.fmt, max_bytes=options.max_bytes, volume_m=options.capture_volume_m)
@@ -224,6 +239,11 @@ def analyze_loaded(capture: Capture, options: AnalysisOptions, params: ModelPara
                             **common)
     fit = fit_phase(track, release, rows, params.gravity, points, ms.body)
     reasons += quality_reasons(fit, options.thresholds)
+    unflyable = _unflyable(fit)
+    if unflyable:
+        return ShotAnalysis(status="excluded", reasons=tuple(reasons) + (f"measurement error: {unflyable}",),
+                            release_frame=release_no, launch=None, impact=None, measured=None, error=None,
+                            phase_frames=phase_no, **common)
     state = LaunchState(fit.position, fit.velocity, fit.orientation, fit.omega)
     launch = summarize(state, params, fit.epoch_s, float(track.t[release]), fit)
     impact, at_eval = predict(state, centre, params, eval_y)

@@ -147,7 +147,11 @@ def _records(section: bytes, base: int, processor: int, path: str) -> dict[str, 
         name_end = pos + 2 + abs(n_name)
         if name_end + 2 > end:
             raise PuckappError(f"{path}: C3D parameter record at byte {base + pos} runs past the parameter section")
-        name = section[pos + 2:name_end].decode("latin-1").strip().upper()
+        raw_name = section[pos + 2:name_end]
+        name = raw_name.decode("latin-1").strip().upper()
+        if not all(0x20 <= c < 0x7F for c in raw_name) or not name:
+            raise PuckappError(f"{path}: C3D parameter record at byte {base + pos} has the name {name[:40]!r}, not "
+                               f"printable ASCII")
         offset = struct.unpack("<H", section[name_end:name_end + 2])[0]
         at = name_end + 2
         if gid < 0:
@@ -238,10 +242,12 @@ def _layout(head: bytes, params: dict[str, dict[str, Param]], processor: int, pa
     if analog_used is not None and int(analog_used) != channels:
         raise PuckappError(f"{path}: C3D ANALOG:USED says {int(analog_used)} channels, the header {channels}")
     if channels:
+        # ezc3d scales every channel with ANALOG:SCALE[i] and OFFSET[i]: missing or short arrays crash it.
         for name in ("SCALE", "OFFSET"):
             p = param("ANALOG", name)
-            if p is not None and p.dims and 0 < len(p.floats()) < channels:
-                raise PuckappError(f"{path}: C3D ANALOG:{name} has {len(p.floats())} values for {channels} channels")
+            n_values = len(p.floats()) if p is not None else 0
+            if n_values < channels:
+                raise PuckappError(f"{path}: C3D ANALOG:{name} has {n_values} values for {channels} analog channels")
     rotation_used = _first(param("ROTATION", "USED"))
     if rotation_used:
         raise PuckappError(f"{path}: C3D rotation data (ROTATION:USED {int(rotation_used)}) is not supported")
@@ -264,8 +270,10 @@ def _layout(head: bytes, params: dict[str, dict[str, Param]], processor: int, pa
     rate = rate_param if rate_param is not None else header_rate
     if not (math.isfinite(rate) and rate > 0):
         raise PuckappError(f"{path}: capture rate must be positive, got {rate!r} (POINT:RATE)")
+    analog_rate = _first(param("ANALOG", "RATE"))
+    if analog_rate is not None and not (math.isfinite(analog_rate) and 0 <= analog_rate <= 0xFFFF * rate):
+        raise PuckappError(f"{path}: C3D ANALOG:RATE is {analog_rate:g} Hz, not a rate for a {rate:g} Hz capture")
     if channels:
-        analog_rate = _first(param("ANALOG", "RATE"))
         if analog_rate is not None and not (math.isfinite(analog_rate)
                                             and abs(analog_rate - rate * analog_per_frame) <= 1e-3 * analog_rate + 1e-6):
             raise PuckappError(f"{path}: C3D ANALOG:RATE {analog_rate:g} Hz is not {analog_per_frame} samples a "

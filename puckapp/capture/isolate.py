@@ -114,7 +114,7 @@ class Worker:
             if self._proc is None or self._proc.poll() is not None:
                 self._stop()
                 self._start()
-            request = pickle.dumps((name, args), protocol=pickle.HIGHEST_PROTOCOL)
+            request = pickle.dumps((name, args, time_limit_s), protocol=pickle.HIGHEST_PROTOCOL)
             proc = self._proc
             assert proc is not None and proc.stdin is not None and proc.stdout is not None
             try:

@@ -9,6 +9,7 @@ so the stop is exact to the interpolant, not the nearest step. Chunks bound the 
 from __future__ import annotations
 
 import math
+import time as _time
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,28 +19,43 @@ from scipy.spatial.transform import Rotation
 
 from puckapp.errors import PuckappError
 from puckapp.physics.dynamics import N_STATE, Derivative
-from puckapp.physics.model import LaunchState, ModelParams
+from puckapp.physics.model import (MAX_SPEED_MPS, MAX_SPIN_RPS, MAX_START_M, MAX_STOP_TIME_S, LaunchState,
+                                   ModelParams)
 
 DEFAULT_RTOL = 1e-5
 DEFAULT_CHUNK = 2048
 FIRST_STEP = 0.005  # s; the flight has no faster scale at launch than the ~40 Hz nutation
 RESTART_FRACTION = 0.5  # go on with a smaller system once half of the chunk has stopped
 STOP_CODES = ("plane", "ice", "time")
+MAX_STEPS = 200_000  # integrator steps per chunk; a normal flight takes a few hundred
+WALL_LIMIT_S = 30.0  # seconds of computing per chunk; a 2048-shot chunk normally takes about one
 
 
 @dataclass(frozen=True)
 class Stop:
-    """When to stop: centre of mass crossing y = plane_y, reaching the ice (z <= 0), or time."""
+    """When to stop: centre of mass crossing y = plane_y, reaching the ice (z <= 0), or time.
+
+    max_steps and wall_limit_s guard the computation itself: a chunk that needs more integrator
+    steps or more seconds of computing ends in a PuckappError instead of running on.
+    """
 
     plane_y: float | None = None
     time: float | None = None
     max_time: float = 10.0
+    max_steps: int = MAX_STEPS
+    wall_limit_s: float = WALL_LIMIT_S
 
     def __post_init__(self) -> None:
         if self.plane_y is not None and not math.isfinite(self.plane_y):
             raise PuckappError(f"target distance must be finite, got {self.plane_y!r}")
         if self.time is not None and not (math.isfinite(self.time) and self.time > 0):
             raise PuckappError(f"stop time must be a positive finite number, got {self.time!r}")
+        if self.time is not None and self.time > MAX_STOP_TIME_S:
+            raise PuckappError(f"stop time must be at most {MAX_STOP_TIME_S:g} s, got {self.time:.6g}")
+        if not (isinstance(self.max_steps, int) and self.max_steps >= 1):
+            raise PuckappError(f"max_steps must be a whole number >= 1, got {self.max_steps!r}")
+        if not (math.isfinite(self.wall_limit_s) and self.wall_limit_s > 0):
+            raise PuckappError(f"wall_limit_s must be positive, got {self.wall_limit_s!r}")
         if self.plane_y is not None and self.time is not None:
             raise PuckappError("give either a target plane or a stop time, not both")
 
@@ -84,6 +100,9 @@ def initial_states(position: np.ndarray, velocity: np.ndarray, quaternion: np.nd
                       ("orientation", quaternion), ("omega", omega)):
         if not np.all(np.isfinite(arr)):
             raise PuckappError(f"launch {name} contains a non-finite value")
+    _check_ranges(position, velocity, omega)
+    if np.any(np.linalg.norm(quaternion, axis=1) < 1e-9):
+        raise PuckappError("launch orientation quaternion must not be zero")
     rot = Rotation.from_quat(quaternion)
     n = rot.apply([0.0, 0.0, 1.0])
     ws = np.einsum("ij,ij->i", omega, n)
@@ -96,6 +115,33 @@ def initial_states(position: np.ndarray, velocity: np.ndarray, quaternion: np.nd
     y[10:13] = h.T
     y[13] = 0.0
     return y
+
+
+def _check_ranges(position: np.ndarray, velocity: np.ndarray, omega: np.ndarray) -> None:
+    """Refuse launches outside the model's physical range, naming the first shot that is."""
+    def first(bad: np.ndarray) -> str:
+        i = int(np.flatnonzero(bad)[0])
+        return f" (shot {i + 1})" if len(bad) > 1 else ""
+
+    slack = 1.0 + 1e-9  # rounding: a launch of exactly the limit passes
+    speed = np.linalg.norm(velocity, axis=1)
+    if np.any(speed > MAX_SPEED_MPS * slack):
+        bad = speed > MAX_SPEED_MPS * slack
+        raise PuckappError(f"launch speed must be at most {MAX_SPEED_MPS:g} m/s, got "
+                           f"{speed[bad][0]:.6g}{first(bad)}")
+    rate = np.linalg.norm(omega, axis=1) / (2 * math.pi)
+    if np.any(rate > MAX_SPIN_RPS * slack):
+        bad = rate > MAX_SPIN_RPS * slack
+        raise PuckappError(f"launch angular velocity must be at most {MAX_SPIN_RPS:g} rev/s, got "
+                           f"{rate[bad][0]:.6g}{first(bad)}")
+    far = np.abs(position) > MAX_START_M
+    if np.any(far):
+        bad = far.any(axis=1)
+        raise PuckappError(f"start position must be within +-{MAX_START_M:g} m on each axis{first(bad)}")
+    if np.any(position[:, 2] < 0.0):
+        bad = position[:, 2] < 0.0
+        raise PuckappError(f"start height z must be >= 0 m (the ice is z = 0), got {position[bad][0, 2]:.6g}"
+                           f"{first(bad)}")
 
 
 @dataclass(frozen=True)
@@ -171,10 +217,20 @@ def _fly_chunk(y0: np.ndarray, params: ModelParams, stop: Stop, rtol: float, t0:
         recorder.append((t_prev, y_prev.copy(), f_prev.copy()))
     live = np.ones(active.size, dtype=bool)
     n_live = live.size
+    steps = 0
+    wall_end = _time.monotonic() + stop.wall_limit_s
     while solver.status == "running":
         msg = solver.step()
         if solver.status == "failed":
             raise PuckappError(f"integration failed: {msg}")
+        steps += 1
+        if steps >= stop.max_steps:
+            raise PuckappError(f"flight integration stopped: more than {stop.max_steps} integrator steps "
+                               f"(t = {solver.t:.4g} s of flight); the launch is outside what the model "
+                               f"can fly")
+        if _time.monotonic() > wall_end:
+            raise PuckappError(f"flight integration stopped after {stop.wall_limit_s:g} s of computing "
+                               f"({steps} steps, t = {solver.t:.4g} s of flight)")
         t_new = solver.t
         y_new = solver.y.reshape(N_STATE, -1)
         f_new = solver.f.reshape(N_STATE, -1)
@@ -282,5 +338,7 @@ def advance_state(y: np.ndarray, params: ModelParams, t0: float, t1: float, *,
     if not (math.isfinite(t0) and math.isfinite(t1) and t1 > t0):
         raise PuckappError(f"advance_state needs finite t1 > t0, got {t0!r}, {t1!r}")
     stop = Stop(plane_y=plane_y, time=None, max_time=t1)
+    if not (np.all(np.isfinite(np.asarray(y, float)))):
+        raise PuckappError("advance_state needs a finite state")
     t, out, code = _fly_chunk(np.asarray(y, float).reshape(N_STATE, 1), params, stop, rtol, t0)
     return float(t[0]), out[:, 0], STOP_CODES[int(code[0])]

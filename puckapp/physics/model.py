@@ -19,6 +19,25 @@ DEFAULT_RHO = 1.29  # kg/m^3, the thesis's rink (0.23 degC, 40.8 % RH, 101325 Pa
 # (1.46 cm LHS, 1.78 cm RHS, mean 1.62 cm at the 6 m / 10 m evaluation planes).
 DEFAULT_MAGNUS_K = 0.21
 DEFAULT_POSITION = (0.0, 0.0, 0.0127)  # centre of mass of a puck lying on the ice
+# The physical range the model flies (a slap shot is ~50 m/s, spin ~30 rev/s); beyond it the inputs are
+# refused with the range in the message instead of integrating for minutes.
+MAX_SPEED_MPS = 100.0
+MAX_SPIN_RPS = 200.0
+MAX_START_M = 100.0
+MAX_STOP_TIME_S = 60.0
+
+
+def check_launch_ranges(position, speed: float, spin_rps: float) -> None:
+    """Refuse a launch outside the model's physical range (messages state the range)."""
+    if not speed <= MAX_SPEED_MPS:
+        raise PuckappError(f"launch speed must be at most {MAX_SPEED_MPS:g} m/s, got {speed:.6g}")
+    if not abs(spin_rps) <= MAX_SPIN_RPS:
+        raise PuckappError(f"spin must be within +-{MAX_SPIN_RPS:g} rev/s, got {spin_rps:.6g}")
+    for axis, c in zip("xyz", position):
+        if not abs(c) <= MAX_START_M:
+            raise PuckappError(f"start position {axis} must be within +-{MAX_START_M:g} m, got {c:.6g}")
+    if not position[2] >= 0.0:
+        raise PuckappError(f"start height z must be >= 0 m (the ice is z = 0), got {position[2]:.6g}")
 
 
 @dataclass(frozen=True)
@@ -102,6 +121,9 @@ def launch_from_angles(speed: float, elevation_deg: float, azimuth_deg: float, a
             raise PuckappError(f"{name} must be a finite number, got {v!r}")
     if speed <= 0:
         raise PuckappError(f"speed must be positive, got {speed!r}")
+    if len(position) != 3 or not all(math.isfinite(float(c)) for c in position):
+        raise PuckappError(f"start position must be three finite numbers, got {position!r}")
+    check_launch_ranges(tuple(map(float, position)), speed, spin_rps)
     if not -90 < elevation_deg < 90:
         raise PuckappError(f"elevation must be between -90 and 90 deg, got {elevation_deg!r}")
     if not -90 <= aoa_deg <= 90:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import struct
-import time
 import tracemalloc
 from pathlib import Path
 
@@ -12,6 +11,7 @@ import ezc3d
 import numpy as np
 import pytest
 
+from puckapp.capture import textio
 from puckapp.capture.io import detect_format, read_capture
 from puckapp.errors import PuckappError
 
@@ -168,33 +168,38 @@ def test_truncated_real_c3d(tmp_path, keep):
     assert any(word in message for word in ("truncated", "cannot parse", "not a C3D file")), message
 
 
-def test_million_row_vicon_is_read_with_bounded_memory_or_refused(tmp_path):
+def test_million_row_vicon_is_read_with_bounded_memory_or_refused(tmp_path, monkeypatch):
     n = 1_000_000
     path = tmp_path / "long.csv"
     with open(path, "w") as f:
         f.write("Trajectories\n1000\n,,a,,,b,,\nFrame,Sub Frame,X,Y,Z,X,Y,Z\n,,mm,mm,mm,mm,mm,mm\n")
         f.write("".join(f"{i},0,1.5,-2.5,{i % 997},4,,6\n" if i % 10 == 0 else f"{i},0,1.5,-2.5,{i % 997},4,5,6\n"
                         for i in range(1, n + 1)))
-    t0 = time.perf_counter()
+    sources = []
+
+    class Spy(textio.TextSource):
+        def __init__(self, *a, **kw):
+            super().__init__(*a, **kw)
+            sources.append(self)
+
+    monkeypatch.setattr(textio, "TextSource", Spy)
     with pytest.raises(PuckappError, match="more than 1000 frames"):
         read_capture(path, max_frames=1000)
-    refused_s = time.perf_counter() - t0
+    size = path.stat().st_size
+    # The refusal comes at the first block of rows, long before the whole file is read.
+    assert sources[-1].bytes_read <= 3 * textio.CHUNK_BYTES and sources[-1].bytes_read < size / 2
 
     tracemalloc.start()
-    t0 = time.perf_counter()
     cap = read_capture(path)
-    read_s = time.perf_counter() - t0
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
+    assert sources[-1].bytes_read == size
     assert cap.n_frames == n and cap.first_frame == 1 and cap.rate_hz == 1000.0
     np.testing.assert_allclose(cap.xyz[:, 0, 2], (np.arange(1, n + 1) % 997) / 1000.0)
     # Every 10th row has one empty coordinate of b: the whole marker is missing there, and only there.
     assert np.isnan(cap.xyz[9::10, 1]).all() and not np.isnan(np.delete(cap.xyz[:, 1], np.s_[9::10], axis=0)).any()
     result_bytes = cap.xyz.nbytes
     assert peak < 6 * result_bytes, f"peak {peak / 2**20:.0f} MiB for a {result_bytes / 2**20:.0f} MiB result"
-    assert read_s < 60, f"{read_s:.1f} s"  # generous: measured ~1.5 s
-    assert refused_s < read_s  # refusal stops at the first chunk instead of parsing everything
-    print(f"1e6 rows: refused in {refused_s * 1e3:.0f} ms, read in {read_s:.2f} s, peak {peak / 2**20:.0f} MiB")
 
 
 def test_file_size_limit(tmp_path):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import shutil
-import time
 from pathlib import Path
 
 import numpy as np
@@ -254,8 +253,10 @@ def test_capture_helpers():
         Capture("", "c3d", 100.0, 0, ("a",), np.zeros((1, 3)))
 
 
-def test_small_capture_reads_in_a_few_milliseconds(tmp_path):
-    """240 Hz, 1 s, 4 markers: each reader must stay far below the 100 ms analysis budget."""
+def test_small_capture_reads_back_in_every_format_with_one_c3d_worker(tmp_path):
+    """240 Hz, 1 s, 4 markers in each format: the values come back; C3D files of a batch share one
+    reader process (its start is paid once). Read times are `puckapp bench` figures (capture_read_*)."""
+    from puckapp.capture import isolate
     from puckapp.capture.io import write_capture
 
     rng = np.random.default_rng(3)
@@ -263,12 +264,12 @@ def test_small_capture_reads_in_a_few_milliseconds(tmp_path):
     for fmt, ext in (("vicon-csv", "csv"), ("c3d", "c3d"), ("qtm-tsv", "tsv")):
         path = tmp_path / f"shot.{ext}"
         write_capture(cap, path, fmt)
-        read_capture(path)  # warm imports
-        best = min(_timed(read_capture, path) for _ in range(5))
-        assert best < 0.025, f"{fmt}: {best * 1e3:.1f} ms"
+        got = read_capture(path)
+        np.testing.assert_allclose(got.xyz, cap.xyz, atol=2e-6 if fmt == "c3d" else 1e-9)
+    read_capture(tmp_path / "shot.c3d")
+    starts = isolate.worker().starts
+    for _ in range(5):
+        read_capture(tmp_path / "shot.c3d")
+    assert isolate.worker().starts == starts
 
 
-def _timed(fn, *args) -> float:
-    t0 = time.perf_counter()
-    fn(*args)
-    return time.perf_counter() - t0

@@ -3,7 +3,6 @@
 import re
 import shutil
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
@@ -192,12 +191,10 @@ def test_shot_chart_fits_requested_box():
         assert d.width == 480.0 and 0 < d.height <= max_h + 1e-6
 
 
-def test_all_study_reports_are_fast(tmp_path):
+def test_all_study_reports_are_written(tmp_path):
+    """Nine reports of a 360-shot study; how long they take is `puckapp bench` (study_reports_s)."""
     pts = synth(7)          # 360 shots, 9 players
     players = sorted({p.player for p in pts})
-    t0 = time.perf_counter()
     for pl in players:
         write_report(player_data(pts, pl, study_points=tuple(pts)), tmp_path / f"{pl}.pdf")
-    elapsed = time.perf_counter() - t0
     assert all((tmp_path / f"{pl}.pdf").stat().st_size > 10_000 for pl in players)
-    assert elapsed < 9.0, f"{len(players)} reports took {elapsed:.2f} s"

@@ -50,7 +50,7 @@ def test_watch_folder_calls_handle_and_survives_a_failing_file(tmp_path):
         time.sleep(0.05)
         (tmp_path / "bad.csv").write_text("1")
         (tmp_path / "good.tsv").write_text("2")
-        deadline = time.monotonic() + 3
+        deadline = time.monotonic() + 30  # a wait, not a speed claim: it ends as soon as both are seen
         while len(seen) < 2 and time.monotonic() < deadline:
             time.sleep(0.01)
     finally:

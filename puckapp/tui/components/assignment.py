@@ -11,6 +11,7 @@ from textual.message import Message
 from textual.widgets import Label, Select
 
 from puckapp.store import Player, Session
+from puckapp.tui.text import markup_safe
 
 
 @dataclass(frozen=True)
@@ -66,8 +67,8 @@ class ShotAssignment(Vertical):
         s_sel = self.query_one("#a-session", Select)
         p_sel = self.query_one("#a-player", Select)
         keep_s, keep_p = s_sel.value, p_sel.value
-        s_sel.set_options([(f"{s.id}: {s.date} {s.facility}".strip(), s.id) for s in sessions])
-        p_sel.set_options([(f"{p.name} ({p.hand})", p.name) for p in players])
+        s_sel.set_options([(markup_safe(f"{s.id}: {s.date} {s.facility}".strip()), s.id) for s in sessions])
+        p_sel.set_options([(markup_safe(f"{p.name} ({p.hand})"), p.name) for p in players])
         if keep_s in self.sessions:
             s_sel.value = keep_s
         elif len(sessions) == 1:
@@ -82,7 +83,7 @@ class ShotAssignment(Vertical):
         sid = self.query_one("#a-session", Select).value
         session = self.sessions.get(sid) if isinstance(sid, int) else None
         names = [t.name for t in session.targets] if session else []
-        t_sel.set_options([(n, n) for n in names])
+        t_sel.set_options([(markup_safe(n), n) for n in names])
         if keep in names:
             t_sel.value = keep
         elif len(names) == 1:

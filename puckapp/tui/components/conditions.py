@@ -10,6 +10,7 @@ from textual.message import Message
 from textual.widgets import Input, Label, Static
 
 from puckapp.errors import PuckappError
+from puckapp.tui.text import markup_safe
 
 
 @dataclass(frozen=True)
@@ -80,7 +81,7 @@ class AirConditions(Vertical):
         cond = self.read()
         rho = self.query_one("#rho", Static)
         if cond.error:
-            rho.update(f"[red]air density: {cond.error}[/]")
+            rho.update(f"[red]air density: {markup_safe(cond.error)}[/]")
         elif cond.air_density is None:
             rho.update("air density: give all three, or leave all empty (default 1.29 kg/m³)")
         else:

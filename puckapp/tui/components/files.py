@@ -10,6 +10,7 @@ from textual.binding import Binding
 from textual.containers import Vertical
 from textual.message import Message
 from textual.widgets import DataTable, DirectoryTree, Input, Label
+from puckapp.tui.text import markup_safe
 
 CAPTURE_SUFFIXES = (".csv", ".c3d", ".tsv")
 
@@ -77,7 +78,7 @@ class FilePicker(Vertical):
         for p in new:
             if p not in self.paths:
                 self.paths.append(p)
-                table.add_row(p.name, str(p.parent))
+                table.add_row(markup_safe(p.name), markup_safe(p.parent))
         self.post_message(self.Changed(list(self.paths)))
 
     def action_clear(self) -> None:

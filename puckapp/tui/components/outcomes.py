@@ -8,6 +8,8 @@ from typing import Any
 from rich.text import Text
 from textual.widgets import DataTable
 
+from puckapp.tui.text import markup_safe, plain
+
 STATUS_STYLE = {"ok": "bold green", "excluded": "bold yellow", "error": "bold red"}
 
 
@@ -25,6 +27,6 @@ class OutcomeTable(DataTable):
 
     def add_outcome(self, outcome: Any) -> None:
         status = str(outcome.status)
-        self.add_row(Path(outcome.file).name, Text(status, style=STATUS_STYLE.get(status, "")),
-                     "" if outcome.shot_id is None else str(outcome.shot_id), Text(str(outcome.message)))
+        self.add_row(markup_safe(Path(outcome.file).name), Text(status, style=STATUS_STYLE.get(status, "")),
+                     "" if outcome.shot_id is None else str(outcome.shot_id), plain(outcome.message))
         self.move_cursor(row=self.row_count - 1)

@@ -11,6 +11,7 @@ from textual.widgets import Button, DataTable, Input, Label, Static
 from puckapp.errors import PuckappError
 from puckapp.store import DEFAULT_TARGET_DIAMETER_M, DEFAULT_TARGET_HEIGHT_M, TargetSpec
 from puckapp.store.models import check_target_spec
+from puckapp.tui.text import markup_safe
 
 FIELDS: tuple[tuple[str, str, str], ...] = (
     ("t-name", "name", "near"), ("t-dx", "cx m", "2.0"), ("t-dy", "cy m", "6.0"), ("t-dz", "cz m", "0.76"),
@@ -103,7 +104,7 @@ class TargetEditor(Vertical):
         try:
             spec = self.draft(strict=True)
         except PuckappError as exc:
-            self.query_one("#t-error", Static).update(str(exc))
+            self.query_one("#t-error", Static).update(markup_safe(exc))
             return
         assert spec is not None
         self.targets.append(spec)

@@ -10,6 +10,7 @@ from puckapp.store import Player, add_player, delete_player, edit_player, list_p
 from puckapp.tui.components.modals import ConfirmModal, PlayerInput, PlayerModal
 from puckapp.tui.components.nav import NavBar
 from puckapp.tui.screens.base import MainScreen
+from puckapp.tui.text import markup_safe
 
 HAND = {"L": "left", "R": "right"}
 
@@ -46,7 +47,8 @@ class PlayersScreen(MainScreen):
         row = table.cursor_row
         table.clear()
         for p in players:
-            table.add_row(str(p.id), p.name, HAND.get(p.hand, p.hand), str(p.n_shots), p.notes, key=str(p.id))
+            table.add_row(str(p.id), markup_safe(p.name), HAND.get(p.hand, p.hand), str(p.n_shots), markup_safe(p.notes),
+                          key=str(p.id))
         if players:
             table.move_cursor(row=min(row, len(players) - 1))
         self.query_one("#players-empty", Static).update(
@@ -78,7 +80,7 @@ class PlayersScreen(MainScreen):
             self.papp.background(
                 lambda: self.papp.core.run(edit_player, p.id, name=result.name, hand=result.hand, notes=result.notes),
                 lambda q: self._saved(f"Saved {q.name} ({q.hand})"), what="edit player")
-        self.app.push_screen(PlayerModal(f"Edit {p.name}", p.name, p.hand, p.notes), done)
+        self.app.push_screen(PlayerModal(f"Edit {markup_safe(p.name)}", p.name, p.hand, p.notes), done)
 
     def action_delete(self) -> None:
         p = self.selected()
@@ -91,7 +93,7 @@ class PlayersScreen(MainScreen):
             if yes:
                 self.papp.background(lambda: self.papp.core.run(delete_player, p.id, force=bool(p.n_shots)),
                                      lambda n: self._saved(f"Deleted {p.name}{extra}"), what="delete player")
-        self.app.push_screen(ConfirmModal(f"Delete player {p.name}{extra}? This cannot be undone."), done)
+        self.app.push_screen(ConfirmModal(f"Delete player {markup_safe(p.name)}{extra}? This cannot be undone."), done)
 
     def _saved(self, message: str) -> None:
         self.app.notify(message, markup=False)

@@ -15,6 +15,7 @@ from puckapp.store import get_session, list_players, list_sessions
 from puckapp.tui.components.nav import NavBar
 from puckapp.tui.core import fmt
 from puckapp.tui.screens.base import MainScreen
+from puckapp.tui.text import markup_safe
 
 ALL = -1
 METRICS = (("Mean left-right distance (cm)", "mean_lr_cm", "+.1f"),
@@ -79,7 +80,7 @@ class ReportsScreen(MainScreen):
         p_sel = self.query_one("#r-player", Select)
         s_sel = self.query_one("#r-session", Select)
         keep_p, keep_s = p_sel.value, s_sel.value
-        p_sel.set_options([(f"{p.name} ({p.hand})", p.name) for p in players])
+        p_sel.set_options([(markup_safe(f"{p.name} ({p.hand})"), p.name) for p in players])
         s_sel.set_options([("all sessions", ALL)] + [(f"{s.id}: {s.date}", s.id) for s in sessions])
         if keep_p in {p.name for p in players}:
             p_sel.value = keep_p
@@ -116,7 +117,7 @@ class ReportsScreen(MainScreen):
             return
         table.add_column("metric", key="metric")
         for c in cells:
-            table.add_column(f"{c.shot_type} {c.target}", key=f"{c.shot_type}-{c.target}")
+            table.add_column(markup_safe(f"{c.shot_type} {c.target}"), key=f"{c.shot_type}-{c.target}")
         for label, key, spec in METRICS:
             table.add_row(label, *(fmt(getattr(c, key), spec) for c in cells))
         for label, key in QUADRANTS:

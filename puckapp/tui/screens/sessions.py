@@ -17,17 +17,18 @@ from puckapp.tui.components.target_editor import TargetEditor
 from puckapp.tui.components.target_sketch import SketchTarget, TargetSketch
 from puckapp.tui.core import fmt
 from puckapp.tui.screens.base import MainScreen
+from puckapp.tui.text import markup_safe
 
 
 def describe(s: Session) -> str:
-    lines = [f"[b]Session {s.id}[/] {s.date}" + (f" at {s.facility}" if s.facility else "")]
+    lines = [f"[b]Session {s.id}[/] {s.date}" + (f" at {markup_safe(s.facility)}" if s.facility else "")]
     if s.temperature_c is not None:
         lines.append(f"air {s.temperature_c:g} °C, {s.humidity_pct:g} % RH, {s.pressure_pa:g} Pa")
-    lines.append(f"air density {fmt(s.air_density, '.4f')} kg/m³ · reference marker {s.reference_marker or '–'}"
+    lines.append(f"air density {fmt(s.air_density, '.4f')} kg/m³ · reference marker {markup_safe(s.reference_marker or '–')}"
                  f" · {s.n_shots} shot(s)")
     for t in s.targets:
         c = ", ".join(f"{v:+.2f}" for v in t.offset)
-        lines.append(f"  {t.name}: c = ({c}) m, ⌀ {100 * t.diameter_m:.1f} cm, height {100 * t.height_m:.0f} cm")
+        lines.append(f"  {markup_safe(t.name)}: c = ({c}) m, ⌀ {100 * t.diameter_m:.1f} cm, height {100 * t.height_m:.0f} cm")
     return "\n".join(lines)
 
 
@@ -66,8 +67,8 @@ class SessionsScreen(MainScreen):
         row = table.cursor_row
         table.clear()
         for s in sessions:
-            table.add_row(str(s.id), s.date, s.facility, fmt(s.air_density, ".4f"),
-                          ", ".join(t.name for t in s.targets), str(s.n_shots), key=str(s.id))
+            table.add_row(str(s.id), s.date, markup_safe(s.facility), fmt(s.air_density, ".4f"),
+                          markup_safe(", ".join(t.name for t in s.targets)), str(s.n_shots), key=str(s.id))
         if sessions:
             table.move_cursor(row=min(row, len(sessions) - 1))
             self._show(sessions[min(max(row, 0), len(sessions) - 1)])
@@ -180,7 +181,7 @@ class NewSessionScreen(MainScreen):
         ol = self.query_one("#s-markers", OptionList)
         ol.clear_options()
         for m in markers:
-            ol.add_option(Option(f"{m.label:<16} moves {fmt(m.motion_mm, '8.1f')} mm   seen {m.visible_pct:5.1f} %",
+            ol.add_option(Option(markup_safe(f"{m.label:<16} moves {fmt(m.motion_mm, '8.1f')} mm   seen {m.visible_pct:5.1f} %"),
                                  id=m.label))
         ol.remove_class("hidden")
         if markers:

@@ -15,6 +15,7 @@ from puckapp.tui.components.target_face import Mark, TargetFace
 from puckapp.tui.components.trajectory import TrajectoryView
 from puckapp.tui.core import fmt, impact_cm, radial_cm, shot_flight
 from puckapp.tui.screens.base import MainScreen
+from puckapp.tui.text import markup_safe
 
 COLUMNS = ("id", "player", "shot", "status", "m/s", "rev/s", "AoA°", "x cm", "z cm", "r cm")
 
@@ -23,7 +24,7 @@ def shot_row(s: Shot) -> tuple:
     launch = s.launch or {}
     xz = impact_cm(s)
     status = Text(s.status, style=STATUS_STYLE.get(s.status, ""))
-    return (str(s.id), s.player, f"{s.shot_type}/{s.target}", status, fmt(launch.get("speed_mps")),
+    return (str(s.id), markup_safe(s.player), markup_safe(f"{s.shot_type}/{s.target}"), status, fmt(launch.get("speed_mps")),
             fmt(launch.get("spin_rps")), fmt(launch.get("aoa_deg")), fmt(xz[0] if xz else None),
             fmt(xz[1] if xz else None), fmt(radial_cm(s)))
 
@@ -60,7 +61,7 @@ class ShotsScreen(MainScreen):
     def _sessions(self, sessions: list[Session]) -> None:
         sel = self.query_one("#shots-session", Select)
         keep = sel.value
-        sel.set_options([(f"{s.id}: {s.date} {s.facility} ({s.n_shots} shots)".strip(), s.id) for s in sessions])
+        sel.set_options([(markup_safe(f"{s.id}: {s.date} {s.facility} ({s.n_shots} shots)".strip()), s.id) for s in sessions])
         ids = [s.id for s in sessions]
         if keep in ids:
             sel.value = keep
@@ -103,7 +104,7 @@ class ShotsScreen(MainScreen):
             s = self.shots[event.cursor_row]
             why = ("excluded: " + "; ".join(s.exclusions)) if s.exclusions else f"{s.status}"
             self.query_one("#shots-summary", Static).update(
-                f"{len(self.shots)} shot(s) · shot {s.id} ({s.original_name}) {why} · enter opens it")
+                f"{len(self.shots)} shot(s) · shot {s.id} ({markup_safe(s.original_name)}) {markup_safe(why)} · enter opens it")
 
     def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
         self.action_open()
@@ -158,8 +159,8 @@ class ShotScreen(MainScreen):
         target = next((t for t in session.targets if t.name == shot.target), None)
         xz = impact_cm(shot)
         pred = shot.prediction or {}
-        lines = [f"[b]{shot.player}[/] · {shot.shot_type} · target {shot.target} · session {session.id} "
-                 f"({session.date}) · {shot.original_name}",
+        lines = [f"[b]{markup_safe(shot.player)}[/] · {shot.shot_type} · target {markup_safe(shot.target)} · "
+                 f"session {session.id} ({session.date}) · {markup_safe(shot.original_name)}",
                  f"launch {fmt(launch.get('speed_mps'))} m/s, spin {fmt(launch.get('spin_rps'))} rev/s, "
                  f"AoA {fmt(launch.get('aoa_deg'))}°, elevation {fmt(launch.get('elevation_deg'))}°, "
                  f"azimuth {fmt(launch.get('azimuth_deg'))}°"]
@@ -169,7 +170,7 @@ class ShotScreen(MainScreen):
                          + (" [red](hit the ice first)[/]" if pred.get("hit_ice") else ""))
         style = STATUS_STYLE.get(shot.status, "")
         status = f"[{style}]{shot.status}[/]" if style else shot.status
-        lines.append(f"status {status}" + (": " + "; ".join(shot.exclusions) if shot.exclusions else ""))
+        lines.append(f"status {status}" + (": " + markup_safe("; ".join(shot.exclusions)) if shot.exclusions else ""))
         if shot.measured and shot.measured.get("x_cm") is not None:
             m = shot.measured
             lines.append(f"measured x {m['x_cm']:+.1f} cm, z {m['z_cm']:+.1f} cm")

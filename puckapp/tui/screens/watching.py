@@ -18,6 +18,7 @@ from puckapp.tui.components.target_face import Mark, TargetFace
 from puckapp.tui.core import fmt, impact_cm, radial_cm
 from puckapp.tui.screens.base import MainScreen
 from puckapp.tui.screens.importing import import_one, load_choices
+from puckapp.tui.text import markup_safe
 
 
 class WatchScreen(MainScreen):
@@ -135,11 +136,11 @@ class WatchScreen(MainScreen):
         last = self.query_one("#watch-last", Static)
         if outcome.status == "error":
             self.app.notify(outcome.message, title=Path(outcome.file).name, severity="error", markup=False)
-            last.update(f"[red]{Path(outcome.file).name}: {outcome.message}[/]")
+            last.update(f"[red]{markup_safe(Path(outcome.file).name)}: {markup_safe(outcome.message)}[/]")
             return
         xz = impact_cm(shot) if shot is not None else None
         if xz is None:
-            last.update(f"[yellow]{Path(outcome.file).name}: {outcome.message}[/]")
+            last.update(f"[yellow]{markup_safe(Path(outcome.file).name)}: {markup_safe(outcome.message)}[/]")
             return
         self.marks.append(Mark(xz[0], xz[1], shot.id, shot.shot_type))
         launch = shot.launch or {}
