@@ -20,6 +20,8 @@ def register(sub) -> None:
     p.add_argument("--shot-type", required=True, choices=["wrist", "slap"])
     p.add_argument("--target", required=True, metavar="NAME", help="a target of the session")
     p.add_argument("--format", default="auto", choices=["auto", "vicon-csv", "c3d", "qtm-tsv"])
+    p.add_argument("--max-file-mb", type=float, default=256.0, metavar="MB",
+                   help="refuse capture files larger than this, MiB (default 256)")
     _model_args(p)
     add_data_argument(p)
     p.add_argument("--json", action="store_true", help="one JSON object per file, one per line")
@@ -66,25 +68,34 @@ def _options(args):
                         coefficients_csv=args.coefficients)
 
 
+def _max_bytes(mb: float) -> int:
+    from puckapp.errors import PuckappError
+
+    if not (mb == mb and 0 < mb < 2**40):
+        raise PuckappError(f"--max-file-mb must be a positive number of MiB, got {mb:g}")
+    return int(mb * 2**20)
+
+
 @store_errors
 def run_import(args: argparse.Namespace) -> int:
     import sys
 
+    from puckapp.display import printable
     from puckapp.store.importer import import_captures
 
     with open_store_from_args(args) as store:
         outcomes = import_captures(store, args.captures, session_id=args.session, player=args.player,
                                    shot_type=args.shot_type, target=args.target, fmt=args.format,
-                                   model_options=_options(args))
+                                   model_options=_options(args), max_bytes=_max_bytes(args.max_file_mb))
     for o in outcomes:
         if args.json:
             print(json.dumps(o.to_json()))
         elif o.status == "error":
             pass
         else:
-            print(f"{o.file}: shot {o.shot_id} {o.status}: {o.message}")
+            print(printable(f"{o.file}: shot {o.shot_id} {o.status}: {o.message}"))
         if o.status == "error":
-            sys.stderr.write(f"puckapp: error: {o.message}\n")
+            sys.stderr.write(f"puckapp: error: {printable(o.message)}\n")
     if not args.json:
         n_ok = sum(o.status == "ok" for o in outcomes)
         n_ex = sum(o.status == "excluded" for o in outcomes)

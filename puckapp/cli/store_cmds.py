@@ -14,6 +14,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
+from puckapp.display import printable
 from puckapp.errors import PuckappError
 from puckapp.store import (
     DEFAULT_TARGET_DIAMETER_M,
@@ -60,7 +61,9 @@ def store_errors(func: Handler) -> Handler:
             return func(args)
         except sqlite3.DatabaseError as exc:
             where = resolve_data_dir(getattr(args, "data", None))
-            raise PuckappError(f"database in {where} failed: {exc}") from None
+            damaged = not isinstance(exc, sqlite3.OperationalError)  # "malformed", "not a database", ...
+            hint = f" (the database is damaged: run `puckapp doctor --data {where}`)" if damaged else ""
+            raise PuckappError(f"database in {where} failed: {exc}{hint}") from None
     return wrapper
 
 
@@ -85,7 +88,7 @@ def _player_add(args: argparse.Namespace) -> int:
     if args.json:
         _print_json(_player_dict(player))
     else:
-        print(f"added player {player.name} ({player.hand}), id {player.id}")
+        print(printable(f"added player {player.name} ({player.hand}), id {player.id}"))
     return 0
 
 
@@ -99,10 +102,11 @@ def _player_list(args: argparse.Namespace) -> int:
     if not players:
         print("no players yet (add one with: puckapp player add NAME --hand L|R)")
         return 0
-    width = max(4, *(len(p.name) for p in players))
+    # Names and notes are shown terminal-safe: an ANSI escape stored in a name must not drive the terminal.
+    width = max(4, *(len(printable(p.name)) for p in players))
     print(f"{'ID':>4}  {'NAME':<{width}}  HAND  SHOTS  NOTES")
     for p in players:
-        print(f"{p.id:>4}  {p.name:<{width}}  {p.hand:<4}  {p.n_shots:>5}  {p.notes}")
+        print(f"{p.id:>4}  {printable(p.name):<{width}}  {p.hand:<4}  {p.n_shots:>5}  {printable(p.notes)}")
     return 0
 
 
@@ -178,7 +182,7 @@ def _session_list(args: argparse.Namespace) -> int:
     for s in sessions:
         rho = "-" if s.air_density is None else f"{s.air_density:.4f}"
         targets = ",".join(t.name for t in s.targets) or "-"
-        print(f"{s.id:>4}  {s.date}  {s.n_shots:>5}  {rho:>12}  {targets:<7}  {s.facility}")
+        print(printable(f"{s.id:>4}  {s.date}  {s.n_shots:>5}  {rho:>12}  {targets:<7}  {s.facility}"))
     return 0
 
 
@@ -206,7 +210,7 @@ def _session_show(args: argparse.Namespace) -> int:
     if args.json:
         _print_json(session.to_dict())
     else:
-        print(_describe_session(session))
+        print("\n".join(printable(line) for line in _describe_session(session).split("\n")))
     return 0
 
 

@@ -3,6 +3,12 @@
 One SQLite file `puckapp.sqlite3` per data directory, in WAL mode with foreign keys on and a busy
 timeout, so two processes writing at once wait for each other instead of failing. Write
 transactions are `BEGIN IMMEDIATE` (take the write lock up front: no lock-upgrade deadlocks).
+
+Opening refuses to work on damage: `PRAGMA quick_check` and the schema are checked at every open,
+and a damaged database is refused for writing (read-only commands get a warning) with a pointer to
+`puckapp doctor`. A missing or zero-length database beside a `captures/` folder that holds files is
+an error, not a fresh store (the shots would silently vanish from view). Read-only commands open
+the database read-only, so they work on a read-only data directory too.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ DB_FILENAME = "puckapp.sqlite3"
 CAPTURES_DIRNAME = "captures"
 ENV_DATA = "PUCKAPP_DATA"
 DEFAULT_BUSY_TIMEOUT_S = 30.0
+SQLITE_MAX_DB_PATH = 503  # SQLite's unix VFS opens paths < 512 bytes, and adds "-journal" to this one
 
 
 def default_data_dir() -> Path:
@@ -94,10 +101,13 @@ class Store:
     with `transaction()`. One Store must not be used from two threads at the same time.
     """
 
-    def __init__(self, conn: sqlite3.Connection, data_dir: Path, *, ephemeral: bool = False) -> None:
+    def __init__(self, conn: sqlite3.Connection, data_dir: Path, *, ephemeral: bool = False,
+                 read_only: bool = False, problems: tuple[str, ...] = ()) -> None:
         self.conn = conn
         self.data_dir = data_dir
         self.ephemeral = ephemeral  # True: read-only empty stand-in for a data dir that does not exist
+        self.read_only = read_only or ephemeral  # True: opened for reading only (nothing can be written)
+        self.problems = problems  # what quick_check found at open (read-only opens of a damaged store)
 
     @property
     def db_path(self) -> Path:
@@ -200,42 +210,216 @@ def migrate(conn: sqlite3.Connection, where: str = "database") -> int:
     return found
 
 
+def doctor_hint(path: Path) -> str:
+    return f"run `puckapp doctor --data {path}` to check it and repair what can be repaired"
+
+
+def _check_path(db_path: Path) -> None:
+    """One-line errors for database paths SQLite or the system cannot open, naming the limit."""
+    n = len(os.fsencode(os.path.abspath(db_path)))
+    if n > SQLITE_MAX_DB_PATH:
+        raise PuckappError(f"data directory {db_path.parent} is too long: the database path would be {n} bytes "
+                           f"and SQLite opens at most {SQLITE_MAX_DB_PATH}; choose a shorter --data folder")
+
+
+def _stat(p: Path) -> os.stat_result | None:
+    try:
+        return os.stat(p)
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        if exc.errno == errno.ENAMETOOLONG:
+            raise PuckappError(f"data directory {p.parent} is too long for this system "
+                               f"(PATH_MAX {os.pathconf('/', 'PC_PATH_MAX')} bytes, 255 per name)") from None
+        if exc.errno == errno.ENOTDIR:
+            return None
+        raise PuckappError(f"cannot read {p}: {exc.strerror or exc}") from None
+
+
+def stored_capture_count(data_dir: Path) -> int:
+    """How many capture copies the data directory's captures/ folder holds (0 if none or unreadable)."""
+    try:
+        with os.scandir(data_dir / CAPTURES_DIRNAME) as it:
+            return sum(1 for e in it if not e.name.startswith(".") and e.is_file())
+    except OSError:
+        return 0
+
+
+def _refuse_lost_database(path: Path, db_path: Path, st: os.stat_result | None) -> None:
+    if st is not None and st.st_size > 0:
+        return
+    n = stored_capture_count(path)
+    if n:
+        state = "is missing" if st is None else "is empty (0 bytes)"
+        raise PuckappError(f"database {db_path} {state} but {path / CAPTURES_DIRNAME} holds {n} capture file(s): "
+                           f"the store was damaged or moved, not new; restore {DB_FILENAME} from a backup "
+                           f"({doctor_hint(path)})")
+
+
+def quick_check(conn: sqlite3.Connection) -> list[str]:
+    """PRAGMA quick_check's findings (empty when the database file is sound).
+
+    A file that is not SQLite at all raises sqlite3.DatabaseError ("file is not a database").
+    """
+    try:
+        rows = [str(r[0]) for r in conn.execute("PRAGMA quick_check(20)").fetchall()]
+    except sqlite3.DatabaseError as exc:
+        if "not a database" in str(exc) or "encrypted" in str(exc):
+            raise
+        return [str(exc)]
+    return [] if rows == ["ok"] else rows
+
+
+_EXPECTED: dict[str, set[str]] | None = None
+
+
+def expected_schema() -> dict[str, set[str]]:
+    """Table -> column names of a database at LATEST_VERSION (made once, in memory)."""
+    global _EXPECTED
+    if _EXPECTED is None:
+        mem = sqlite3.connect(":memory:", isolation_level=None)
+        migrate(mem)
+        _EXPECTED = {t: {r[1] for r in mem.execute(f"PRAGMA table_info({t})")}
+                     for (t,) in mem.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        mem.close()
+    return _EXPECTED
+
+
+def schema_problems(conn: sqlite3.Connection) -> list[str]:
+    """Tables or columns a puckapp database at this version must have but this one lacks."""
+    out = []
+    for table, columns in expected_schema().items():
+        have = {r[1] for r in conn.execute(f"PRAGMA table_info({table})")}
+        if not have:
+            out.append(f"table {table} is missing")
+        elif columns - have:
+            out.append(f"table {table} lacks column(s) {', '.join(sorted(columns - have))}")
+    return out
+
+
+def _damaged(db_path: Path, problems: list[str]) -> PuckappError:
+    first = problems[0] if problems else "unknown damage"
+    more = f" and {len(problems) - 1} more problem(s)" if len(problems) > 1 else ""
+    return PuckappError(f"database {db_path} is damaged ({first}{more}); puckapp will not write to it: "
+                        f"{doctor_hint(db_path.parent)}")
+
+
+def _warn(message: str) -> None:
+    import warnings
+
+    from puckapp.errors import PuckappWarning
+
+    warnings.warn(PuckappWarning(message), stacklevel=3)
+
+
+def _open_read_only(path: Path, db_path: Path, busy_timeout_s: float) -> Store:
+    """The database opened for reading only (read-only folder or file); migrated in memory if older."""
+    uri = db_path.resolve().as_uri()
+    conn = None
+    try:
+        try:
+            conn = _connect(f"{uri}?mode=ro", busy_timeout_s=busy_timeout_s, uri=True)
+            conn.execute("SELECT count(*) FROM sqlite_master").fetchone()
+        except sqlite3.OperationalError:
+            # WAL needs its -shm file; in a read-only folder without one, read the file as it is.
+            if conn is not None:
+                conn.close()
+            conn = _connect(f"{uri}?immutable=1", busy_timeout_s=busy_timeout_s, uri=True)
+            conn.execute("SELECT count(*) FROM sqlite_master").fetchone()
+        problems = quick_check(conn)
+        version = int(conn.execute("PRAGMA user_version").fetchone()[0])
+        if version > LATEST_VERSION:
+            raise PuckappError(f"database {db_path} has schema version {version}, newer than this puckapp "
+                               f"understands ({LATEST_VERSION}); upgrade puckapp")
+        if version < LATEST_VERSION:
+            if problems:
+                raise _damaged(db_path, problems)
+            mem = _connect(":memory:", busy_timeout_s=busy_timeout_s)
+            conn.backup(mem)
+            conn.close()
+            conn = mem
+            migrate(conn, where=f"database {db_path}")
+        missing = schema_problems(conn)
+        if missing:
+            raise PuckappError(f"database {db_path} is not a puckapp database of a known layout ({missing[0]}); "
+                               f"{doctor_hint(path)}")
+        conn.execute("PRAGMA query_only = ON")
+    except sqlite3.DatabaseError as exc:
+        if conn is not None:
+            conn.close()
+        raise PuckappError(f"database {db_path} is corrupt or not a puckapp database ({exc}); "
+                           f"{doctor_hint(path)}") from None
+    except BaseException:
+        if conn is not None:
+            conn.close()
+        raise
+    if problems:
+        _warn(f"database {db_path} is damaged ({problems[0]}); reading what can be read: {doctor_hint(path)}")
+    return Store(conn, path, read_only=True, problems=tuple(problems))
+
+
 def open_store(data_dir: str | os.PathLike[str] | None = None, *, create: bool = True,
                create_parents: bool = False,
-               busy_timeout_s: float = DEFAULT_BUSY_TIMEOUT_S) -> Store:
+               busy_timeout_s: float = DEFAULT_BUSY_TIMEOUT_S, check: bool = True) -> Store:
     """Open (creating and migrating as needed) the database in `data_dir` (None: resolve_data_dir(None)).
 
     create=True (write commands): a missing data dir is made if its parent exists (or any missing
-    parents if create_parents). create=False (read-only commands): if the dir or database does not
-    exist, return an empty, query-only in-memory Store instead of creating files.
-    Raises PuckappError for an unusable directory or a corrupt / foreign / too-new database file.
+    parents if create_parents); a damaged database is refused. create=False (read-only commands):
+    nothing is created or written: a missing dir or database gives an empty, query-only in-memory
+    Store, a read-only folder or file is opened read-only, a damaged database gives a warning.
+    check=False skips the damage checks (puckapp doctor opens damaged stores this way).
+    Raises PuckappError for an unusable directory, a corrupt / foreign / too-new database file, or a
+    missing or empty database beside stored captures.
     """
     path = resolve_data_dir(data_dir) if data_dir is None else Path(data_dir).expanduser()
     db_path = path / DB_FILENAME
-    if not create and not db_path.exists():
+    _check_path(db_path)
+    st = _stat(db_path)
+    if check:
+        _refuse_lost_database(path, db_path, st)
+    if not create and st is None:
         if path.exists() and not path.is_dir():
             raise PuckappError(f"data directory {path} is not a directory")
         conn = _connect(":memory:", busy_timeout_s=busy_timeout_s)
         migrate(conn)
         conn.execute("PRAGMA query_only = ON")
         return Store(conn, path, ephemeral=True)
+    if not create and (not _is_writable_dir(path) or not os.access(db_path, os.R_OK | os.W_OK)):
+        if not os.access(db_path, os.R_OK):
+            raise PuckappError(f"database file {db_path} is not readable")
+        return _open_read_only(path, db_path, busy_timeout_s)
     _prepare_dir(path, create_parents)
     if db_path.exists() and not os.access(db_path, os.R_OK | os.W_OK):
         raise PuckappError(f"database file {db_path} is not readable and writable")
     conn = None
+    problems: list[str] = []
     try:
         conn = _connect(str(db_path), busy_timeout_s=busy_timeout_s)
+        if check and st is not None and st.st_size > 0:
+            problems = quick_check(conn)
+            if problems and create:
+                raise _damaged(db_path, problems)
         mode = conn.execute("PRAGMA journal_mode = WAL").fetchone()[0]
         if str(mode).lower() != "wal":
             raise PuckappError(f"database {db_path} could not be switched to WAL mode (got {mode})")
-        migrate(conn, where=f"database {db_path}")
+        if not problems:
+            migrate(conn, where=f"database {db_path}")
+        missing = schema_problems(conn) if check else []
+        if missing:
+            raise PuckappError(f"database {db_path} is not a puckapp database of a known layout ({missing[0]}); "
+                               f"{doctor_hint(path)}")
         conn.execute("SELECT count(*) FROM players").fetchone()
     except sqlite3.DatabaseError as exc:
         if conn is not None:
             conn.close()
-        raise PuckappError(f"database {db_path} is corrupt or not a puckapp database ({exc})") from None
+        raise PuckappError(f"database {db_path} is corrupt or not a puckapp database ({exc}); "
+                           f"{doctor_hint(path)}") from None
     except BaseException:
         if conn is not None:
             conn.close()
         raise
+    if problems:
+        conn.execute("PRAGMA query_only = ON")
+        _warn(f"database {db_path} is damaged ({problems[0]}); reading what can be read: {doctor_hint(path)}")
+        return Store(conn, path, read_only=True, problems=tuple(problems))
     return Store(conn, path)

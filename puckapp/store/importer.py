@@ -85,8 +85,15 @@ def capture_files(paths: Iterable[str | Path]) -> list[Path]:
     """Expand folders into the capture files they hold (sorted); files are kept as given."""
     out: list[Path] = []
     for p in map(Path, paths):
-        if p.is_dir():
-            found = sorted(f for f in p.iterdir() if f.is_file() and f.suffix.lower() in CAPTURE_SUFFIXES)
+        try:
+            is_dir = p.is_dir()
+        except OSError:  # e.g. a path longer than PATH_MAX: the reader reports it for this file
+            is_dir = False
+        if is_dir:
+            try:
+                found = sorted(f for f in p.iterdir() if f.is_file() and f.suffix.lower() in CAPTURE_SUFFIXES)
+            except OSError as exc:
+                raise PuckappError(f"{p}: cannot list the folder ({exc.strerror or exc})") from None
             if not found:
                 raise PuckappError(f"{p}: folder holds no capture files ({', '.join(CAPTURE_SUFFIXES)})")
             out += found
@@ -151,16 +158,24 @@ def analysis_record(res) -> dict:
 def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: int, player: str,
                     shot_type: str, target: str, fmt: str = "auto",
                     model_options: ModelOptions = ModelOptions(),
-                    progress: Callable[[int, int, ImportOutcome], None] | None = None) -> list[ImportOutcome]:
-    """Analyse and store each capture; one file's failure never stops or spoils the others."""
+                    progress: Callable[[int, int, ImportOutcome], None] | None = None,
+                    max_bytes: int | None = None) -> list[ImportOutcome]:
+    """Analyse and store each capture; one file's failure never stops or spoils the others.
+
+    Native readers run in a child process (capture.isolate), so a capture that crashes or hangs its
+    reader is one error outcome and the files after it are still imported. max_bytes (default the
+    readers' 256 MiB) refuses larger files before reading them.
+    """
     from puckapp.capture.analyze import AnalysisOptions, analyze_capture
+    from puckapp.capture.types import DEFAULT_MAX_BYTES
 
     session = get_session(store, session_id)
     tgt = session.target(target)
     get_player(store, player)  # unknown player: fail before touching any file
     params = model_options.params(session.air_density)
     options = AnalysisOptions(target_offset=tuple(tgt.offset), reference_marker=session.reference_marker,
-                              target_diameter_m=tgt.diameter_m, target_height_m=tgt.height_m, fmt=fmt)
+                              target_diameter_m=tgt.diameter_m, target_height_m=tgt.height_m, fmt=fmt,
+                              max_bytes=max_bytes or DEFAULT_MAX_BYTES)
     stored_options = model_options.to_json(params.rho)
     files = capture_files(paths)
     outcomes: list[ImportOutcome] = []
@@ -182,7 +197,8 @@ def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: in
             out = ImportOutcome(str(path), "error", None, str(exc))
         except Exception as exc:  # a capture no check foresaw must not stop the other files
             out = ImportOutcome(str(path), "error", None,
-                                f"{path}: cannot analyse this capture ({type(exc).__name__}: {exc})")
+                                f"{path}: cannot analyse this capture ({type(exc).__name__}: "
+                                f"{str(exc).strip().splitlines()[0][:200] if str(exc).strip() else 'no details'})")
         outcomes.append(out)
         if progress is not None:
             progress(i + 1, len(files), out)

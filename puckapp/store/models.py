@@ -141,13 +141,33 @@ class Shot:
 
 # ---------------------------------------------------------------- validation (shared by API and CLI)
 
+MAX_NAME_CHARS = 200
+MAX_TEXT_CHARS = 10_000
+
+
+def check_text(value: str | None, what: str = "notes", limit: int = MAX_TEXT_CHARS) -> str:
+    """Free text (notes, facility): stripped, NFC, no control characters, at most `limit` characters."""
+    import unicodedata
+
+    from puckapp.display import first_unsafe, printable
+
+    text = unicodedata.normalize("NFC", (value or "").strip())
+    bad = first_unsafe(text)
+    if bad is not None:
+        raise PuckappError(f"{what} must not contain control characters (found {printable(bad)!r} in "
+                           f"{printable(text[:60])!r})")
+    if len(text) > limit:
+        raise PuckappError(f"{what} must be at most {limit} characters, got {len(text)}")
+    return text
+
+
 def check_name(value: str, what: str = "name") -> str:
-    """A stripped, non-empty single-line name."""
-    name = (value or "").strip()
+    """A stripped, non-empty single-line name in NFC, without control characters."""
+    if "\n" in (value or "").strip() or "\r" in (value or "").strip():
+        raise PuckappError(f"{what} must be one line, got {value!r}")
+    name = check_text(value, what, MAX_NAME_CHARS)
     if not name:
         raise PuckappError(f"{what} must not be empty")
-    if "\n" in name or "\r" in name:
-        raise PuckappError(f"{what} must be one line, got {value!r}")
     return name
 
 

@@ -1,4 +1,8 @@
-"""Players: add, list, look up by name or id, edit, delete (refused while they have shots unless forced)."""
+"""Players: add, list, look up by name or id, edit, delete (refused while they have shots unless forced).
+
+Names are unique and looked up under Unicode case folding and NFC (schema v3's name_key), so "ÉMILE"
+and "émile" are one player; names hold no control characters (models.check_name).
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,8 @@ import sqlite3
 
 from puckapp.errors import PuckappError
 from puckapp.store.db import Store, utc_now
-from puckapp.store.models import Player, check_hand, check_name
+from puckapp.store.models import Player, check_hand, check_name, check_text
+from puckapp.store.schema import name_key
 
 _SELECT = """SELECT p.id, p.name, p.hand, p.notes, p.created_at,
                     (SELECT count(*) FROM shots s WHERE s.player_id = p.id) AS n_shots
@@ -23,8 +28,10 @@ def list_players(store: Store) -> list[Player]:
 
 
 def find_player(store: Store, name: str) -> Player | None:
-    """The player with this name (case-insensitive), or None."""
-    row = store.conn.execute(_SELECT + " WHERE p.name = ?", (name.strip(),)).fetchone()
+    """The player with this name (ignoring case, any script, and Unicode normal form), or None."""
+    key = name_key(str(name))
+    row = store.conn.execute(_SELECT + " WHERE p.name_key = ? OR (p.name_key IS NULL AND p.name = ?)",
+                             (key, str(name).strip())).fetchone()
     return _row(row) if row else None
 
 
@@ -39,7 +46,8 @@ def get_player(store: Store, player: str | int | Player) -> Player:
         return _row(row)
     found = find_player(store, str(player))
     if found is None:
-        known = ", ".join(p.name for p in list_players(store))
+        names = [p.name for p in list_players(store)]
+        known = ", ".join(names[:20]) + (f", ... ({len(names)} in all)" if len(names) > 20 else "")
         raise PuckappError(f"no player named '{player}'; " + (f"known: {known}" if known else "no players yet"))
     return found
 
@@ -48,12 +56,13 @@ def add_player(store: Store, name: str, hand: str, notes: str = "") -> Player:
     """Create a player; names are unique ignoring case."""
     name = check_name(name, "player name")
     hand = check_hand(hand)
+    notes = check_text(notes, "notes")
     with store.transaction() as conn:
         existing = find_player(store, name)
         if existing is not None:
             raise PuckappError(f"a player named '{existing.name}' already exists")
-        cur = conn.execute("INSERT INTO players (name, hand, notes, created_at) VALUES (?, ?, ?, ?)",
-                           (name, hand, notes or "", utc_now()))
+        cur = conn.execute("INSERT INTO players (name, hand, notes, created_at, name_key) VALUES (?, ?, ?, ?, ?)",
+                           (name, hand, notes, utc_now(), name_key(name)))
         player_id = int(cur.lastrowid)  # type: ignore[arg-type]
     return get_player(store, player_id)
 
@@ -65,12 +74,12 @@ def edit_player(store: Store, player: str | int | Player, *, name: str | None = 
         current = get_player(store, player)
         new_name = current.name if name is None else check_name(name, "player name")
         new_hand = current.hand if hand is None else check_hand(hand)
-        new_notes = current.notes if notes is None else notes
+        new_notes = current.notes if notes is None else check_text(notes, "notes")
         clash = find_player(store, new_name)
         if clash is not None and clash.id != current.id:
             raise PuckappError(f"a player named '{clash.name}' already exists")
-        conn.execute("UPDATE players SET name = ?, hand = ?, notes = ? WHERE id = ?",
-                     (new_name, new_hand, new_notes, current.id))
+        conn.execute("UPDATE players SET name = ?, hand = ?, notes = ?, name_key = ? WHERE id = ?",
+                     (new_name, new_hand, new_notes, name_key(new_name), current.id))
     return get_player(store, current.id)
 
 

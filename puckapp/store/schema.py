@@ -81,8 +81,34 @@ V2: tuple[str, ...] = (
     "CREATE INDEX shots_by_player ON shots(player_id)",
 )
 
+
+def name_key(name: str) -> str:
+    """The identity of a player name: NFC, Unicode case folding, NFC ("ÉMILE" and "émile" are one name)."""
+    import unicodedata
+
+    return unicodedata.normalize("NFC", unicodedata.normalize("NFC", name.strip()).casefold())
+
+
+def _v3_player_name_keys(conn: sqlite3.Connection) -> None:
+    """v3: player names unique under Unicode case folding (SQLite's NOCASE folds ASCII only).
+
+    Existing names that already collide keep their rows: the later ones get a key suffixed with
+    their id (so the unique index holds) and `puckapp doctor` reports them for renaming.
+    """
+    conn.execute("ALTER TABLE players ADD COLUMN name_key TEXT")
+    seen: set[str] = set()
+    for pid, name in conn.execute("SELECT id, name FROM players ORDER BY id").fetchall():
+        key = name_key(name)
+        if key in seen:
+            key = f"{key}\x00{pid}"
+        seen.add(key)
+        conn.execute("UPDATE players SET name_key = ? WHERE id = ?", (key, pid))
+    conn.execute("CREATE UNIQUE INDEX players_by_name_key ON players(name_key)")
+
+
 MIGRATIONS: tuple[Migration, ...] = (
     lambda conn: _run(conn, V1),
     lambda conn: _run(conn, V2),
+    _v3_player_name_keys,
 )
 LATEST_VERSION = len(MIGRATIONS)

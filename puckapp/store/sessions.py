@@ -15,6 +15,7 @@ from puckapp.store.models import (
     check_density,
     check_name,
     check_target_spec,
+    check_text,
 )
 
 DensityFn = Callable[[float, float, float], float]  # (temp_c, rh_pct, pressure_pa) -> kg/m^3
@@ -85,6 +86,7 @@ def create_session(store: Store, *, date: str, facility: str = "",
     density_fn(T, RH, P) when a function is passed, else stored as NULL.
     """
     day = check_date(date)
+    facility, notes = check_text(facility, "facility", 200), check_text(notes, "notes")
     t, rh, p = check_conditions(temperature_c, humidity_pct, pressure_pa)
     rho = check_density(air_density)
     if rho is None and t is not None and density_fn is not None:
@@ -100,7 +102,7 @@ def create_session(store: Store, *, date: str, facility: str = "",
         cur = conn.execute(
             "INSERT INTO sessions (date, facility, temperature_c, humidity_pct, pressure_pa, air_density,"
             " reference_marker, notes, created_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            (day, (facility or "").strip(), t, rh, p, rho, marker, notes or "", utc_now()))
+            (day, facility, t, rh, p, rho, marker, notes, utc_now()))
         sid = int(cur.lastrowid)  # type: ignore[arg-type]
         for spec in specs:
             _insert_target(store, sid, spec)

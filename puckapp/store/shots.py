@@ -12,6 +12,7 @@ a temp file or an unreferenced `<sha256><ext>` file; neither blocks a later impo
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import sqlite3
 import time
@@ -47,13 +48,64 @@ _SELECT = """SELECT s.id, s.player_id, p.name, s.session_id, s.target_id, t.name
              FROM shots s JOIN players p ON p.id = s.player_id JOIN targets t ON t.id = s.target_id"""
 
 
+# JSON columns of a shot row: (index in _SELECT, column, what it must decode to, value when NULL).
+_JSON_COLUMNS = ((11, "launch_json", dict, {}), (12, "prediction_json", (dict, type(None)), None),
+                 (13, "measured_json", (dict, type(None)), None), (15, "exclusions_json", list, []),
+                 (16, "model_options_json", dict, {}), (17, "extra_json", dict, {}))
+
+
+class DamagedShot(PuckappError):
+    """A stored shot row whose JSON cannot be read: it is left out of lists (a warning names it)."""
+
+    def __init__(self, shot_id: int, what: str, column: str, detail: str) -> None:
+        self.shot_id, self.column, self.detail = shot_id, column, detail
+        super().__init__(f"shot {shot_id} ({what}) is damaged: its stored {column} {detail}; it is left out "
+                         f"(`puckapp doctor --repair` re-analyses it from its stored capture)")
+
+
+def decode_columns(r: tuple) -> dict[str, Any]:
+    """The JSON columns of a _SELECT row decoded; DamagedShot naming the first one that is not readable."""
+    out: dict[str, Any] = {}
+    for i, column, kind, default in _JSON_COLUMNS:
+        text = r[i]
+        if text is None:
+            out[column] = default
+            continue
+        try:
+            value = json.loads(text)
+        except (TypeError, ValueError) as exc:
+            detail = f"is not valid JSON ({str(exc).splitlines()[0][:80]})"
+            raise DamagedShot(r[0], f"{r[9]}, player {r[2]}", column, detail) from None
+        if not isinstance(value, kind):
+            raise DamagedShot(r[0], f"{r[9]}, player {r[2]}", column, f"holds a {type(value).__name__}, not the "
+                              f"{'list' if kind is list else 'object'} puckapp stores")
+        out[column] = value
+    return out
+
+
 def _row(r: tuple) -> Shot:
+    j = decode_columns(r)
     return Shot(id=r[0], player_id=r[1], player=r[2], session_id=r[3], target_id=r[4], target=r[5],
                 shot_type=r[6], capture_sha256=r[7], capture_file=r[8], original_name=r[9],
-                format=r[10], launch=from_json(r[11], {}), prediction=from_json(r[12]),
-                measured=from_json(r[13]), status=r[14], exclusions=tuple(from_json(r[15], [])),
-                model_options=from_json(r[16], {}), extra=from_json(r[17], {}),
+                format=r[10], launch=j["launch_json"], prediction=j["prediction_json"],
+                measured=j["measured_json"], status=r[14], exclusions=tuple(map(str, j["exclusions_json"])),
+                model_options=j["model_options_json"], extra=j["extra_json"],
                 created_at=r[18], updated_at=r[19] or r[18])
+
+
+def _rows(rows) -> list[Shot]:
+    """Shots of rows; a damaged row is left out with a warning naming the shot (the others are unaffected)."""
+    import warnings
+
+    from puckapp.errors import PuckappWarning
+
+    out = []
+    for r in rows:
+        try:
+            out.append(_row(r))
+        except DamagedShot as exc:
+            warnings.warn(PuckappWarning(str(exc)), stacklevel=3)
+    return out
 
 
 def _dict_json(value: Any, what: str, *, nullable: bool) -> str | None:
@@ -250,7 +302,7 @@ def list_shots(store: Store, session_id: int | None = None, player: str | int | 
         where.append("s.status = ?")
         params.append(check_status(status))
     sql = _SELECT + (" WHERE " + " AND ".join(where) if where else "") + " ORDER BY s.id"
-    return [_row(r) for r in store.conn.execute(sql, params)]
+    return _rows(store.conn.execute(sql, params))
 
 
 def update_shot_results(store: Store, shot_id: int, analysis: Mapping[str, Any],

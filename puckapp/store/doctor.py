@@ -1,0 +1,426 @@
+"""Check a store for damage and repair what can be repaired (`puckapp doctor`).
+
+Checks: the database file (present, not empty beside stored captures, SQLite at all), PRAGMA
+integrity_check, PRAGMA foreign_key_check, the schema version and layout, the JSON of every shot
+row, every shot's capture copy (present, sha256 as stored), capture copies no shot refers to, temp
+files of interrupted imports, and player names that only Unicode case folding tells apart.
+
+Repairs (repair_store):
+- a structurally damaged database (integrity_check fails) is salvaged: every row that can still be
+  read is copied into a new database file, which replaces the damaged one; the damaged file is kept
+  beside it as puckapp.sqlite3.damaged-<time> (nothing is deleted);
+- a shot row whose JSON cannot be read is re-analysed from its stored capture with its session's
+  target and its stored (or, if those are damaged too, the default) model options;
+- temp files of interrupted imports are removed.
+What cannot be repaired (a missing or changed capture, a lost database, rows pointing at deleted
+players) is reported, and left for a person to decide.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sqlite3
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from puckapp.errors import PuckappError
+from puckapp.store.db import (CAPTURES_DIRNAME, DB_FILENAME, SQLITE_MAX_DB_PATH, expected_schema, migrate,
+                              quick_check, schema_problems, stored_capture_count, to_json, utc_now)
+from puckapp.store.schema import LATEST_VERSION, name_key
+
+_JSON = (("launch_json", dict), ("prediction_json", (dict, type(None))), ("measured_json", (dict, type(None))),
+         ("exclusions_json", list), ("model_options_json", dict), ("extra_json", dict))
+_TABLES = ("players", "sessions", "targets", "shots")
+TEMP_PREFIX = ".incoming-"
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One problem: kind (integrity, foreign_key, schema, json, capture_missing, capture_changed,
+    orphan_capture, temp_file, name_clash, database), a one-line message, and whether repair fixes it."""
+
+    kind: str
+    message: str
+    shot_id: int | None = None
+    repairable: bool = False
+
+    def to_json(self) -> dict:
+        return {"kind": self.kind, "message": self.message, "shot_id": self.shot_id, "repairable": self.repairable}
+
+
+@dataclass(frozen=True)
+class DoctorReport:
+    data_dir: Path
+    counts: dict[str, int]
+    findings: tuple[Finding, ...]
+    repaired: tuple[str, ...] = ()
+    checks: tuple[str, ...] = ()
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def healthy(self) -> bool:
+        return not any(f.kind not in ("orphan_capture",) for f in self.findings)
+
+    def to_json(self) -> dict:
+        return {"data_dir": str(self.data_dir), "healthy": self.healthy, "counts": self.counts,
+                "checks": list(self.checks), "findings": [f.to_json() for f in self.findings],
+                "repaired": list(self.repaired), "notes": list(self.notes)}
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        while chunk := f.read(1 << 20):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _connect_ro(db_path: Path) -> sqlite3.Connection:
+    uri = db_path.resolve().as_uri()
+    try:
+        conn = sqlite3.connect(f"{uri}?mode=ro", uri=True, isolation_level=None)
+        conn.execute("SELECT count(*) FROM sqlite_master").fetchone()
+        return conn
+    except sqlite3.OperationalError:
+        conn = sqlite3.connect(f"{uri}?immutable=1", uri=True, isolation_level=None)
+        conn.execute("SELECT count(*) FROM sqlite_master").fetchone()
+        return conn
+
+
+def _decode_problem(text: str | None, kind) -> str | None:
+    """Why a stored JSON column cannot be used, or None."""
+    if text is None:
+        return None
+    try:
+        value = json.loads(text)
+    except (TypeError, ValueError) as exc:
+        return f"is not valid JSON ({str(exc).splitlines()[0][:80]})"
+    if not isinstance(value, kind):
+        return f"holds a {type(value).__name__}, not the {'list' if kind is list else 'object'} puckapp stores"
+    return None
+
+
+def check_store(data_dir: str | os.PathLike[str]) -> DoctorReport:
+    """Every check, nothing changed."""
+    path = Path(data_dir).expanduser()
+    db_path = path / DB_FILENAME
+    findings: list[Finding] = []
+    checks: list[str] = []
+    counts: dict[str, int] = {"captures": stored_capture_count(path)}
+    if len(os.fsencode(os.path.abspath(db_path))) > SQLITE_MAX_DB_PATH:
+        raise PuckappError(f"data directory {path} is too long: SQLite opens database paths of at most "
+                           f"{SQLITE_MAX_DB_PATH} bytes")
+    if not path.is_dir():
+        raise PuckappError(f"data directory {path} does not exist")
+    size = db_path.stat().st_size if db_path.exists() else None
+    if not size:
+        state = "is missing" if size is None else "is empty (0 bytes)"
+        if counts["captures"]:
+            findings.append(Finding("database", f"database {db_path} {state} but {path / CAPTURES_DIRNAME} holds "
+                                                f"{counts['captures']} capture file(s); restore it from a backup"))
+        else:
+            findings.append(Finding("database", f"database {db_path} {state}: no store here yet"))
+        return DoctorReport(path, counts, tuple(findings), checks=("database file",))
+    try:
+        conn = _connect_ro(db_path)
+    except sqlite3.DatabaseError as exc:
+        raise PuckappError(f"database {db_path} cannot be opened ({exc})") from None
+    try:
+        try:
+            problems = [str(r[0]) for r in conn.execute("PRAGMA integrity_check(100)").fetchall()]
+        except sqlite3.DatabaseError as exc:
+            if "not a database" in str(exc):
+                raise PuckappError(f"{db_path} is not an SQLite database ({exc})") from None
+            problems = [str(exc)]
+        checks.append("integrity_check")
+        if problems != ["ok"]:
+            for p in problems[:10]:
+                findings.append(Finding("integrity", f"integrity_check: {p}", repairable=True))
+            if len(problems) > 10:
+                findings.append(Finding("integrity", f"integrity_check: {len(problems) - 10} more problem(s)",
+                                        repairable=True))
+        version = int(conn.execute("PRAGMA user_version").fetchone()[0])
+        counts["schema_version"] = version
+        checks.append("schema")
+        if version > LATEST_VERSION:
+            findings.append(Finding("schema", f"schema version {version} is newer than this puckapp ({LATEST_VERSION})"))
+        elif version == LATEST_VERSION:
+            for p in schema_problems(conn):
+                findings.append(Finding("schema", p))
+        try:
+            fk = conn.execute("PRAGMA foreign_key_check").fetchall()
+        except sqlite3.DatabaseError as exc:
+            fk = []
+            findings.append(Finding("integrity", f"foreign_key_check could not run ({exc})", repairable=True))
+        checks.append("foreign keys")
+        for table, rowid, parent, _ in fk[:20]:
+            findings.append(Finding("foreign_key", f"{table} row {rowid} refers to a {parent} row that does not exist",
+                                    shot_id=rowid if table == "shots" else None))
+        findings += _check_rows(conn, path, counts, checks)
+    finally:
+        conn.close()
+    findings += _check_files(path, counts, checks)
+    return DoctorReport(path, counts, tuple(findings), checks=tuple(checks))
+
+
+def _check_rows(conn: sqlite3.Connection, path: Path, counts: dict, checks: list[str]) -> list[Finding]:
+    out: list[Finding] = []
+    for table in ("players", "sessions"):
+        try:
+            counts[table] = int(conn.execute(f"SELECT count(*) FROM {table}").fetchone()[0])
+        except sqlite3.DatabaseError as exc:
+            out.append(Finding("integrity", f"cannot count {table} ({exc})", repairable=True))
+    try:
+        for pid, name, key in conn.execute("SELECT id, name, name_key FROM players"):
+            if key is not None and "\x00" in key:
+                out.append(Finding("name_clash", f"player {pid} {name!r} has the same name as another player "
+                                                 f"under Unicode case folding; rename one of them"))
+    except sqlite3.DatabaseError:
+        pass
+    cols = ", ".join(c for c, _ in _JSON)
+    n = 0
+    try:
+        rows = conn.execute(f"SELECT id, original_name, capture_sha256, capture_file, {cols} FROM shots ORDER BY id")
+        for row in rows:
+            n += 1
+            shot_id, original, sha, rel = row[:4]
+            for (column, kind), text in zip(_JSON, row[4:]):
+                problem = _decode_problem(text, kind)
+                if problem:
+                    capture = path / rel
+                    fixable = capture.is_file() and _sha256(capture) == sha
+                    how = "" if fixable else " (its capture is missing or changed, so it cannot be re-analysed)"
+                    out.append(Finding("json", f"shot {shot_id} ({original}): stored {column} {problem}{how}",
+                                       shot_id=shot_id, repairable=fixable))
+                    break
+    except sqlite3.DatabaseError as exc:
+        out.append(Finding("integrity", f"reading the shots stopped after {n} row(s) ({exc})", repairable=True))
+    counts["shots"] = n
+    checks.append("shot JSON")
+    return out
+
+
+def _check_files(path: Path, counts: dict, checks: list[str]) -> list[Finding]:
+    out: list[Finding] = []
+    db_path = path / DB_FILENAME
+    try:
+        conn = _connect_ro(db_path)
+        referenced = conn.execute("SELECT id, capture_file, capture_sha256, original_name FROM shots").fetchall()
+        conn.close()
+    except sqlite3.DatabaseError as exc:
+        out.append(Finding("integrity", f"cannot list the shots' capture files ({exc})", repairable=True))
+        return out
+    names = set()
+    for shot_id, rel, sha, original in referenced:
+        names.add(rel)
+        p = path / rel
+        if not p.is_file():
+            out.append(Finding("capture_missing", f"shot {shot_id} ({original}): capture copy {rel} is missing",
+                               shot_id=shot_id))
+        elif _sha256(p) != sha:
+            out.append(Finding("capture_changed", f"shot {shot_id} ({original}): capture copy {rel} no longer "
+                                                  f"matches its sha256", shot_id=shot_id))
+    checks.append("capture files and sha256")
+    captures = path / CAPTURES_DIRNAME
+    if captures.is_dir():
+        for entry in sorted(os.scandir(captures), key=lambda e: e.name):
+            rel = f"{CAPTURES_DIRNAME}/{entry.name}"
+            if entry.name.startswith(TEMP_PREFIX):
+                out.append(Finding("temp_file", f"{rel}: left by an interrupted import", repairable=True))
+            elif entry.is_file() and rel not in names:
+                out.append(Finding("orphan_capture", f"{rel}: a capture copy no shot refers to (kept)"))
+    return out
+
+
+# ------------------------------------------------------------------------------------------- repair
+
+def repair_store(data_dir: str | os.PathLike[str], *, progress=None) -> DoctorReport:
+    """Repair what check_store finds repairable, then check again; returns the final report."""
+    path = Path(data_dir).expanduser()
+    before = check_store(path)
+    repaired: list[str] = []
+    if any(f.kind == "database" for f in before.findings):
+        return before
+    if not os.access(path, os.W_OK):
+        raise PuckappError(f"data directory {path} is not writable: doctor can check it but not repair it")
+    if any(f.kind == "integrity" for f in before.findings):
+        repaired.append(_salvage(path))
+        before = check_store(path)
+    for f in before.findings:
+        if f.kind == "json" and f.repairable and f.shot_id is not None:
+            repaired.append(_reanalyse(path, f.shot_id))
+            if progress is not None:
+                progress(repaired[-1])
+        elif f.kind == "temp_file":
+            try:
+                (path / f.message.split(":", 1)[0]).unlink()
+                repaired.append(f"removed {f.message.split(':', 1)[0]}")
+            except OSError:
+                pass
+    after = check_store(path)
+    return DoctorReport(path, after.counts, after.findings, tuple(repaired), after.checks)
+
+
+def _read_table(src: sqlite3.Connection, table: str, columns: list[str]) -> tuple[list[tuple], int]:
+    """Every row of table that can be read: a scan, then row-by-row probes past a damaged page."""
+    sel = ", ".join(["rowid", *columns])
+    rows: dict[int, tuple] = {}
+    try:
+        for r in src.execute(f"SELECT {sel} FROM {table} ORDER BY rowid"):
+            rows[r[0]] = r
+        return list(rows.values()), 0
+    except sqlite3.DatabaseError:
+        pass
+    try:
+        top = int(src.execute(f"SELECT max(rowid) FROM {table}").fetchone()[0] or 0)
+    except sqlite3.DatabaseError:
+        top = max(rows, default=0) + 100_000
+    failed = 0
+    misses = 0
+    rowid = 0
+    while rowid < top and misses < 100_000:
+        rowid += 1
+        if rowid in rows:
+            continue
+        try:
+            r = src.execute(f"SELECT {sel} FROM {table} WHERE rowid = ?", (rowid,)).fetchone()
+        except sqlite3.DatabaseError:
+            failed += 1
+            continue
+        if r is None:
+            misses += 1
+        else:
+            rows[rowid] = r
+            misses = 0
+    return [rows[k] for k in sorted(rows)], failed
+
+
+def _salvage(path: Path) -> str:
+    """Copy every readable row into a new database and put it in place of the damaged one."""
+    db_path = path / DB_FILENAME
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    new_path = path / f"{DB_FILENAME}.salvage-{stamp}"
+    src = sqlite3.connect(str(db_path), isolation_level=None, timeout=30)
+    dst = sqlite3.connect(str(new_path), isolation_level=None)
+    copied: dict[str, int] = {}
+    unreadable = 0
+    try:
+        src.execute("BEGIN IMMEDIATE")  # no other puckapp writes while the rows are copied
+        migrate(dst)
+        dst.execute("PRAGMA foreign_keys = OFF")
+        dst.execute("BEGIN")
+        for table in _TABLES:
+            want = [c for c in expected_schema()[table]]
+            try:
+                have = {r[1] for r in src.execute(f"PRAGMA table_info({table})")}
+            except sqlite3.DatabaseError:
+                have = set(want)
+            columns = [c for c in want if c in have]
+            rows, failed = _read_table(src, table, columns)
+            unreadable += failed
+            marks = ", ".join("?" * (len(columns) + 1))
+            n = 0
+            for r in rows:
+                try:
+                    dst.execute(f"INSERT INTO {table} (rowid, {', '.join(columns)}) VALUES ({marks})", r)
+                    n += 1
+                except sqlite3.DatabaseError:
+                    unreadable += 1
+            copied[table] = n
+        for pid, name in dst.execute("SELECT id, name FROM players").fetchall():
+            key = name_key(name)
+            if dst.execute("SELECT 1 FROM players WHERE name_key = ? AND id != ?", (key, pid)).fetchone():
+                key = f"{key}\x00{pid}"
+            dst.execute("UPDATE players SET name_key = ? WHERE id = ?", (key, pid))
+        dst.execute("COMMIT")
+        if quick_check(dst):
+            raise PuckappError(f"salvage of {db_path} failed: the new database does not check out")
+        dst.execute("PRAGMA journal_mode = WAL")
+        dst.close()
+        kept = path / f"{DB_FILENAME}.damaged-{stamp}"
+        os.replace(db_path, kept)
+        for suffix in ("-wal", "-shm"):
+            side = path / f"{DB_FILENAME}{suffix}"
+            if side.exists():
+                os.replace(side, path / f"{kept.name}{suffix}")
+        os.replace(new_path, db_path)
+    finally:
+        try:
+            src.close()
+        except sqlite3.Error:
+            pass
+        if new_path.exists():
+            try:
+                dst.close()
+            except sqlite3.Error:
+                pass
+            new_path.unlink(missing_ok=True)
+    summary = ", ".join(f"{n} {t}" for t, n in copied.items())
+    lost = f"; {unreadable} row(s) could not be read" if unreadable else ""
+    return f"salvaged the damaged database into a new one ({summary}{lost}); the damaged file is kept as {kept.name}"
+
+
+def _reanalyse(path: Path, shot_id: int) -> str:
+    """Re-analyse one shot from its stored capture and rewrite its result columns."""
+    from puckapp.capture.analyze import AnalysisOptions, analyze_capture
+    from puckapp.store.importer import ModelOptions, analysis_record
+    from puckapp.store.shots import _result_columns
+
+    db_path = path / DB_FILENAME
+    conn = sqlite3.connect(str(db_path), isolation_level=None, timeout=30)
+    try:
+        conn.execute("PRAGMA foreign_keys = ON")
+        row = conn.execute(
+            "SELECT s.capture_file, s.model_options_json, s.original_name, t.dx, t.dy, t.dz, t.diameter_m, "
+            "t.height_m, x.reference_marker, x.air_density FROM shots s JOIN targets t ON t.id = s.target_id "
+            "JOIN sessions x ON x.id = s.session_id WHERE s.id = ?", (shot_id,)).fetchone()
+        if row is None:
+            return f"shot {shot_id}: not repaired (its session or target is gone)"
+        rel, options_text, original, dx, dy, dz, dia, height, ref, rho = row
+        try:
+            stored = json.loads(options_text)
+            model = ModelOptions.from_json(stored if isinstance(stored, dict) else {})
+            kept = isinstance(stored, dict)
+        except (TypeError, ValueError):
+            model, kept = ModelOptions(), False
+        params = model.params(rho)
+        options = AnalysisOptions(target_offset=(dx, dy, dz), reference_marker=ref, target_diameter_m=dia,
+                                  target_height_m=height)
+        try:
+            res = analyze_capture(path / rel, options, params)
+            record = analysis_record(res)
+        except PuckappError as exc:
+            record = {"status": "error", "exclusions": [f"re-analysis failed: {exc}"], "launch": {},
+                      "prediction": None, "measured": None}
+        cols = _result_columns(record)
+        extra = cols.pop("extra", {})
+        cols["extra_json"] = to_json(extra, "analysis")
+        cols["model_options_json"] = to_json(model.to_json(params.rho), "model options")
+        cols["updated_at"] = utc_now()
+        assignments = ", ".join(f"{k} = ?" for k in cols)
+        conn.execute("BEGIN IMMEDIATE")
+        conn.execute(f"UPDATE shots SET {assignments} WHERE id = ?", (*cols.values(), shot_id))
+        conn.execute("COMMIT")
+    finally:
+        conn.close()
+    how = "its stored model options" if kept else "default model options (its stored ones were damaged)"
+    return f"shot {shot_id} ({original}): re-analysed from its stored capture with {how}: {record['status']}"
+
+
+def summary_lines(report: DoctorReport) -> list[str]:
+    """The report as lines for people."""
+    c = report.counts
+    head = (f"store {report.data_dir}: schema v{c.get('schema_version', '?')}, {c.get('players', '?')} player(s), "
+            f"{c.get('sessions', '?')} session(s), {c.get('shots', '?')} shot(s), {c.get('captures', 0)} capture file(s)")
+    lines = [head, "checked: " + ", ".join(report.checks)]
+    lines += [f"repaired: {r}" for r in report.repaired]
+    for f in report.findings:
+        tag = "note   " if f.kind == "orphan_capture" else "problem"
+        lines.append(f"{tag}  {f.message}" + ("  [repairable: puckapp doctor --repair]" if f.repairable else ""))
+    n = sum(f.kind != "orphan_capture" for f in report.findings)
+    lines.append("healthy" if report.healthy else f"{n} problem(s)")
+    return lines
