@@ -206,11 +206,15 @@ def check_input_file(path: str | os.PathLike[str], max_bytes: int = DEFAULT_MAX_
     if size == 0:
         raise PuckappError(f"{p}: file is empty")
     if size > max_bytes:
-        raise PuckappError(f"{p}: file is {size / 2**20:.1f} MiB, above the {max_bytes / 2**20:g} MiB limit "
+        raise PuckappError(f"{p}: file is {_size(size)}, above the {_size(max_bytes)} limit "
                            f"(raise it with --max-file-mb)")
     if not os.access(p, os.R_OK):
         raise PuckappError(f"{p}: permission denied")
     return p, size
+
+
+def _size(n: int) -> str:
+    return f"{n / 2**20:.1f} MiB" if n >= 2**20 else f"{n / 2**10:.1f} KiB" if n >= 2**10 else f"{n} bytes"
 
 
 def mask_outside(capture: Capture, volume_m: float = DEFAULT_VOLUME_M) -> Capture:

@@ -8,11 +8,14 @@ the app down, and an ANSI escape would reach the terminal. Every display point u
   Static.update, Label) - shown exactly, never parsed;
 - markup_safe(value): the value escaped for embedding in a markup string
   (f"[b]Session {id}[/] at {markup_safe(facility)}"). Rich's and Textual's markup parsers treat
-  backslashes differently, so a backslash is shown as the look-alike U+29F5 there.
+  backslashes before "[" differently, so such a backslash (and a trailing one, which would escape
+  the markup after it) is shown as the look-alike U+29F5; other backslashes stay.
 Both show control characters as escapes (\\x1b) via puckapp.display.printable.
 """
 
 from __future__ import annotations
+
+import re
 
 from rich.text import Text
 
@@ -26,4 +29,5 @@ def plain(value: object, style: str = "") -> Text:
 
 def markup_safe(value: object) -> str:
     """The value escaped for use inside a markup string."""
-    return printable(value).replace("\\", "\u29f5").replace("[", "\\[")
+    text = re.sub(r"\\+(?=\[)|\\+$", lambda m: "\u29f5" * len(m.group(0)), printable(value))
+    return text.replace("[", "\\[")
