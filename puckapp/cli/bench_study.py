@@ -13,6 +13,23 @@ def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def _reader_rss_mb() -> float:
+    """Peak resident set size of the isolated C3D reader process (0 if none is running), MB."""
+    from puckapp.capture import isolate
+
+    pid = isolate.worker().pid
+    if pid is None:
+        return 0.0
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return 0.0
+
+
 def make_study(folder: Path, n_players: int = 9, per_player: int = 40, seed: int = 11) -> list[dict]:
     """Synthesise a thesis-sized study (9 players x 40 shots, Table 1 protocol) as capture files."""
     from puckapp.capture.io import write_capture
@@ -81,10 +98,13 @@ def bench_study(args=None) -> dict:
             for player in sorted({r["player"] for r in rows}):
                 write_player_report(store, player, s.id, tmp / "reports" / f"{player}.pdf")
         total = time.perf_counter() - t0
+    peak = max(_rss_mb(), rss_before)
+    reader = _reader_rss_mb()
     return {"study_shots": len(rows), "study_ok": sum(o.status == "ok" for o in outcomes),
             "study_import_s": t_import, "study_reports_s": total - t_import, "study_total_s": total,
             "study_read_only_s": t_read, "study_total_over_read": total / t_read,
-            "study_peak_rss_mb": max(_rss_mb(), rss_before)}
+            "study_peak_rss_mb": peak, "study_reader_peak_rss_mb": reader,
+            "study_peak_rss_with_reader_mb": peak + reader}
 
 
 def bench_million(args=None) -> dict:

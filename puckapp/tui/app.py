@@ -12,7 +12,7 @@ from textual.app import App
 from textual.binding import Binding
 from textual.worker import Worker
 
-from puckapp.errors import PuckappError
+from puckapp.errors import PuckappError, PuckappWarning
 from puckapp.tui.commands import PuckCommands
 from puckapp.tui.components.modals import HelpModal
 from puckapp.tui.core import Core
@@ -119,6 +119,28 @@ class PuckApp(App):
         if action:
             await self.screen.run_action(action)
 
+    def on_mount(self) -> None:
+        """puckapp's own warnings (e.g. a damaged stored shot left out of a list) become notifications."""
+        import warnings
+
+        self._showwarning = warnings.showwarning
+        ui_thread = threading.get_ident()
+
+        def show(message, category, filename, lineno, file=None, line=None) -> None:
+            if not issubclass(category, PuckappWarning):
+                return  # library warnings are not for staff
+            if threading.get_ident() == ui_thread:
+                self.notify(str(message), title="warning", severity="warning", markup=False, timeout=10)
+            else:
+                self._from_thread(self.notify, str(message), title="warning", severity="warning", markup=False,
+                                  timeout=10)
+
+        warnings.showwarning = show
+
     def on_unmount(self) -> None:
+        import warnings
+
+        if getattr(self, "_showwarning", None) is not None:
+            warnings.showwarning = self._showwarning
         for stop in list(self.stop_events):
             stop.set()

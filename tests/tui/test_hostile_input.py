@@ -112,3 +112,25 @@ def test_the_helpers_never_let_markup_or_control_characters_through():
             assert "\x1b" not in got and "\u202e" not in got
             assert got == markup_safe(value).replace("\\[", "[")
         assert plain(value).plain == markup_safe(value).replace("\\[", "[").replace("\u29f5", "\\")
+
+
+@needs_import
+async def test_a_damaged_shot_is_left_out_with_a_notification_naming_it(imported, tmp_path):
+    import warnings
+
+    shots = list_shots(imported.store, session_id=1)
+    victim = shots[2]
+    conn = sqlite3.connect(imported.data_dir / "puckapp.sqlite3")
+    conn.execute("UPDATE shots SET extra_json = '{\"analysis\": [' WHERE id = ?", (victim.id,))
+    conn.commit()
+    conn.close()
+    app = make_app(imported, tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")  # a fresh warnings registry for this test
+        async with app.run_test(size=(100, 30)) as pilot:
+            await pilot.press("5")
+            await idle(app, pilot)
+            table = app.screen.query_one("#shots", DataTable)
+            assert table.row_count == len(shots) - 1
+            assert any(n.severity == "warning" and f"shot {victim.id} ({victim.original_name}" in n.message
+                       for n in app._notifications)
