@@ -270,6 +270,12 @@ def _layout(head: bytes, params: dict[str, dict[str, Param]], processor: int, pa
     rate = rate_param if rate_param is not None else header_rate
     if not (math.isfinite(rate) and rate > 0):
         raise PuckappError(f"{path}: capture rate must be positive, got {rate!r} (POINT:RATE)")
+    ratio = _first(param("ROTATION", "RATIO"))  # ezc3d sizes its rotation frames by it even when USED is 0
+    if ratio is not None and not (math.isfinite(ratio) and 0 <= ratio <= 1000):
+        raise PuckappError(f"{path}: C3D ROTATION:RATIO is {ratio:g}, not a sample ratio (0-1000)")
+    rotation_rate = _first(param("ROTATION", "RATE"))
+    if rotation_rate is not None and not (math.isfinite(rotation_rate) and 0 <= rotation_rate <= 1000 * max(rate, 1.0)):
+        raise PuckappError(f"{path}: C3D ROTATION:RATE is {rotation_rate:g} Hz, not a rate for a {rate:g} Hz capture")
     analog_rate = _first(param("ANALOG", "RATE"))
     if analog_rate is not None and not (math.isfinite(analog_rate) and 0 <= analog_rate <= 0xFFFF * rate):
         raise PuckappError(f"{path}: C3D ANALOG:RATE is {analog_rate:g} Hz, not a rate for a {rate:g} Hz capture")
