@@ -16,7 +16,6 @@ from __future__ import annotations
 import codecs
 import csv
 import io as _io
-import os
 from collections.abc import Callable
 from typing import Final
 
@@ -235,10 +234,6 @@ def decode(raw: bytes) -> str:
     except UnicodeDecodeError:
         text = raw.decode("latin-1")
     return text.rstrip("\r\n")
-
-
-def open_text(path: str, **kw) -> TextSource:
-    return TextSource(os.fspath(path), **kw)
 
 
 # --------------------------------------------------------------------------------- numeric blocks

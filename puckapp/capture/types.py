@@ -168,13 +168,6 @@ def check_rate(value: str | float | None, path: str, what: str) -> float:
     return rate
 
 
-def check_count(value: int, limit: int, path: str, what: str) -> int:
-    """A declared count (frames, markers, ...) that must be whole, >= 0 and <= limit."""
-    if value < 0 or value > limit:
-        raise PuckappError(f"{path}: {what} is {value}, outside 0-{limit}")
-    return value
-
-
 def _path_error(p: str, exc: OSError) -> PuckappError:
     if exc.errno == errno.ENAMETOOLONG:
         longest = max((len(os.fsencode(part)) for part in p.split(os.sep)), default=0)

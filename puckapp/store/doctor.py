@@ -25,7 +25,6 @@ import sqlite3
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any
 
 from puckapp.errors import PuckappError
 from puckapp.store.db import (CAPTURES_DIRNAME, DB_FILENAME, SQLITE_MAX_DB_PATH, expected_schema, migrate,

@@ -17,7 +17,7 @@ import pytest
 
 from puckapp.capture import c3d as c3d_mod
 from puckapp.capture import isolate, markerset, textio
-from puckapp.capture.analyze import AnalysisOptions, analyze_capture, analyze_loaded
+from puckapp.capture.analyze import AnalysisOptions, analyze_loaded
 from puckapp.capture.io import read_capture, write_capture
 from puckapp.capture.synth import synthesize_shot
 from puckapp.capture.types import MAX_MARKERS, Capture

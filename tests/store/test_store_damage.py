@@ -16,7 +16,7 @@ import pytest
 
 from puckapp.cli.main import main
 from puckapp.errors import PuckappError, PuckappWarning
-from puckapp.store import add_player, create_session, get_shot, list_players, list_shots, open_store
+from puckapp.store import add_player, get_shot, list_players, list_shots, open_store
 from puckapp.store.doctor import check_store, repair_store
 from puckapp.store.schema import V1, V2
 
