@@ -84,3 +84,34 @@ def test_advance_state_refuses_a_non_finite_state():
     y = np.full(14, np.nan)
     with pytest.raises(PuckappError, match="finite"):
         advance_state(y, ModelParams(), 0.0, 0.1)
+
+
+def test_random_extreme_simulate_input_never_gives_an_unexpected_error(capsys):
+    """A seeded sweep of hostile numbers through every simulate option: exit 0 or one line with exit 2."""
+    import random
+
+    r = random.Random(13)
+    hostile = ["0", "-0", "1e-300", "-1", "1e308", "-1e308", "nan", "inf", "-inf", "1e150", "abc", "", "7",
+               "99.9", "100", "200", "-200", "89.9", "90", "-90", "1e6"]
+    plausible = {"--speed": (1, 100), "--elevation": (-80, 80), "--azimuth": (-90, 90), "--aoa": (-90, 90),
+                 "--spin": (-200, 200)}
+    flown = 0
+    for _ in range(120):
+        opts = {k: r.choice(hostile) if r.random() < 0.2 else f"{r.uniform(*plausible[k]):.6g}" for k in SHOT}
+        extra = []
+        if r.random() < 0.5:
+            extra += ["--position", ",".join(r.choice(hostile + ["0", "0.02", "50"]) for _ in range(3))]
+        if r.random() < 0.5:
+            extra += [r.choice(["--time", "--target-distance"]), r.choice(hostile + ["0.3", "5", "60", "61"])]
+        if r.random() < 0.3:
+            extra += ["--rho", r.choice(hostile + ["1.2"])]
+        argv = ["simulate", *[x for kv in opts.items() for x in kv], *extra, "--json"]
+        code = main(argv)
+        out, err = capsys.readouterr()
+        assert "unexpected" not in err and "Traceback" not in err, (argv, err)
+        if code == 0:
+            assert err == "" and "stopped_by" in json.loads(out), (argv, err)
+            flown += 1
+        else:
+            assert code == 2 and out == "" and err.count("\n") == 1 and err.startswith("puckapp: error: "), (argv, err)
+    assert 5 <= flown <= 110  # both flights and refusals were exercised (seeded: 10 flights)
