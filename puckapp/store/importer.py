@@ -192,6 +192,8 @@ def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: in
                        + (" (hit the ice first)" if imp.get("hit_ice") else ""))
             else:
                 msg = "excluded: " + "; ".join(res.reasons)
+            if res.notes:
+                msg += " (note: " + "; ".join(res.notes) + ")"
             out = ImportOutcome(str(path), res.status, shot_id, msg, record["analysis"])
         except PuckappError as exc:
             out = ImportOutcome(str(path), "error", None, str(exc))
