@@ -88,9 +88,13 @@ class TextSource:
         else:
             self._file = f
             self._buf = head[3:] if head.startswith(_BOM_UTF8) else head
-        self._check_nul(self._buf, b"")
         self._pos = 0
         self._eof = False
+        try:
+            self._check_nul(self._buf, b"")
+        except PuckappError:
+            f.close()
+            raise
 
     # ------------------------------------------------------------------------------------ plumbing
     def close(self) -> None:
