@@ -1,168 +1,181 @@
-"""PuckFlight: FMI 2.0 co-simulation slave of the puckapp 6-DOF puck flight model (pythonfmu).
+"""PuckFlight: FMI 2.0 co-simulation slave of puckapp's 6-DOF puck flight model (pythonfmu protocol).
 
-A thin map from FMI variables to puckapp.physics (puckapp/physics/cosim.py does the stepping): no
-second copy of the equations. Build with `puckapp fmu build`; see fmu/README.md for the variables.
+A thin map from FMI variables to puckapp.physics.cosim: no second copy of the equations. Inside the
+FMU this file is `<package>.slave`, where `puckapp fmu build` puts it beside its own copies of
+puckapp's physics and pythonfmu's runtime under one package name unique to the build (hence the
+relative imports), so two different PuckFlight FMUs, or a host that imports puckapp itself, never
+share code. No exception leaves an FMI entry point (slavebase.SafeSlave). See fmu/README.md.
 """
 
 from __future__ import annotations
 
-import json
-import math
-from dataclasses import asdict, fields
-
 import numpy as np
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
-from pythonfmu.enums import Fmi2Initial, Fmi2Status
-from pythonfmu.default_experiment import DefaultExperiment
 
-from puckapp.errors import PuckappError
-from puckapp.physics.cosim import OUTPUT_NAMES, CosimSetup, output_values, step_state
+from . import START_VALUES  # written by the build: the start values baked into this FMU
+from .puckapp.errors import PuckappError
+from .puckapp.physics.cosim import OUTPUT_NAMES, CosimSetup, advance, output_values
+from .pythonfmu.default_experiment import DefaultExperiment
+from .slavebase import Param, SafeSlave
 
-# name -> (unit, description) of the parameters, in CosimSetup's field order.
+# In CosimSetup's field order; magnus_k is registered last so that older value references stay.
 PARAMETERS = {
-    "x0": ("m", "launch centre of mass x (right of the shooter)"),
-    "y0": ("m", "launch centre of mass y (toward the target)"),
-    "z0": ("m", "launch centre of mass z (above the ice)"),
-    "speed": ("m/s", "launch speed"),
-    "elevation": ("deg", "velocity angle above the horizontal"),
-    "azimuth": ("deg", "velocity angle from +Y toward +X"),
-    "aoa": ("deg", "angle of attack, + when the air meets the bottom face"),
-    "spin": ("rev/s", "spin about the face normal, + counter-clockwise seen from above"),
-    "rho": ("kg/m3", "air density"),
-    "mass": ("kg", "puck mass"),
-    "radius": ("m", "puck radius"),
-    "thickness": ("m", "puck thickness"),
-    "aero": ("", "aerodynamic forces and moments on (false: gravity only)"),
-    "magnus": ("", "Magnus side force on"),
-    "cl_scale": ("1", "lift coefficient factor"),
-    "cd_scale": ("1", "drag coefficient factor"),
-    "cm_scale": ("1", "pitch moment coefficient factor"),
-    "max_step": ("s", "longest internal integration piece; 0 = adaptive over the whole step"),
+    "x0": Param("m", "launch centre of mass x (right of the shooter)"),
+    "y0": Param("m", "launch centre of mass y (toward the target)"),
+    "z0": Param("m", "launch centre of mass z (above the ice)"),
+    "speed": Param("m/s", "launch speed (> 0)", 0.0, None, open=True),
+    "elevation": Param("deg", "velocity angle above the horizontal (-90 < e < 90)", -90.0, 90.0, open=True),
+    "azimuth": Param("deg", "velocity angle from +Y toward +X"),
+    "aoa": Param("deg", "angle of attack, + when the air meets the bottom face", -90.0, 90.0),
+    "spin": Param("rev/s", "spin about the face normal, + counter-clockwise seen from above"),
+    "rho": Param("kg/m3", "air density (0 < rho <= 5)", 0.0, 5.0, open=True, hi_closed=True),
+    "mass": Param("kg", "puck mass (> 0)", 0.0, None, open=True),
+    "radius": Param("m", "puck radius (> 0)", 0.0, None, open=True),
+    "thickness": Param("m", "puck thickness (> 0)", 0.0, None, open=True),
+    "aero": Param("", "aerodynamic forces and moments on (false: gravity only)", boolean=True),
+    "magnus": Param("", "Magnus side force on", boolean=True),
+    "cl_scale": Param("1", "lift coefficient factor", 0.0),
+    "cd_scale": Param("1", "drag coefficient factor", 0.0),
+    "cm_scale": Param("1", "pitch moment coefficient factor", 0.0),
+    "max_step": Param("s", "longest internal integration piece; 0 = adaptive over the whole step", 0.0),
+    "magnus_k": Param("1", "Magnus coefficient per unit advance ratio, C_Y = k r|w|/V", 0.0),
 }
-INPUTS = {"wind_x": "wind velocity x", "wind_y": "wind velocity y", "wind_z": "wind velocity z"}
+INPUTS = {f"wind_{a}": ("m/s", f"wind velocity {a}, global axes") for a in "xyz"}
 OUTPUTS = {
     "x": ("m", "centre of mass x"), "y": ("m", "centre of mass y"), "z": ("m", "centre of mass z"),
     "vx": ("m/s", "velocity x"), "vy": ("m/s", "velocity y"), "vz": ("m/s", "velocity z"),
-    "q0": ("1", "orientation quaternion body->global, scalar part"),
+    "q0": ("1", "orientation quaternion body->global, scalar part (continuous in time)"),
     "q1": ("1", "orientation quaternion x"), "q2": ("1", "orientation quaternion y"),
     "q3": ("1", "orientation quaternion z"),
     "wx": ("rad/s", "angular velocity x, global"), "wy": ("rad/s", "angular velocity y, global"),
     "wz": ("rad/s", "angular velocity z, global"),
     "speed_out": ("m/s", "ground speed"), "alpha": ("deg", "angle of attack (air-relative)"),
 }
-_BOOLEANS = ("aero", "magnus")
+QUATERNION = ("q0", "q1", "q2", "q3")
+NOT_YET = -1.0  # impact_time until the centre of mass reaches the ice
 
 
-class PuckFlight(Fmi2Slave):
+def check_parameter(name: str, value) -> str | None:
+    """Why `value` is not a valid value of parameter `name`, or None (used by the build too)."""
+    return PARAMETERS[name].problem(name, value)
+
+
+class PuckFlight(SafeSlave):
     """The puck in flight from a launch state to the ice, wind as input, pose and rates as outputs."""
 
+    PARAMETERS = PARAMETERS
+    INPUTS = INPUTS
     author = "puckapp"
     description = "6-DOF ice-hockey puck flight (puckapp.physics): launch state -> pose, wind input"
-    version = "0.1.0"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.5, step_size=0.001)
+    version = "0.2.0"
+    # stopTime is set by the build to cover the start-value shot's flight to the ice
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.1, step_size=0.001)
+    # What the build's perturbation cannot see: a launch at or below z = 0 starts on the ice.
+    INITIAL_DEPENDENCIES = {"hit_ice": ("z0",), "impact_time": ("z0",)}
 
     def __init__(self, **kwargs):
-        super().__init__(**kwargs)
         defaults = CosimSetup()
-        for name in PARAMETERS:
-            setattr(self, name, getattr(defaults, name))
-        self.wind_x = self.wind_y = self.wind_z = 0.0
-        self.hit_ice = False
-        self._t = 0.0
-        self._y = None  # 14-state (puckapp/physics/dynamics.py), set at exit of initialisation
+        values = {n: getattr(defaults, n) for n in PARAMETERS}
+        values.update(START_VALUES)
+        values.update({n: 0.0 for n in INPUTS})
+        super().__init__(values, **kwargs)
+        self._y = None  # 14-state (puckapp/physics/dynamics.py), set when initialisation ends
         self._setup = None
         self._params = None
-        self._out = output_values(defaults.initial_state(defaults.params()), defaults.params())
-        for name, (unit, text) in PARAMETERS.items():
-            cls = Boolean if name in _BOOLEANS else Real
-            self.register_variable(cls(name, causality=Fmi2Causality.parameter,
-                                       variability=Fmi2Variability.fixed,
-                                       description=f"{text} [{unit}]" if unit else text))
-        for name, text in INPUTS.items():
-            self.register_variable(Real(name, causality=Fmi2Causality.input,
-                                        variability=Fmi2Variability.continuous,
-                                        description=f"{text} [m/s], global axes"))
+        self._landed = False
+        self._impact = NOT_YET
+        self._distance = 0.0
+        self._parameters_changed()
+        for name in PARAMETERS:
+            if name != "magnus_k":
+                self._register_parameter(name)
+        for name in INPUTS:
+            self._register_input(name)
         for name, (unit, text) in OUTPUTS.items():
-            self.register_variable(Real(name, causality=Fmi2Causality.output,
-                                        variability=Fmi2Variability.continuous,
-                                        initial=Fmi2Initial.calculated, description=f"{text} [{unit}]",
-                                        getter=(lambda n=name: self._out[n]), setter=_read_only(name)))
-        self.register_variable(Boolean("hit_ice", causality=Fmi2Causality.output,
-                                       variability=Fmi2Variability.discrete,
-                                       initial=Fmi2Initial.calculated,
-                                       description="the centre of mass has reached the ice (z = 0)",
-                                       setter=_read_only("hit_ice")))
+            self._register_output(name, unit, text)
+        self._register_output("hit_ice", "", "the centre of mass has reached the ice (z = 0)", boolean=True)
+        self._register_output("impact_time", "s", "time the centre of mass reached the ice, -1 until then",
+                              discrete=True)
+        self._register_output("distance", "m", "distance travelled by the centre of mass along its path")
+        self._register_parameter("magnus_k")
 
-    # --- FMI life cycle -------------------------------------------------------------------------
-    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
-        self._t = float(start_time)
+    def _setup_now(self) -> CosimSetup:
+        v = self._values
+        return CosimSetup(**{n: (bool(v[n]) if PARAMETERS[n].boolean else float(v[n])) for n in PARAMETERS})
 
-    def exit_initialization_mode(self):
+    def _parameters_changed(self) -> None:
+        """Before initialisation ends the outputs show the launch state of the current parameters."""
         try:
-            setup = CosimSetup(**{n: (bool(getattr(self, n)) if n in _BOOLEANS else float(getattr(self, n)))
-                                  for n in PARAMETERS})
-            params = setup.params(self._wind())
-            y = setup.initial_state(params)
-        except (PuckappError, TypeError, ValueError) as exc:
-            self.log(f"invalid parameters: {exc}", Fmi2Status.error)
-            raise PuckappError(f"PuckFlight: invalid parameters: {exc}") from None
-        self._setup, self._params, self._y = setup, params, y
-        self.hit_ice = bool(y[2] <= 0.0)
-        self._out = output_values(y, params)
+            setup = self._setup_now()
+            params = setup.params()
+            self._out = self._outputs(setup.initial_state(params), params, None)
+        except Exception:  # an invalid combination: NaN until it is fixed
+            self._out = {n: float("nan") for n in OUTPUT_NAMES}
+            self._out.update(hit_ice=False, impact_time=NOT_YET, distance=0.0)
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        if self._y is None:
-            raise PuckappError("PuckFlight: doStep before initialisation finished")
-        wind = self._wind()
-        if wind != self._params.wind:
-            self._params = self._params.with_(wind=wind)
-        self._y, self.hit_ice = step_state(self._y, self._params, float(current_time), float(step_size),
-                                           landed=self.hit_ice, max_step=self._setup.max_step)
-        self._t = float(current_time) + float(step_size)
-        self._out = output_values(self._y, self._params)
+    def _outputs(self, y, params, previous: dict | None) -> dict:
+        out = dict(zip(OUTPUT_NAMES, output_values(y, params)))
+        # Continuous quaternion: q and -q are one pose; keep the hemisphere of the previous output.
+        if previous is not None and sum(out[k] * previous[k] for k in QUATERNION) < 0:
+            for k in QUATERNION:
+                out[k] = -out[k]
+        out.update(hit_ice=self._landed, impact_time=self._impact, distance=self._distance)
+        return out
+
+    def _initialise(self) -> str | None:
+        wind = tuple(float(self._values[n]) for n in INPUTS)
+        if not all(np.isfinite(wind)):
+            self._error(f"input wind {wind} is not finite: the initial alpha uses calm air, and steps "
+                        f"are discarded until it is finite")
+            wind = (0.0, 0.0, 0.0)
+        try:
+            setup = self._setup_now()
+            params = setup.params(wind)
+            y = setup.initial_state(params)
+        except PuckappError as exc:
+            return str(exc)
+        self._setup, self._params, self._y = setup, params, y
+        self._landed = bool(y[2] <= 0.0)
+        self._impact = self._t if self._landed else NOT_YET
+        self._distance = 0.0
+        self._out = self._outputs(y, params, None)
+        return None
+
+    def _advance(self, t: float, h: float):
+        wind = (self._values["wind_x"], self._values["wind_y"], self._values["wind_z"])
+        params = self._params if wind == self._params.wind else self._params.with_(wind=wind)
+        r = advance(self._y, params, t, h, landed=self._landed, max_step=self._setup.max_step)
+        self._params, self._y = params, r.state
+        if r.landed and not self._landed:
+            self._impact = r.t_impact if r.t_impact is not None else t
+        self._landed = r.landed
+        self._distance += r.path
+        self._out = self._outputs(r.state, params, self._out)
         return True
 
-    def _wind(self) -> tuple[float, float, float]:
-        wind = (float(self.wind_x), float(self.wind_y), float(self.wind_z))
-        if not all(math.isfinite(w) for w in wind):
-            raise PuckappError(f"PuckFlight: wind input must be finite, got {wind}")
-        return wind
-
-    # --- FMU state: the whole model state, not only the registered variables ---------------------
+    # --- FMU state: the whole model, restorable into any instance of this FMU --------------------
     def _get_fmu_state(self):
-        state = {n: getattr(self, n) for n in (*PARAMETERS, *INPUTS, "hit_ice")}
-        state["_model"] = {
-            "t": self._t,
-            "y": None if self._y is None else self._y.tolist(),
-            "setup": None if self._setup is None else asdict(self._setup),
-            "wind": None if self._params is None else list(self._params.wind),
-            "out": dict(self._out),
-        }
+        state = self._base_state()
+        state.update(y=None if self._y is None else self._y.tolist(), landed=self._landed,
+                     impact=self._impact, distance=self._distance,
+                     wind=None if self._params is None else list(self._params.wind))
         return state
 
     def _set_fmu_state(self, state):
-        model = state["_model"]
-        for n in (*PARAMETERS, *INPUTS, "hit_ice"):
-            setattr(self, n, state[n])
-        self._t = float(model["t"])
-        self._y = None if model["y"] is None else np.array(model["y"], dtype=float)
-        if model["setup"] is None:
-            self._setup = self._params = None
-        else:
-            self._setup = CosimSetup(**{f.name: model["setup"][f.name] for f in fields(CosimSetup)})
-            self._params = self._setup.params(tuple(model["wind"]))
-        self._out = dict(model["out"])
-
-    @staticmethod
-    def _fmu_state_to_bytes(state) -> bytes:
-        return json.dumps(state).encode("utf-8")  # floats as repr: exact round trip
-
-    @staticmethod
-    def _fmu_state_from_bytes(data: bytes):
-        return json.loads(data.decode("utf-8"))
-
-
-def _read_only(name: str):
-    def setter(_value):
-        raise PuckappError(f"PuckFlight: {name} is an output and cannot be set")
-    return setter
+        try:
+            values = self._check_state(state)
+            setup = params = y = None
+            if state["y"] is not None:
+                v = values
+                setup = CosimSetup(**{n: (bool(v[n]) if PARAMETERS[n].boolean else float(v[n])) for n in PARAMETERS})
+                params = setup.params(tuple(float(w) for w in state["wind"]))
+                y = np.array(state["y"], dtype=float)
+                if y.shape != (14,) or not np.all(np.isfinite(y)):
+                    raise ValueError("the state vector is not 14 finite numbers")
+            landed, impact, distance = bool(state["landed"]), float(state["impact"]), float(state["distance"])
+        except Exception as exc:
+            self._error(f"fmi2SetFMUstate: invalid state ({type(exc).__name__}: {exc}); nothing changed")
+            return 3  # fmi2Error
+        self._restore_base(state, values)
+        self._setup, self._params, self._y = setup, params, y
+        self._landed, self._impact, self._distance = landed, impact, distance
+        return None
