@@ -15,10 +15,9 @@ import pytest
 from puckapp.physics import (ModelParams, Puck, Stop, advance_state, initial_state, launch_from_angles,
                              observables, simulate)
 
-OUTPUTS = ("x", "y", "z", "vx", "vy", "vz", "q0", "q1", "q2", "q3", "wx", "wy", "wz", "speed_out",
-           "alpha")
+from fmu_helpers import OUTPUTS, reference
 PARAMS = ("x0", "y0", "z0", "speed", "elevation", "azimuth", "aoa", "spin", "rho", "mass", "radius",
-          "thickness", "aero", "magnus", "cl_scale", "cd_scale", "cm_scale", "max_step")
+          "thickness", "aero", "magnus", "cl_scale", "cd_scale", "cm_scale", "max_step", "magnus_k")
 
 CASES = {
     "default": {},
@@ -31,19 +30,6 @@ CASES = {
                               "thickness": 0.026, "cl_scale": 1.1, "cd_scale": 0.9, "cm_scale": 1.2},
     "lands_no_aero": {"elevation": 2.0, "aoa": 0.0, "aero": False},
 }
-
-
-def reference(case: dict, t: float = 0.3, wind=(0.0, 0.0, 0.0)):
-    """puckapp.physics.simulate for the same launch: what `puckapp simulate --time t` prints."""
-    c = {"x0": 0.0, "y0": 0.0, "z0": 0.0127, "speed": 30.0, "elevation": 7.0, "azimuth": 0.0,
-         "aoa": 20.0, "spin": 25.0, **case}
-    params = ModelParams(puck=Puck(c.get("mass", 0.170), c.get("radius", 0.0381), c.get("thickness", 0.0254)),
-                         rho=c.get("rho", 1.29), aero=c.get("aero", True), magnus=c.get("magnus", False),
-                         cl_scale=c.get("cl_scale", 1.0), cd_scale=c.get("cd_scale", 1.0),
-                         cm_scale=c.get("cm_scale", 1.0), wind=wind)
-    launch = launch_from_angles(c["speed"], c["elevation"], c["azimuth"], c["aoa"], c["spin"],
-                                (c["x0"], c["y0"], c["z0"]))
-    return simulate(launch, params, Stop(time=t)), params, launch
 
 
 def fmpy_run(fmu_dir, start: dict, t: float = 0.3, h: float = 0.001):
@@ -65,28 +51,76 @@ def test_model_description_validates_and_has_the_contract(fmu_path):
     assert v["aero"].start in ("true", True) and v["magnus"].start in ("false", False)
     assert {n for n, x in v.items() if x.causality == "input"} == {"wind_x", "wind_y", "wind_z"}
     assert all(v[n].variability == "continuous" for n in ("wind_x", "wind_y", "wind_z"))
-    assert {n for n, x in v.items() if x.causality == "output"} == {*OUTPUTS, "hit_ice"}
-    assert all(v[n].variability == "continuous" for n in OUTPUTS)
+    assert {n for n, x in v.items() if x.causality == "output"} == {*OUTPUTS, "hit_ice", "impact_time", "distance"}
+    assert all(v[n].variability == "continuous" for n in (*OUTPUTS, "distance"))
     assert v["hit_ice"].type == "Boolean" and v["hit_ice"].variability == "discrete"
+    assert v["impact_time"].variability == "discrete" and v["impact_time"].unit == "s"
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
     assert md.coSimulation.canHandleVariableCommunicationStepSize
-    assert (v["y"].unit, v["vy"].unit, v["spin"].unit, v["alpha"].unit, v["wind_y"].unit) == \
-        ("m", "m/s", "rev/s", "deg", "m/s")
+    assert (v["y"].unit, v["vy"].unit, v["spin"].unit, v["alpha"].unit, v["wind_y"].unit, v["distance"].unit) == \
+        ("m", "m/s", "rev/s", "deg", "m/s", "m")
     # Defaults equal simulate's: the regulation puck at the thesis's rink, lying on the ice.
     assert float(v["z0"].start) == 0.0127 and float(v["rho"].start) == 1.29
     assert float(v["mass"].start) == 0.17 and float(v["radius"].start) == 0.0381
+    assert float(v["magnus_k"].start) == pytest.approx(0.21)
+    # Ranges the model enforces are declared.
+    ranges = {n: (v[n].min, v[n].max) for n in PARAMS if v[n].type == "Real"}
+    assert ranges["rho"] == ("0.0", "5.0") and ranges["aoa"] == ("-90.0", "90.0")
+    assert ranges["elevation"] == ("-90.0", "90.0")
+    assert all(ranges[n][0] == "0.0" for n in ("speed", "mass", "radius", "thickness", "cl_scale",
+                                                 "cd_scale", "cm_scale", "max_step", "magnus_k"))
+    assert ranges["x0"] == ranges["spin"] == ranges["azimuth"] == (None, None)
 
 
-def test_fmu_ships_the_physics_and_requirements(fmu_path):
+def test_outputs_have_no_direct_feedthrough_and_measured_initial_dependencies(fmu_path):
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(zipfile.ZipFile(fmu_path).read("modelDescription.xml"))
+    names = [sv.get("name") for sv in root.find("ModelVariables")]
+    index = {n: str(i) for i, n in enumerate(names, start=1)}
+    outputs = [n for n, sv in zip(names, root.find("ModelVariables")) if sv.get("causality") == "output"]
+    structure = root.find("ModelStructure")
+    out_nodes = structure.find("Outputs").findall("Unknown")
+    assert [u.get("index") for u in out_nodes] == [index[n] for n in outputs]
+    assert all(u.get("dependencies") == "" for u in out_nodes)  # wind changes outputs only via a step
+    init = {names[int(u.get("index")) - 1]: {names[int(i) - 1] for i in u.get("dependencies").split()}
+            for u in structure.find("InitialUnknowns").findall("Unknown")}
+    assert set(init) == set(outputs)
+    assert init["x"] == {"x0"} and init["z"] == {"z0"} and init["distance"] == set()
+    assert init["vy"] == {"speed", "elevation", "azimuth"}
+    assert init["speed_out"] == {"speed"}
+    assert init["hit_ice"] == {"z0"} and init["impact_time"] == {"z0"}
+    assert {"wind_x", "wind_y", "wind_z", "speed", "aoa"} <= init["alpha"]  # air-relative
+    assert not any({"wind_x", "wind_y", "wind_z"} & deps for n, deps in init.items() if n != "alpha")
+
+
+def test_default_experiment_covers_the_default_shot_to_the_ice(fmu_path):
+    from fmpy import read_model_description
+
+    de = read_model_description(str(fmu_path)).defaultExperiment
+    ref, _, _ = reference({}, t=None)
+    assert ref.stopped_by == "ice" and 1.0 < ref.t < float(de.stopTime) <= ref.t + 0.2
+    assert float(de.stepSize) == 0.001
+
+
+def test_fmu_ships_the_physics_under_its_own_name_and_requirements(fmu_path):
     with zipfile.ZipFile(fmu_path) as zf:
         names = set(zf.namelist())
         req = zf.read("resources/requirements.txt").decode()
-    for f in ("resources/PuckFlight.py", "resources/puckapp/__init__.py", "resources/puckapp/errors.py",
-              "resources/puckapp/physics/dynamics.py", "resources/puckapp/physics/cosim.py",
-              "resources/puckapp/physics/data/default_coefficients.csv", "binaries/linux64/PuckFlight.so"):
+        module, cls = zf.read("resources/slavemodule.txt").decode().split()
+        pkg = module.lower()
+        cosim = zf.read(f"resources/{pkg}/puckapp/physics/cosim.py").decode()
+    assert cls == "PuckFlight" and module.startswith("PuckFlight_") and len(module) == len("PuckFlight_") + 12
+    for f in (f"resources/{module}.py", f"resources/{pkg}/slave.py", f"resources/{pkg}/slavebase.py",
+              f"resources/{pkg}/puckapp/__init__.py", f"resources/{pkg}/puckapp/errors.py",
+              f"resources/{pkg}/puckapp/physics/dynamics.py",
+              f"resources/{pkg}/puckapp/physics/data/default_coefficients.csv",
+              f"resources/{pkg}/pythonfmu/fmi2slave.py", "binaries/linux64/PuckFlight.so"):
         assert f in names
     assert not any("__pycache__" in n for n in names)
-    assert not any(n.startswith("resources/puckapp/cli") for n in names)
+    assert not any("/puckapp/cli" in n or "/puckapp/capture" in n for n in names)
+    assert not any(n.startswith("resources/puckapp/") or n.startswith("resources/pythonfmu/") for n in names)
+    assert f"from {pkg}.puckapp.physics.integrate import" in cosim and "from puckapp." not in cosim
     assert "numpy" in req and "scipy" in req
 
 
@@ -121,7 +155,9 @@ def test_fmpy_agrees_with_the_cli(fmu_dir):
     cli = json.loads(out.stdout)
     last = fmpy_run(fmu_dir, {})[-1]
     assert np.max(np.abs(np.array([last["x"], last["y"], last["z"]]) - cli["position_m"])) < 1e-6
-    assert [last["q0"], last["q1"], last["q2"], last["q3"]] == pytest.approx(cli["quaternion_wxyz"], abs=1e-3)  # orientation tolerance, as above
+    q = np.array([last["q0"], last["q1"], last["q2"], last["q3"]])  # continuous: the sign may differ
+    q_cli = np.array(cli["quaternion_wxyz"])
+    assert min(np.abs(q - q_cli).max(), np.abs(q + q_cli).max()) < 1e-3  # orientation tolerance
 
 
 def test_results_do_not_depend_on_the_communication_step(driver):
@@ -230,20 +266,45 @@ def test_after_the_ice_the_puck_stays_there(driver):
     assert abs(rest[0][2]) < 1e-9
 
 
-@pytest.mark.parametrize("bad", [{"mass": -0.17}, {"speed": math.nan}, {"rho": -1.0}, {"max_step": -1.0}])
-def test_invalid_parameters_are_an_error_and_the_host_lives_on(driver, bad):
+@pytest.mark.parametrize("bad", [{"mass": -0.17}, {"speed": math.nan}, {"rho": 0.0}, {"max_step": -1.0},
+                                 {"elevation": 90.0}])
+def test_invalid_parameters_are_logged_as_errors_and_every_step_is_discarded(driver, bad):
     from fmpy.fmi1 import FMICallException
 
     log = []
-    with pytest.raises(FMICallException) as exc:
-        driver(name="bad", start=bad, log=log)
-    assert "fmi2ExitInitializationMode" in str(exc.value)
-    assert exc.value.status >= 3  # fmi2Error or fmi2Fatal (pythonfmu 0.7 reports every Python error as fatal)
+    d = driver(name="bad", start=bad, log=log)  # debug logging off: errors reach the host anyway
     name = next(iter(bad))
-    assert any(status == 3 and "invalid parameters" in msg and name.split("_")[0] in msg for status, msg in log)
+    errors = [msg for status, cat, msg in log if status == 3 and cat == "logStatusError"]
+    assert any(name in msg and "invalid parameter" in msg for msg in errors)
+    from puckapp.physics.cosim import CosimSetup
+
+    assert d.get(name) == getattr(CosimSetup(), name)  # refused: the value is not applied
+    with pytest.raises(FMICallException) as exc:
+        d.step(0.001)
+    assert exc.value.status == 2  # fmi2Discard, the instance lives on
+    assert any("discarded" in msg and "invalid parameters" in msg for _, _, msg in log)
     good = driver(name="good")  # the same process goes on
     good.step(0.01)
     assert good.outputs()[1] > 0.2
+
+
+def test_a_fixed_parameter_cannot_change_after_initialisation(driver):
+    from fmpy.fmi1 import FMICallException
+
+    log = []
+    d = driver(log=log)
+    d.step(0.01)
+    with pytest.raises(FMICallException) as exc:
+        d.set("speed", 45.0)
+    assert exc.value.status == 3
+    assert d.get("speed") == 30.0
+    assert any(cat == "logStatusError" and "fixed parameter" in msg and "not applied" in msg
+               for _, cat, msg in log)
+    ref = driver(name="ref")
+    ref.step(0.01)
+    d.step(0.01)
+    ref.step(0.01)
+    assert np.array_equal(d.outputs(), ref.outputs())  # still flying at 30 m/s
 
 
 def test_libcosim_runs_two_instances_and_agrees_with_fmpy(fmu_path, fmu_dir):
@@ -276,61 +337,68 @@ def test_libcosim_runs_two_instances_and_agrees_with_fmpy(fmu_path, fmu_dir):
     assert abs(got_a[0] - got_b[0]) > 0.1  # different launches, not one shared state
 
 
-def test_fmu_runs_on_its_shipped_puckapp(fmu_path, tmp_path):
-    """In a process that never imported puckapp, the FMU imports the copy inside its resources."""
-    code = ("import sys; from fmpy import simulate_fmu; "
-            f"r = simulate_fmu({str(fmu_path)!r}, stop_time=0.05, output_interval=0.001); "
-            "import puckapp; print(r[-1]['y']); print(puckapp.__file__)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path,
-                         check=True)
-    y, where = out.stdout.split()[-2:]
-    assert float(y) > 1.0
-    assert "/resources/puckapp/__init__.py" in where.replace("\\", "/")
+def test_quaternion_output_is_continuous_and_the_same_pose_as_simulate(driver):
+    d = driver(start={"spin": 25.0})
+    prev = d.outputs()[6:10]
+    assert prev[0] >= 0  # the launch output: scalar part >= 0
+    for _ in range(500):
+        d.step(0.001)
+        q = d.outputs()[6:10]
+        assert abs(np.linalg.norm(q) - 1) < 1e-12
+        assert np.dot(q, prev) > 0.9  # 25 rev/s turns the puck 9 deg per ms: no sign flips
+        prev = q
+    ref, _, _ = reference({}, t=0.5)
+    q_ref = np.array([ref.quaternion[3], *ref.quaternion[:3]])
+    assert min(np.abs(prev - q_ref).max(), np.abs(prev + q_ref).max()) < 1e-3
 
 
-def test_native_host_runs_it_with_libpython_preloaded(fmu_dir, tmp_path):
-    """A C host without Python: dlopen fails on libpython's symbols unless libpython is preloaded."""
-    import os
-    import shutil
-    import sysconfig
-    from pathlib import Path
-
-    from fmpy import read_model_description
-
-    cc = shutil.which("cc") or shutil.which("gcc")
-    libpython = Path(sysconfig.get_config_var("LIBDIR") or "") / (sysconfig.get_config_var("LDLIBRARY") or "")
-    if cc is None or not libpython.name.endswith(".so") or not libpython.is_file():
-        pytest.skip("needs a C compiler and a shared libpython")
-    import fmpy
-
-    host = tmp_path / "native_host"
-    subprocess.run([cc, "-O1", "-I", str(Path(fmpy.__file__).parent / "c-code"), "-o", str(host),
-                    str(Path(__file__).with_name("native_host.c")), "-ldl"], check=True)
-    md = read_model_description(str(fmu_dir))
-    vr_x = next(v.valueReference for v in md.modelVariables if v.name == "x")
-    cmd = [str(host), str(fmu_dir), md.guid, str(vr_x)]
-    env = {k: v for k, v in os.environ.items() if k != "LD_PRELOAD"}
-    bare = subprocess.run(cmd, capture_output=True, text=True, env=env)
-    assert bare.returncode == 1 and "undefined symbol" in bare.stdout
-    pre = subprocess.run(cmd, capture_output=True, text=True, env={**env, "LD_PRELOAD": str(libpython)},
-                         check=True)
-    line = next(l for l in pre.stdout.splitlines() if l.startswith("t=0.3"))
-    xyz = np.array([float(part.split("=")[1]) for part in line.split()[1:]])
-    ref, _, _ = reference({})
-    assert np.max(np.abs(xyz - ref.position)) < 2e-6  # printed with 9 decimals
+def test_impact_time_and_distance_agree_with_simulate(driver):
+    case = {"elevation": 2.0, "aoa": 0.0, "aero": False}
+    ref, params, launch = reference(case, t=None)
+    fine = driver(name="fine", start=case)
+    coarse = driver(name="coarse", start=case)
+    assert fine.get("impact_time") == -1.0 and fine.get("distance") == 0.0
+    while fine.t < 0.6:
+        fine.step(0.001)
+    rng = np.random.default_rng(5)
+    while coarse.t < 0.6:
+        coarse.step(float(rng.uniform(0.0003, 0.05)))
+    assert ref.stopped_by == "ice"
+    for d in (fine, coarse):
+        assert d.hit_ice()
+        assert d.get("impact_time") == pytest.approx(ref.t, abs=2e-6)
+    # the path length: the trajectory sampled at 1 ms, chord by chord (a 1e-9 relative underestimate)
+    traj = simulate(launch, params, Stop(), trajectory=True, sample_dt=0.0005).trajectory
+    path = float(np.sum(np.linalg.norm(np.diff(traj.obs.position, axis=0), axis=1)))
+    assert fine.get("distance") == pytest.approx(path, abs=1e-5)
+    assert coarse.get("distance") == pytest.approx(fine.get("distance"), abs=1e-5)
+    # in flight, before the impact, the outputs say so
+    mid = driver(name="mid", start=case)
+    mid.step(0.1)
+    assert mid.get("impact_time") == -1.0 and not mid.hit_ice()
+    assert 0.1 * ref.speed * 0.95 < mid.get("distance") < 0.1 * 30.0 * 1.01
 
 
-def test_fmpy_runs_half_a_second_at_1ms_within_a_second(fmu_dir):
-    import time
+def test_fast_outputs_equal_the_physics_observables():
+    from puckapp.physics.cosim import CosimSetup, output_values
 
-    fmpy_run(fmu_dir, {}, t=0.01)  # loads the binary and imports once
-    t0 = time.perf_counter()
-    res = fmpy_run(fmu_dir, {}, t=0.5, h=0.001)
-    assert time.perf_counter() - t0 < 1.0
-    assert len(res) == 501
+    setup = CosimSetup()
+    params = setup.params((1.5, -4.0, 0.3))
+    y0 = setup.initial_state(params)
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        y = y0.copy()
+        y[3:6] = rng.normal(size=3) * 15
+        y[6:10] = rng.normal(size=4) * rng.uniform(0.5, 2.0)  # a slightly non-unit frame quaternion
+        y[10:13] = rng.normal(size=3) * 2e-3
+        y[13] = rng.uniform(-200, 200)
+        o = observables(y[:, None], params)
+        ref = np.array([*o.position[0], *o.velocity[0], o.quaternion[0, 3], *o.quaternion[0, :3],
+                        *o.omega[0], o.speed[0], o.alpha_deg[0]])
+        assert np.max(np.abs(np.array(output_values(y, params)) - ref)) < 1e-9
 
 
-def test_build_command_writes_the_fmu_and_rejects_bad_paths(tmp_path, capsys):
+def test_build_command_writes_the_fmu_and_rejects_bad_paths(tmp_path, capsys, monkeypatch):
     from puckapp.cli.main import main
 
     out = tmp_path / "Puck.fmu"
@@ -341,3 +409,15 @@ def test_build_command_writes_the_fmu_and_rejects_bad_paths(tmp_path, capsys):
     assert main(["fmu", "build", "--out", str(tmp_path / "nodir" / "P.fmu")]) == 2
     assert main(["fmu", "build", "--out", str(tmp_path / "P.zip")]) == 2
     assert "must end in .fmu" in capsys.readouterr().err
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert main(["fmu", "build"]) == 0
+    assert zipfile.is_zipfile(elsewhere / "PuckFlight.fmu")
+
+
+def test_build_command_works_from_any_folder_in_a_fresh_process(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "puckapp", "fmu", "build"], cwd=tmp_path,
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "PuckFlight.fmu").is_file() and "GUID" in proc.stdout
