@@ -192,11 +192,25 @@ def _compiler() -> str | None:
     return None
 
 
+_COMPILED: dict[str, tuple[bytes, str]] = {}  # sources' hash -> (binary, compiler), per process
+
+
 def _compile_wrapper(native: Path, dest: Path) -> str:
     """Compile fmu/native/pyfmu_wrapper.c into dest; returns the compiler's version line."""
     cc = _compiler()
     if cc is None:
         raise PuckappError("no C compiler (cc, gcc or clang; or set CC)")
+    key = hashlib.sha256(b"".join(f.name.encode() + f.read_bytes() for f in sorted(native.iterdir())
+                                  if f.suffix in (".c", ".h")) + cc.encode()).hexdigest()
+    if key in _COMPILED:
+        dest.write_bytes(_COMPILED[key][0])
+        return _COMPILED[key][1]
+    version = _compile(cc, native, dest)
+    _COMPILED[key] = (dest.read_bytes(), version)
+    return version
+
+
+def _compile(cc: str, native: Path, dest: Path) -> str:
     with tempfile.TemporaryDirectory(prefix="puckapp_cc_") as tmp:
         src = Path(tmp) / "pyfmu_wrapper.c"
         for f in native.iterdir():
@@ -351,10 +365,12 @@ def _canonical_start_values(start_values: dict | None) -> dict:
     """Start-value overrides as plain JSON values (bool, float), sorted by name."""
     out = {}
     for name, value in sorted((start_values or {}).items()):
-        if isinstance(value, (bool, int, float)) and not isinstance(value, str):
-            out[str(name)] = value if isinstance(value, bool) else float(value)
+        if isinstance(value, bool):
+            out[str(name)] = value
+        elif isinstance(value, (int, float)) and math.isfinite(value):
+            out[str(name)] = float(value)
         else:
-            raise PuckappError(f"start value {name} = {value!r}: must be a number or a boolean")
+            raise PuckappError(f"start value {name} = {value!r}: must be a finite number or a boolean")
     return out
 
 
