@@ -167,3 +167,15 @@ def test_the_ssp_and_the_osp_system_structure_run_in_libcosim(examples, tmp_path
     for name in ("x", "y", "z", "distance"):  # the OSP file also switches Magnus on
         assert abs(osp[name] - magnus[name]) < 1e-9
     assert osp["x"] < ssp["x"] - 0.01  # Magnus pushes a counter-clockwise puck to the left
+
+
+def test_without_a_c_compiler_the_build_falls_back_to_pythonfmus_binary_and_says_so(tmp_path, monkeypatch):
+    from puckapp.cli import fmu_build
+
+    monkeypatch.setattr(fmu_build, "_compiler", lambda: None)
+    monkeypatch.setattr(fmu_build, "_COMPILED", {})
+    info = fmu_build.build(fmu_build.PUCKFLIGHT, tmp_path / "auto.fmu")
+    assert info.wrapper == "pythonfmu" and "no C compiler" in " ".join(info.notes)
+    with pytest.raises(PuckappError, match="no C compiler"):
+        fmu_build.build(fmu_build.PUCKFLIGHT, tmp_path / "own.fmu", wrapper="puckapp")
+    assert not (tmp_path / "own.fmu").exists()

@@ -237,7 +237,7 @@ def cycle():
     fmu.terminate()
     fmu.freeInstance()
 path = list(sys.path)
-for _ in range(300):  # warm-up: interpreter caches and allocator pools settle
+for _ in range(1000):  # warm-up: interpreter caches and allocator pools settle (seen: ~1000 cycles)
     cycle()
 gc.collect()
 before = rss_kb()
