@@ -54,11 +54,6 @@ QUATERNION = ("q0", "q1", "q2", "q3")
 NOT_YET = -1.0  # impact_time until the centre of mass reaches the ice
 
 
-def check_parameter(name: str, value) -> str | None:
-    """Why `value` is not a valid value of parameter `name`, or None (used by the build too)."""
-    return PARAMETERS[name].problem(name, value)
-
-
 class PuckFlight(SafeSlave):
     """The puck in flight from a launch state to the ice, wind as input, pose and rates as outputs."""
 

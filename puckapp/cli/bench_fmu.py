@@ -59,7 +59,8 @@ def bench_fmu(args=None) -> dict:
     t_physics = time.perf_counter() - t1
     sim = statistics.median(times["fmu"])
     stock_sim = statistics.median(times["stock"])
-    return {"fmu_sim_0p5s_1ms_s": sim, "fmu_sim_0p5s_1ms_first_s": first,
+    return {"fmu_sim_0p5s_1ms_s": sim, "fmu_sim_0p5s_1ms_min_s": min(times["fmu"]),
+            "fmu_sim_0p5s_1ms_first_s": first,
             "fmu_sim_pythonfmu_binary_s": stock_sim,
             "fmu_speedup_vs_pythonfmu_bin": stock_sim / sim,
             "fmu_physics_only_0p5s_1ms_s": t_physics,

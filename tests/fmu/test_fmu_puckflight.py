@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 
 
-from puckapp.physics import (ModelParams, Puck, Stop, advance_state, initial_state, launch_from_angles,
-                             observables, simulate)
+from puckapp.physics import Stop, advance_state, initial_state, observables, simulate
 
 from fmu_helpers import OUTPUTS, reference
 PARAMS = ("x0", "y0", "z0", "speed", "elevation", "azimuth", "aoa", "spin", "rho", "mass", "radius",
