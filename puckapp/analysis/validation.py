@@ -11,8 +11,10 @@ model estimate is left of / below the measurement.
   (Krouwer): bias = mean D, SD (ddof=1), limits bias +/- 1.96 SD, and the proportional-bias
   regression D = D_bar + c (M - M_bar) of Appendix A (scipy.stats.linregress; M is centred so the
   intercept equals the bias exactly, eq. 6).
-- Handedness: Student's independent t-test of D for left- vs right-handed shooters (ttest_ind,
-  equal variances, df = n_L + n_R - 2, as the thesis' t(281) for 283 shots).
+- Handedness: Welch's t-test of D for left- vs right-handed shooters (ttest_ind with
+  equal_var=False, Welch-Satterthwaite df). Groups of very different size and spread (say 424 vs
+  25 shots) are the rule here, and Student's pooled-variance test is unreliable for them.
+  `equal_var=True` gives the thesis' Student's test (df = n_L + n_R - 2, its t(281) for 283 shots).
 
 Small samples give NaN statistics (n < 2 for means/SD/t-tests, n < 3 or constant M for the
 regression), never exceptions or warnings.
@@ -122,8 +124,9 @@ class HandednessTest:
     mean_right_m: float
     sd_right_m: float
     t: float                    # positive when mean D of left-handers is larger
-    df: int
+    df: float                   # Welch-Satterthwaite (not a whole number), or n_L + n_R - 2
     p: float
+    method: str = "Welch's t-test"
 
 
 @dataclass(frozen=True)
@@ -192,19 +195,24 @@ def bland_altman(points: Sequence[ShotPoint], axis: str, label: str = "all") -> 
                        tuple(float(v) for v in m), tuple(float(v) for v in d))
 
 
-def handedness_ttest(points: Sequence[ShotPoint], axis: str) -> HandednessTest:
-    """ttest_ind(D_left, D_right), Student's (equal variances); NaN unless each group has n >= 2."""
+def handedness_ttest(points: Sequence[ShotPoint], axis: str, *, equal_var: bool = False) -> HandednessTest:
+    """ttest_ind(D_left, D_right): Welch's by default, Student's with equal_var=True; NaN unless each
+    group has n >= 2 and D has some spread."""
     pts = measured_points(points)
     left = [p for p in pts if p.handedness.upper() == "L"]
     right = [p for p in pts if p.handedness.upper() == "R"]
     dl = np.subtract(*_arrays(left, axis)) if left else np.array([])
     dr = np.subtract(*_arrays(right, axis)) if right else np.array([])
     t = p = NAN
+    df = float(max(int(dl.size + dr.size) - 2, 0))
     if dl.size >= 2 and dr.size >= 2 and (np.std(dl) > 0 or np.std(dr) > 0):
-        res = stats.ttest_ind(dl, dr, equal_var=True)
+        res = stats.ttest_ind(dl, dr, equal_var=equal_var)
         t, p = float(res.statistic), float(res.pvalue)
+        df = float(res.df)
+    elif not equal_var:
+        df = NAN
     return HandednessTest(axis, int(dl.size), int(dr.size), _mean(dl), _sd(dl), _mean(dr),
-                          _sd(dr), t, max(int(dl.size + dr.size) - 2, 0), p)
+                          _sd(dr), t, df, p, "Student's t-test" if equal_var else "Welch's t-test")
 
 
 def validate(points: Iterable[ShotPoint]) -> ValidationSummary:

@@ -23,19 +23,65 @@ def test_quadrant_counts_on_constructed_points():
     pts = [
         sp(0.0, 0.0), sp(0.10, 0.10),                 # on target
         sp(R, 0.0),                                   # exactly on the rim: on target
-        sp(-0.5, 0.3), sp(-0.4, 0.6),                 # top left
-        sp(0.5, 0.5),                                 # top right
+        sp(-0.5, 0.3), sp(-0.4, 0.4),                 # top left
+        sp(0.5, 0.45),                                # top right
         sp(-0.3, -0.3),                               # bottom left
-        sp(0.2, -0.9), sp(0.6, -0.2), sp(0.9, -0.1),  # bottom right
+        sp(0.2, -0.7), sp(0.6, -0.2), sp(0.9, -0.1),  # bottom right
     ]
     q = quadrant_breakdown(pts)
     assert q == pytest.approx({"on_target": 30.0, "top_left": 20.0, "top_right": 10.0,
-                               "bottom_left": 10.0, "bottom_right": 30.0})
+                               "bottom_left": 10.0, "bottom_right": 30.0, "missed_net": 0.0})
     assert sum(q.values()) == pytest.approx(100.0)
 
 
+def test_missed_the_net_is_its_own_category():
+    # Net 183 x 122 cm on the ice; target centre 76 cm up, so the net spans z -0.76 .. +0.46 m.
+    assert quadrant_of(sp(0.915, 0.0)) == "top_right"          # on the post: inside
+    assert quadrant_of(sp(0.92, 0.0)) == "missed_net"          # wide right
+    assert quadrant_of(sp(-0.95, -0.3)) == "missed_net"        # wide left
+    assert quadrant_of(sp(0.1, 0.46)) == "top_right"           # on the crossbar
+    assert quadrant_of(sp(0.1, 0.47)) == "missed_net"          # over the bar
+    assert quadrant_of(sp(0.2, -0.9)) == "missed_net"          # below the ice line
+    assert quadrant_of(sp(0.95, 0.0, net_offset_x_m=0.1)) == "top_right"
+    q = quadrant_breakdown([sp(0.0, 0.0), sp(0.5, 0.2), sp(1.5, 0.0), sp(0.0, 0.8)])
+    assert q["missed_net"] == pytest.approx(50.0) and q["top_right"] == pytest.approx(25.0)
+
+
+def test_spread_metrics_match_hand_computation():
+    xs, zs = [0.1, -0.3, 0.4, 0.0], [0.2, 0.1, -0.5, 0.05]
+    c = accuracy_cell([sp(x, z) for x, z in zip(xs, zs)], "wrist", "near")
+    assert c.sd_lr_cm == pytest.approx(100 * np.std(xs, ddof=1))
+    assert c.sd_vertical_cm == pytest.approx(100 * np.std(zs, ddof=1))
+    assert c.rms_radial_cm == pytest.approx(100 * math.sqrt(np.mean(np.square(xs) + np.square(zs))))
+    one = accuracy_cell([sp(0.3, 0.4)], "wrist", "near")
+    assert math.isnan(one.sd_lr_cm) and one.rms_radial_cm == pytest.approx(50.0)
+
+
+def test_intervals_and_trend():
+    from scipy import stats
+
+    from puckapp.analysis.accuracy import mean_interval, proportion_interval, session_trend
+
+    lo, hi = proportion_interval(3, 10)          # Wilson 95 %: 10.8 % .. 60.3 %
+    z = stats.norm.ppf(0.975)
+    centre = (0.3 + z * z / 20) / (1 + z * z / 10)
+    half = z / (1 + z * z / 10) * math.sqrt(0.3 * 0.7 / 10 + z * z / 400)
+    assert (lo, hi) == pytest.approx((100 * (centre - half), 100 * (centre + half)))
+    v = [1.0, 2.0, 3.0, 4.0]
+    mlo, mhi = mean_interval(v)
+    h = stats.t.ppf(0.975, 3) * np.std(v, ddof=1) / 2
+    assert (mlo, mhi) == pytest.approx((2.5 - h, 2.5 + h))
+    assert all(math.isnan(x) for x in mean_interval([1.0]) + proportion_interval(0, 0))
+    pts = [sp(0.0, 0.0, session_date="2024-02-01"), sp(0.5, 0.0, session_date="2024-01-01"),
+           sp(0.1, 0.0, session_date="2024-02-01")]
+    tr = session_trend(pts)
+    assert [t.date for t in tr] == ["2024-01-01", "2024-02-01"]
+    assert (tr[1].n, tr[1].n_on_target, tr[1].on_target_pct) == (2, 2, 100.0)
+    assert tr[1].mean_radial_cm == pytest.approx(5.0)
+
+
 def test_axis_ties_go_right_and_top():
-    assert quadrant_of(sp(0.0, 0.5)) == "top_right"
+    assert quadrant_of(sp(0.0, 0.4)) == "top_right"
     assert quadrant_of(sp(0.0, -0.5)) == "bottom_right"
     assert quadrant_of(sp(-0.5, 0.0)) == "top_left"
     assert quadrant_of(sp(0.5, 0.0)) == "top_right"

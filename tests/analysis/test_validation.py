@@ -119,11 +119,28 @@ def test_handedness_student_t(axis):
     nl, nr = len(dl), len(dr)
     sp2 = ((nl - 1) * dl.var(ddof=1) + (nr - 1) * dr.var(ddof=1)) / (nl + nr - 2)
     t = (dl.mean() - dr.mean()) / math.sqrt(sp2 * (1 / nl + 1 / nr))
-    h = handedness_ttest(pts, axis)
+    h = handedness_ttest(pts, axis, equal_var=True)
+    assert h.method == "Student's t-test"
     assert (h.n_left, h.n_right, h.df) == (nl, nr, nl + nr - 2)
     assert h.t == pytest.approx(t)
     assert h.p == pytest.approx(2 * stats.t.sf(abs(t), nl + nr - 2))
     assert h.mean_left_m == pytest.approx(dl.mean())
+
+
+@pytest.mark.parametrize("axis", ["x", "z"])
+def test_handedness_welch_t_is_the_default(axis):
+    pts = make_points(3, 80)
+    def d_of(h):
+        e, m = arrays([p for p in pts if p.handedness == h], axis)
+        return e - m
+    dl, dr = d_of("L"), d_of("R")
+    vl, vr = dl.var(ddof=1) / len(dl), dr.var(ddof=1) / len(dr)
+    t = (dl.mean() - dr.mean()) / math.sqrt(vl + vr)
+    df = (vl + vr) ** 2 / (vl ** 2 / (len(dl) - 1) + vr ** 2 / (len(dr) - 1))
+    h = handedness_ttest(pts, axis)
+    assert h.method == "Welch's t-test"
+    assert h.t == pytest.approx(t) and h.df == pytest.approx(df)
+    assert h.p == pytest.approx(2 * stats.t.sf(abs(t), df))
 
 
 def test_handedness_effect_detected_in_x():
