@@ -8,6 +8,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from puckapp.cli.report_cmd import number_text
 from puckapp.errors import PuckappError
 
 
@@ -22,9 +23,10 @@ def register(sub) -> None:
                        description="Build a fresh database in a temporary data directory from "
                                    "sessions/demo/ (synthetic captures of two players, wrist and slap, "
                                    "near and far, two sessions), import every capture and write each "
-                                   "player's PDF accuracy report.")
+                                   "player's PDF accuracy report and staff report.")
     p.add_argument("--out", metavar="FILE.pdf",
-                   help="the first player's report (others beside it); default reports/<player>.pdf")
+                   help="the first player's report (the others beside it, under their default "
+                        "names); default reports/<name>_p<id>_<sessions>[_staff].pdf")
     p.add_argument("--sessions", metavar="DIR", default=None, help="demo session folder (manifest.json)")
     p.add_argument("--data", metavar="DIR", default=None,
                    help="use this (new, empty) data directory instead of a temporary one, and keep it")
@@ -47,9 +49,9 @@ def load_manifest(folder: Path) -> dict:
 
 
 def run_demo(folder: Path, data_dir: Path, out: Path | None = None) -> dict:
-    """Create players and sessions, import all captures, write one report per player."""
+    """Create players and sessions, import all captures, write each player's report and staff report."""
     from puckapp.physics import air_density
-    from puckapp.report.build import default_report_path, write_player_report
+    from puckapp.report.build import write_player_report
     from puckapp.store import TargetSpec, add_player, create_session, open_store
     from puckapp.store.importer import import_captures
 
@@ -78,11 +80,12 @@ def run_demo(folder: Path, data_dir: Path, out: Path | None = None) -> dict:
             summary["sessions"].append({"id": s.id, "date": s.date, "errors": errors})
         t_import = time.perf_counter() - t0
         for i, p in enumerate(manifest["players"]):
-            path = None
-            if out is not None:
-                path = out if i == 0 else out.with_name(f"{out.stem}_{default_report_path(p['name'], 'all').stem}.pdf")
-            res = write_player_report(store, p["name"], None, path)
-            summary["reports"][p["name"]] = {"pdf": str(res.path), "n_shots": res.n_shots,
+            folder_out = out.parent if out is not None else None
+            res = write_player_report(store, p["name"], None, out if (out is not None and i == 0) else None,
+                                      directory=folder_out)
+            staff = write_player_report(store, p["name"], None, None, directory=folder_out, staff=True)
+            summary["reports"][p["name"]] = {"pdf": str(res.path), "staff_pdf": str(staff.path),
+                                             "n_shots": res.n_shots,
                                              "cells": [c.to_json() for c in res.cells]}
     summary["import_s"] = t_import
     summary["total_s"] = time.perf_counter() - t0
@@ -107,11 +110,11 @@ def run(args: argparse.Namespace) -> int:
     print(f"Demo: {sum(n.values())} captures from {folder}: {n['ok']} analysed, {n['excluded']} excluded "
           f"(thesis exclusion criteria), {n['error']} unreadable; {summary['total_s']:.1f} s")
     for name, rep in summary["reports"].items():
-        print(f"\n{name}: {rep['n_shots']} shots -> {rep['pdf']}")
+        print(f"\n{name}: {rep['n_shots']} shots -> {rep['pdf']}\n  staff report -> {rep['staff_pdf']}")
         for c in rep["cells"]:
-            print(f"  {c['shot_type']:5s} {c['target']:4s}  n={c['n']:2d}  left-right {c['mean_lr_cm']:+6.1f} cm"
-                  f"  vertical {c['mean_vertical_cm']:+6.1f} cm  radial {c['mean_radial_cm']:5.1f} cm"
-                  f"  grouping {c['grouping_cm']:5.1f} cm  on target {c['on_target_pct']:3.0f} %")
+            print(f"  {c['shot_type']:5s} {c['target']:4s}  n={c['n']:2d}  left-right {number_text(c['mean_lr_cm'], 1, 6, True)} cm"
+                  f"  vertical {number_text(c['mean_vertical_cm'], 1, 6, True)} cm  radial {number_text(c['mean_radial_cm'], 1, 5)} cm"
+                  f"  grouping {number_text(c['grouping_cm'], 1, 5)} cm  on target {number_text(c['on_target_pct'], 0, 3)} %")
     if summary["data_dir"]:
         print(f"\nDatabase kept in {summary['data_dir']} (open it with: puckapp tui --data {summary['data_dir']})")
     return 0

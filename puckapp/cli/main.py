@@ -19,6 +19,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "puckapp.cli.bench",
     "puckapp.cli.store_cmds",
     "puckapp.cli.shots_cmds",
+    "puckapp.cli.report_cmd",
+    "puckapp.cli.export_cmd",
     "puckapp.cli.demo",
     "puckapp.cli.fmu_cmd",
     "puckapp.cli.tui_cmd",

@@ -1,4 +1,4 @@
-"""`puckapp import`, `puckapp rerun` and `puckapp report`: shots in, results re-run, reports out."""
+"""`puckapp import` and `puckapp rerun`: shots in, results re-run (`report` is in report_cmd)."""
 
 from __future__ import annotations
 
@@ -31,20 +31,6 @@ def register(sub) -> None:
     add_data_argument(r)
     r.add_argument("--json", action="store_true")
     r.set_defaults(func=run_rerun)
-
-    q = sub.add_parser("report", help="write a player's PDF accuracy report (thesis Appendix B)",
-                       description="Write the Shot Accuracy Report of a player for one session, a date "
-                                   "range, or all sessions (default: reports/<player>_<date>.pdf).")
-    q.add_argument("--player", required=True, metavar="NAME")
-    q.add_argument("--session", type=int, metavar="ID")
-    q.add_argument("--from", dest="date_from", metavar="YYYY-MM-DD", help="first session date")
-    q.add_argument("--to", dest="date_to", metavar="YYYY-MM-DD", help="last session date")
-    q.add_argument("--out", metavar="FILE.pdf")
-    q.add_argument("--page-size", choices=["A4", "letter"], default="A4")
-    q.add_argument("--no-pdf", action="store_true", help="print the metrics only")
-    add_data_argument(q)
-    q.add_argument("--json", action="store_true", help="print the metrics as JSON")
-    q.set_defaults(func=run_report)
 
 
 def _model_args(p: argparse.ArgumentParser) -> None:
@@ -100,25 +86,4 @@ def run_rerun(args: argparse.Namespace) -> int:
     with open_store_from_args(args) as store:
         n = rerun_model(store, _options(args), session_id=args.session)
     print(json.dumps({"updated": n}) if args.json else f"re-ran the model on {n} shot(s)")
-    return 0
-
-
-@store_errors
-def run_report(args: argparse.Namespace) -> int:
-    from puckapp.report.build import write_player_report
-
-    with open_store_from_args(args, create=False) as store:
-        res = write_player_report(store, args.player, args.session, args.out, date_from=args.date_from,
-                                  date_to=args.date_to, write_pdf=not args.no_pdf, page_size=args.page_size)
-    if args.json:
-        print(json.dumps({"player": args.player, "session": args.session, "n_shots": res.n_shots,
-                          "pdf": str(res.path) if res.path else None,
-                          "cells": [c.to_json() for c in res.cells]}))
-        return 0
-    if res.path:
-        print(f"report written to {res.path}")
-    for c in res.cells:
-        print(f"  {c.shot_type:5s} {c.target:6s} n={c.n:3d}  L-R {c.mean_lr_cm:+6.1f} cm  vertical "
-              f"{c.mean_vertical_cm:+6.1f} cm  radial {c.mean_radial_cm:5.1f} cm  grouping "
-              f"{c.grouping_cm:5.1f} cm  speed {c.mean_speed_mps:4.1f} m/s  on target {c.on_target_pct:3.0f} %")
     return 0

@@ -1,26 +1,42 @@
-"""Build a player's report from the store: stored shots -> ShotPoints -> ReportData -> PDF."""
+"""Build a player's report from the store: stored shots -> ShotPoints -> ReportData -> PDF.
+
+File names come from report.naming (Unicode letters, player id, sessions, <= 120 bytes). An existing
+file is replaced only when it is the same report (same player, sessions and kind: the result says
+`replaced`); another player's or session's report at that path is never overwritten.
+"""
 
 from __future__ import annotations
 
-import re
-from dataclasses import dataclass
+import os
+from collections import Counter
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from puckapp.analysis.accuracy import AccuracyCell, ShotPoint, accuracy_table
 from puckapp.errors import PuckappError
-from puckapp.report.model import ReportData, TargetSpec
+from puckapp.report.model import ExcludedShot, ReportData, TargetSpec
+from puckapp.report.naming import (
+    identity_text, report_filename, report_identity, scope_label,
+)
 from puckapp.report.pdf import write_report
+from puckapp.report.text import clean, fmt, nice_date, plural
 
 DEFAULT_REPORT_DIR = Path("reports")
 
 
 @dataclass(frozen=True)
 class ReportResult:
-    """Where the PDF went (None when only metrics were asked for) and the Appendix B cells."""
+    """Where the PDF went (None when only metrics were asked for), the Appendix B cells and what
+    was left out."""
 
     path: Path | None
     cells: list[AccuracyCell]
     n_shots: int
+    n_excluded: int = 0
+    replaced: bool = False
+    staff: bool = False
+    message: str = ""                  # set when nothing could be analysed: why
+    excluded: tuple[ExcludedShot, ...] = field(default=(), repr=False)
 
 
 def _point(shot, player, session) -> ShotPoint | None:
@@ -74,16 +90,69 @@ def accuracy_cells(store, player, session_id: int | None = None) -> list[Accurac
                                       session_ids=None if session_id is None else [session_id]))
 
 
-def default_report_path(player: str, label: str, directory: Path = DEFAULT_REPORT_DIR) -> Path:
-    slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", f"{player}_{label}").strip("_")
-    return directory / f"{slug}.pdf"
+def default_report_path(player_name: str, player_id: int, scope: str,
+                        directory: Path = DEFAULT_REPORT_DIR, *, staff: bool = False) -> Path:
+    """reports/<name>_p<id>_<scope>[_staff].pdf (see report.naming)."""
+    return Path(directory) / report_filename(player_name, player_id, scope, staff=staff)
+
+
+def model_text(shots) -> str:
+    """One line naming the flight model and options behind these shots' numbers."""
+    def one(o: dict) -> str:
+        if not o:
+            return "puckapp 6-DOF flight model"
+        if o.get("aero") is False:
+            return "puckapp flight model, gravity only (no aerodynamics)"
+        coeff = o.get("coefficients_csv") or o.get("coefficients") or "default"
+        table = "default coefficient table" if coeff == "default" else \
+            f"coefficient table {Path(str(coeff)).name}"
+        scales = [f"{k.upper()} \u00d7 {fmt(float(o[k + '_scale']), 2)}" for k in ("cl", "cd", "cm")
+                  if isinstance(o.get(k + "_scale"), (int, float)) and o.get(k + "_scale") != 1.0]
+        magnus = "Magnus force on" if o.get("magnus") else "Magnus force off"
+        return "puckapp 6-DOF flight model, " + ", ".join([table, magnus, *scales])
+    kinds = Counter(one(s.model_options or {}) for s in shots)
+    if len(kinds) <= 1:
+        return next(iter(kinds), one({}))
+    return "mixed: " + "; ".join(f"{k} ({plural(n, 'shot')})" for k, n in kinds.most_common())
+
+
+def _air_line(s) -> str:
+    if s.temperature_c is None:
+        return ""
+    text = (f"{nice_date(s.date)}: {fmt(s.temperature_c, 1)} \u00b0C, {fmt(s.humidity_pct, 0)} % RH, "
+            f"{fmt(s.pressure_pa / 100, 0)} hPa")
+    if s.air_density:
+        text += f", air density {fmt(s.air_density, 3)} kg/m\u00b3"
+    return text
+
+
+def _excluded(shot, session) -> ExcludedShot:
+    ok = shot.status == "ok"
+    return ExcludedShot(file=clean(shot.original_name or Path(shot.capture_file).name),
+                        shot_type=shot.shot_type, target=shot.target, date=session.date,
+                        status="no result" if ok else shot.status,
+                        reasons=("no impact position stored",) if ok else
+                        tuple(clean(r) for r in shot.exclusions))
+
+
+def zero_shot_message(name: str, excluded: tuple[ExcludedShot, ...], where: str) -> str:
+    """Why a report has no numbers: how many shots were left out, and for which reasons."""
+    reasons = Counter((e.reasons[0] if e.reasons else e.status) for e in excluded)
+    why = "; ".join(f"{plural(n, 'shot')}: {r}" for r, n in reasons.most_common())
+    return (f"player '{name}' has no analysed shots in {where}: "
+            f"{plural(len(excluded), 'shot')} recorded, none analysed ({why})")
 
 
 def write_player_report(store, player, session_id: int | None = None, out: str | Path | None = None, *,
                         date_from: str | None = None, date_to: str | None = None,
-                        write_pdf: bool = True, page_size: str = "A4") -> ReportResult:
-    """The Appendix B report of a player for a session (or a date range / all sessions)."""
-    from puckapp.store import get_player, get_session, list_sessions
+                        write_pdf: bool = True, page_size: str = "A4", staff: bool = False,
+                        directory: str | Path | None = None) -> ReportResult:
+    """The report of a player for a session (or a date range / all sessions).
+
+    out: the PDF path (an existing folder puts the default name in it); default
+    <directory or reports>/<name>_p<id>_<scope>[_staff].pdf. staff adds the staff pages.
+    """
+    from puckapp.store import get_player, get_session, list_sessions, list_shots
 
     who = get_player(store, player)
     if session_id is not None:
@@ -91,42 +160,90 @@ def write_player_report(store, player, session_id: int | None = None, out: str |
     else:
         sessions = [s for s in list_sessions(store)
                     if (not date_from or s.date >= date_from) and (not date_to or s.date <= date_to)]
-    ids = [s.id for s in sessions]
-    points = shot_points(store, player=who.id, session_ids=ids)
+    sessions.sort(key=lambda s: (s.date, s.id))
+    by_id = {s.id: s for s in sessions}
+    points = shot_points(store, player=who.id, session_ids=list(by_id))
+    mine = [s for s in list_shots(store, player=who.id) if s.session_id in by_id]
+    excluded = tuple(_excluded(s, by_id[s.session_id]) for s in mine
+                     if s.status != "ok" or "x_cm" not in (s.prediction or {}))
     cells = accuracy_table(points)
+    where = f"session {session_id}" if session_id is not None else "the selected sessions"
+    message = zero_shot_message(who.name, excluded, where) if not points and excluded else ""
     if not write_pdf:
-        return ReportResult(None, cells, len(points))
-    if not points:
-        where = f"session {session_id}" if session_id is not None else "the selected sessions"
-        raise PuckappError(f"player '{who.name}' has no analysed shots in {where}: nothing to report")
-    study = shot_points(store, session_ids=ids)
-    used = sorted({p.session_date for p in points})
+        return ReportResult(None, cells, len(points), len(excluded), staff=staff, message=message,
+                            excluded=excluded)
+    if not points and not excluded:
+        raise PuckappError(f"player '{who.name}' has no analysed shots in {where} "
+                           "(no shots recorded): nothing to report")
+    used = sorted({s.date for s in sessions if any(x.session_id == s.id for x in mine)})
     sessions_used = [s for s in sessions if s.date in used]
+    last = used[-1] if used else None
+    all_sessions = list_sessions(store)
+    history = shot_points(store, player=who.id,
+                          session_ids=[s.id for s in all_sessions if last and s.date <= last])
+    study = shot_points(store, session_ids=list(by_id)) if staff else []
     targets: dict[str, TargetSpec] = {}
     for s in sessions_used:
         for t in s.targets:
             targets.setdefault(t.name, TargetSpec(t.name, t.diameter_m, t.height_m))
-    facility = ", ".join(sorted({s.facility for s in sessions_used if s.facility}))
-    air = "; ".join(
-        f"{s.date}: {s.temperature_c:.1f} degC, {s.humidity_pct:.0f} % RH, {s.pressure_pa / 100:.0f} hPa"
-        + (f", {s.air_density:.3f} kg/m3" if s.air_density else "")
-        for s in sessions_used if s.temperature_c is not None)
-    data = ReportData(player=who.name, points=tuple(points), handedness=who.hand, sessions=tuple(used),
-                      facility=facility, air_conditions=air,
-                      targets=tuple(t for name, t in targets.items() if any(p.target == name for p in points)),
-                      study_points=tuple(study) if len({p.player for p in study}) > 1 else None,
-                      page_size=page_size)
-    label = sessions[0].date if session_id is not None else (f"{used[0]}_to_{used[-1]}" if len(used) > 1 else used[0])
-    path = Path(out) if out else default_report_path(who.name, label)
+    shown = tuple(t for name, t in targets.items()
+                  if any(p.target == name for p in points)) if points else ()
+    facility = ", ".join(dict.fromkeys(clean(s.facility) for s in sessions_used if s.facility))
+    air = tuple(a for a in (_air_line(s) for s in sessions_used) if a)
+    label = scope_label(session_id, [sessions[0].date] if session_id is not None else used)
+    if session_id is not None:
+        scope_words = f"session {session_id}, {nice_date(sessions[0].date)}"
+    elif len(used) > 1:
+        scope_words = f"{nice_date(used[0])} \u2013 {nice_date(used[-1])} ({plural(len(used), 'session')})"
+    else:
+        scope_words = nice_date(used[0]) if used else "all sessions"
+    kind = "staff" if staff else "player"
+    data = ReportData(player=who.name, player_id=who.id, points=tuple(points), handedness=who.hand,
+                      sessions=tuple(used), facility=facility, air_conditions=air, targets=shown,
+                      study_points=tuple(study) if study else None, history=tuple(history),
+                      excluded=excluded,
+                      model=model_text([s for s in mine if s.status == "ok"]),
+                      scope=scope_words[0].upper() + scope_words[1:], staff=staff,
+                      page_size=page_size, keywords=identity_text(who.id, label, kind))
+    path = _target_path(out, directory, who, label, staff)
+    replaced = _check_overwrite(path, data.keywords)
     if not path.parent.exists():
         try:
             path.parent.mkdir(parents=True)
         except OSError as exc:
             raise PuckappError(f"{path}: cannot create folder {path.parent}: {exc.strerror or exc}") from None
-    tmp = path.with_name(path.name + ".part")
+    tmp = path.with_name(f".{path.name[:100]}.{os.getpid()}.part")
     try:
         write_report(data, tmp)
-        tmp.replace(path)
+        try:
+            tmp.replace(path)
+        except OSError as exc:
+            raise PuckappError(f"{path}: cannot write report: {exc.strerror or exc}") from None
     finally:
         tmp.unlink(missing_ok=True)
-    return ReportResult(path, cells, len(points))
+    return ReportResult(path, cells, len(points), len(excluded), replaced, staff, message, excluded)
+
+
+def _target_path(out, directory, who, label: str, staff: bool) -> Path:
+    if out:
+        p = Path(out)
+        if p.is_dir() or str(out).endswith(("/", os.sep)):
+            return default_report_path(who.name, who.id, label, p, staff=staff)
+        if len(p.name.encode("utf-8")) > 255:
+            raise PuckappError(f"{p.name[:40]}...: file name too long (at most 255 bytes)")
+        return p
+    return default_report_path(who.name, who.id, label,
+                               Path(directory) if directory else DEFAULT_REPORT_DIR, staff=staff)
+
+
+def _check_overwrite(path: Path, identity: str) -> bool:
+    """True when path exists and will be replaced; PuckappError when it is another report."""
+    if not path.exists():
+        return False
+    if path.is_dir():
+        raise PuckappError(f"{path}: is a folder, not a report file")
+    found = report_identity(path)
+    if found is not None and found != identity:
+        raise PuckappError(f"{path}: holds another report ({found.removeprefix('puckapp-report ')}); "
+                           "not overwritten: choose another --out or remove that file")
+    return True

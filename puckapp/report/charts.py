@@ -1,29 +1,44 @@
-"""Report charts drawn with ReportLab graphics (Drawing + shapes): shot chart, trends, Bland-Altman."""
+"""Report charts drawn with ReportLab graphics: target faces, session trends, Bland-Altman plots.
+
+Target faces on one page share one window and one cm-per-point scale (`face_layout`), so a target
+looks the same size on every face. Points are semi-transparent, and beyond DENSITY_FROM shots on a
+face a density shading carries the picture with the target outline drawn over it. Each shot type
+has its own colour and marker, and its mean point of impact a large hollow marker of the same shape,
+so two means that coincide stay apart. The grouping circle is solid inside the net, dashed outside
+it, and never drawn below the ice or outside the chart. Axis ticks come in 1-2-5 steps with the
+decimals the step needs.
+"""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import numpy as np
 from reportlab.graphics.shapes import Circle, Drawing, Group, Line, PolyLine, Polygon, Rect, String
 from reportlab.lib import colors
-from reportlab.pdfbase.pdfmetrics import stringWidth
 
 from puckapp.analysis.accuracy import (
-    SHOT_TYPE_ORDER, TARGET_ORDER, SessionAccuracy, ShotPoint, order_names, shot_types_of,
+    NET_HEIGHT_M, NET_WIDTH_M, SHOT_TYPE_ORDER, ShotPoint, TrendPoint, quadrant_counts,
+    shot_types_of,
 )
 from puckapp.analysis.geometry import minimum_enclosing_circle
 from puckapp.analysis.validation import BlandAltman
-from puckapp.report.model import NET_HEIGHT_M, NET_WIDTH_M, TargetSpec
+from puckapp.report.model import TargetSpec
+from puckapp.report.text import FONT, FONT_BOLD, fmt, nice_date, register_fonts, text_width
 
-FONT = "Helvetica"
-FONT_BOLD = "Helvetica-Bold"
 INK = colors.HexColor("#222222")
-GRID = colors.HexColor("#dddddd")
-AXIS = colors.HexColor("#888888")
+MUTED = colors.HexColor("#666666")
+GRID = colors.HexColor("#e3e3e3")
+AXIS = colors.HexColor("#8a8a8a")
+NET = colors.HexColor("#333333")
 TARGET_FILL = colors.HexColor("#ffd966")
+TARGET_EDGE = colors.HexColor("#b8860b")
 ICE = colors.HexColor("#7fb3d5")
+ICE_FILL = colors.HexColor("#eef5fb")
+DENSITY = colors.HexColor("#34495e")
+DENSITY_FROM = 100          # shots on one face beyond which the face is shaded by density
 
 # Shot-type styles: colour and marker, distinguishable in greyscale print too.
 TYPE_STYLE: dict[str, tuple[colors.Color, str]] = {
@@ -35,60 +50,85 @@ EXTRA_STYLES: tuple[tuple[colors.Color, str], ...] = (
     (colors.HexColor("#8e44ad"), "diamond"),
     (colors.HexColor("#d35400"), "circle"),
 )
-TARGET_DASH: tuple[tuple[int, ...] | None, ...] = (None, (5, 3), (1, 2), (8, 2, 2, 2))
 
 
-def type_style(shot_type: str, order: Sequence[str]) -> tuple[colors.Color, str]:
+def type_style(shot_type: str, order: Sequence[str] = SHOT_TYPE_ORDER) -> tuple[colors.Color, str]:
     if shot_type in TYPE_STYLE:
         return TYPE_STYLE[shot_type]
     extras = [s for s in order if s not in TYPE_STYLE]
-    return EXTRA_STYLES[extras.index(shot_type) % len(EXTRA_STYLES)] if shot_type in extras \
-        else EXTRA_STYLES[0]
+    i = extras.index(shot_type) if shot_type in extras else 0
+    return EXTRA_STYLES[i % len(EXTRA_STYLES)]
 
 
-def marker(kind: str, x: float, y: float, size: float, fill: colors.Color) -> Group:
-    """A filled marker of the given kind centred on (x, y); size is its width in points."""
+def _shape_points(kind: str, x: float, y: float, h: float) -> list[float] | None:
+    if kind == "triangle":
+        r = h * 1.25
+        return [x, y + r, x - r * 0.866, y - r * 0.5, x + r * 0.866, y - r * 0.5]
+    if kind == "diamond":
+        r = h * 1.2
+        return [x, y + r, x + r, y, x, y - r, x - r, y]
+    if kind == "square":
+        r = h * 0.9
+        return [x - r, y - r, x + r, y - r, x + r, y + r, x - r, y + r]
+    return None
+
+
+def marker(kind: str, x: float, y: float, size: float, fill: colors.Color | None, *,
+           stroke: colors.Color | None = colors.white, stroke_width: float = 0.4,
+           opacity: float = 1.0) -> Group:
+    """A marker of the given kind centred on (x, y); size is its width in points."""
     h = size / 2.0
+    style = dict(strokeColor=stroke, strokeWidth=stroke_width, fillColor=fill)
+    if fill is not None and opacity < 1.0:
+        style["fillOpacity"] = opacity
+    pts = _shape_points(kind, x, y, h)
     g = Group()
-    stroke = dict(strokeColor=colors.white, strokeWidth=0.4, fillColor=fill)
-    if kind == "circle":
-        g.add(Circle(x, y, h, **stroke))
-    elif kind == "triangle":
-        r = h * 1.2
-        g.add(Polygon([x, y + r, x - r * 0.866, y - r * 0.5, x + r * 0.866, y - r * 0.5], **stroke))
-    elif kind == "square":
-        g.add(Rect(x - h * 0.9, y - h * 0.9, h * 1.8, h * 1.8, **stroke))
-    else:  # diamond
-        r = h * 1.2
-        g.add(Polygon([x, y + r, x + r, y, x, y - r, x - r, y], **stroke))
+    g.add(Circle(x, y, h, **style) if pts is None else Polygon(pts, **style))
     return g
 
 
+def mean_marker(kind: str, x: float, y: float, col: colors.Color, size: float = 11.0) -> Group:
+    """The mean point of impact: a large hollow marker of the type's shape on a white halo."""
+    g = Group()
+    g.add(marker(kind, x, y, size, None, stroke=colors.white, stroke_width=4.0))
+    g.add(marker(kind, x, y, size, None, stroke=col, stroke_width=2.0))
+    g.add(Circle(x, y, 1.6, fillColor=col, strokeColor=None))
+    return g
+
+
+# ----------------------------------------------------------------------------- axes and ticks
+
 def nice_step(span: float, target_ticks: int = 6) -> float:
-    """A 1/2/2.5/5 x 10^k tick step giving about target_ticks ticks over span."""
+    """A 1, 2 or 5 x 10^k step giving about target_ticks intervals over span."""
     if not math.isfinite(span) or span <= 0:
         return 1.0
     raw = span / max(target_ticks, 1)
     k = math.floor(math.log10(raw))
-    for m in (1.0, 2.0, 2.5, 5.0, 10.0):
-        if m * 10**k >= raw:
-            return m * 10**k
+    for m in (1.0, 2.0, 5.0, 10.0):
+        if m * 10.0 ** k >= raw * (1 - 1e-9):
+            return m * 10.0 ** k
     return 10.0 ** (k + 1)
 
 
-def ticks(lo: float, hi: float, target_ticks: int = 6) -> list[float]:
-    step = nice_step(hi - lo, target_ticks)
-    first = math.ceil(lo / step - 1e-9) * step
-    out, v = [], first
-    while v <= hi + 1e-9 * step:
-        out.append(0.0 if abs(v) < 1e-9 * step else v)
-        v += step
-    return out
+def tick_decimals(step: float) -> int:
+    """Decimals that show every multiple of step exactly (0.2 -> 1, 0.05 -> 2, 5 -> 0)."""
+    for d in range(0, 7):
+        if abs(round(step, d) - step) <= 1e-9 * max(step, 1e-12):
+            return d
+    return 6
+
+
+def ticks(lo: float, hi: float, target_ticks: int = 6, step: float | None = None) -> list[float]:
+    """Multiples of a nice step inside [lo, hi]."""
+    step = step or nice_step(hi - lo, target_ticks)
+    first = math.ceil(lo / step - 1e-9)
+    last = math.floor(hi / step + 1e-9)
+    d = tick_decimals(step)
+    return [round(k * step, d) + 0.0 for k in range(first, last + 1)]
 
 
 def fmt_tick(v: float, step: float) -> str:
-    decimals = 0 if step >= 1 else min(3, int(math.ceil(-math.log10(step) - 1e-9)))
-    return f"{v:.{decimals}f}"
+    return fmt(v, tick_decimals(step))
 
 
 @dataclass(frozen=True)
@@ -110,265 +150,412 @@ class Axes:
     def py(self, y: float) -> float:
         return self.bottom + (y - self.y0) / (self.y1 - self.y0) * self.height
 
+    @property
+    def top(self) -> float:
+        return self.bottom + self.height
+
+    @property
+    def right(self) -> float:
+        return self.left + self.width
+
     def draw_frame(self, d: Drawing, xlabel: str, ylabel: str, *, xticks: bool = True,
-                   font_size: float = 8.0, tick_target: int = 7, equal: bool = False) -> None:
-        """Grid, frame, numeric tick labels and axis titles (equal: same tick step on y as x)."""
-        xs = ticks(self.x0, self.x1, tick_target) if xticks else []
-        xstep = nice_step(self.x1 - self.x0, tick_target)
-        if equal:
-            ystep = xstep
-            first = math.ceil(self.y0 / ystep - 1e-9)
-            ys = [0.0 if k == 0 else k * ystep for k in range(first, int(math.floor(
-                self.y1 / ystep + 1e-9)) + 1)]
-        else:
-            ys = ticks(self.y0, self.y1, max(4, int(tick_target * self.height / max(self.width, 1))))
-            ystep = ys[1] - ys[0] if len(ys) > 1 else 1.0
+                   font_size: float = 7.5, x_target: int = 7, y_target: int = 5,
+                   step: float | None = None) -> None:
+        """Grid, frame, numeric tick labels and axis titles (step: the same step on both axes)."""
+        xstep = step or nice_step(self.x1 - self.x0, x_target)
+        ystep = step or nice_step(self.y1 - self.y0, y_target)
+        xs = ticks(self.x0, self.x1, step=xstep) if xticks else []
+        ys = ticks(self.y0, self.y1, step=ystep)
         for x in xs:
-            d.add(Line(self.px(x), self.bottom, self.px(x), self.bottom + self.height,
-                       strokeColor=GRID, strokeWidth=0.5))
-            d.add(String(self.px(x), self.bottom - font_size - 3, fmt_tick(x, xstep),
+            d.add(Line(self.px(x), self.bottom, self.px(x), self.top, strokeColor=GRID,
+                       strokeWidth=0.5))
+            d.add(String(self.px(x), self.bottom - font_size - 2.5, fmt_tick(x, xstep),
                          fontName=FONT, fontSize=font_size, fillColor=INK, textAnchor="middle"))
         for y in ys:
-            d.add(Line(self.left, self.py(y), self.left + self.width, self.py(y),
-                       strokeColor=GRID, strokeWidth=0.5))
-            d.add(String(self.left - 4, self.py(y) - font_size * 0.35, fmt_tick(y, ystep),
+            d.add(Line(self.left, self.py(y), self.right, self.py(y), strokeColor=GRID,
+                       strokeWidth=0.5))
+            d.add(String(self.left - 3, self.py(y) - font_size * 0.35, fmt_tick(y, ystep),
                          fontName=FONT, fontSize=font_size, fillColor=INK, textAnchor="end"))
         d.add(Rect(self.left, self.bottom, self.width, self.height, fillColor=None,
-                   strokeColor=AXIS, strokeWidth=0.8))
-        d.add(String(self.left + self.width / 2, self.bottom - 2 * font_size - 8, xlabel,
-                     fontName=FONT, fontSize=font_size + 1, fillColor=INK, textAnchor="middle"))
-        label = String(0, 0, ylabel, fontName=FONT, fontSize=font_size + 1, fillColor=INK,
-                       textAnchor="middle")
-        widest = max((stringWidth(fmt_tick(y, ystep), FONT, font_size) for y in ys), default=10)
-        g = Group(label)
-        g.translate(self.left - widest - 10 - font_size, self.bottom + self.height / 2)
-        g.rotate(90)
-        d.add(g)
+                   strokeColor=AXIS, strokeWidth=0.7))
+        if xlabel:
+            d.add(String(self.left + self.width / 2, self.bottom - 2 * font_size - 6, xlabel,
+                         fontName=FONT, fontSize=font_size + 0.5, fillColor=INK,
+                         textAnchor="middle"))
+        if ylabel:
+            widest = max((text_width(fmt_tick(y, ystep), font_size) for y in ys), default=10)
+            g = Group(String(0, 0, ylabel, fontName=FONT, fontSize=font_size + 0.5, fillColor=INK,
+                             textAnchor="middle"))
+            g.translate(self.left - widest - 6 - font_size * 0.4, self.bottom + self.height / 2)
+            g.rotate(90)
+            d.add(g)
 
 
-def _legend(d: Drawing, items: list[tuple[object, str]], x: float, y: float, max_width: float,
-            font_size: float = 8.5) -> float:
-    """Lay out (swatch-callable, text) items in rows from (x, y) downwards; returns the last row y."""
-    cx, cy = x, y
-    for draw_swatch, text in items:
-        w = 18 + stringWidth(text, FONT, font_size) + 14
-        if cx + w > x + max_width and cx > x:
-            cx, cy = x, cy - font_size - 6
-        draw_swatch(d, cx + 7, cy + font_size * 0.35)
-        d.add(String(cx + 17, cy, text, fontName=FONT, fontSize=font_size, fillColor=INK))
-        cx += w
-    return cy
+Swatch = Callable[[Drawing, float, float], None]
 
 
-def _circle_pts(cx: float, cy: float, r: float, n: int = 90) -> list[float]:
-    pts: list[float] = []
-    for i in range(n + 1):
-        a = 2 * math.pi * i / n
-        pts += [cx + r * math.cos(a), cy + r * math.sin(a)]
-    return pts
+def legend(items: Sequence[tuple[Swatch, str]], width: float, font_size: float = 7.5) -> Drawing:
+    """A legend Drawing laying out (swatch, text) items in rows that fit width."""
+    rows: list[list[tuple[Swatch, str, float]]] = [[]]
+    used = 0.0
+    for sw, text in items:
+        w = 20 + text_width(text, font_size) + 12
+        if rows[-1] and used + w > width:
+            rows.append([])
+            used = 0.0
+        rows[-1].append((sw, text, used))
+        used += w
+    line_h = font_size + 6
+    d = Drawing(width, line_h * len(rows) + 2)
+    for r, row in enumerate(rows):
+        y = d.height - (r + 1) * line_h + 4
+        for sw, text, x in row:
+            sw(d, x + 8, y + font_size * 0.35)
+            d.add(String(x + 20, y, text, fontName=FONT, fontSize=font_size, fillColor=INK))
+    return d
 
 
-def shot_chart(points: Sequence[ShotPoint], target: TargetSpec, width: float,
-               max_height: float, *, measured: bool = False) -> Drawing:
-    """Shots on the target face (x right, z up, cm, equal scale) with target disc and virtual net.
+# ----------------------------------------------------------------------------- target faces
 
-    measured=True draws thesis Fig. 6 instead: each shot's model estimate E joined by a dotted
-    line to its measured position M (open circle), for the shots that have a measurement.
-    """
-    pts = [p for p in points if p.target == target.name and (p.has_measurement or not measured)]
-    r_cm = 50.0 * target.diameter_m
-    h_cm = 100.0 * target.height_m
-    net_x0 = 100.0 * (target.net_offset_x_m - NET_WIDTH_M / 2)
-    net_x1 = 100.0 * (target.net_offset_x_m + NET_WIDTH_M / 2)
-    net_z0, net_z1 = -h_cm, 100.0 * NET_HEIGHT_M - h_cm
-    xs = [100.0 * p.x_m for p in pts]
-    zs = [100.0 * p.z_m for p in pts]
-    # Data extent: net, target, shots and each shot type's grouping circle, plus a margin.
-    circles = {}
-    for st in shot_types_of(pts):
-        sel = [(100 * p.x_m, 100 * p.z_m) for p in pts if p.shot_type == st]
+def _circles(points: Sequence[ShotPoint]) -> dict[str, tuple[float, float, float]]:
+    """Grouping circle (cx, cz, r in cm) of each shot type with at least two shots."""
+    out = {}
+    for st in shot_types_of(points):
+        sel = [(100 * p.x_m, 100 * p.z_m) for p in points if p.shot_type == st]
         if len(sel) >= 2:
-            circles[st] = minimum_enclosing_circle(sel)
-    ext_x = [net_x0, net_x1, -r_cm, r_cm] + xs
-    ext_z = [net_z0 - 6.0, net_z1, -r_cm, r_cm] + zs
-    if measured:
-        ext_x += [100.0 * p.measured_x_m for p in pts]
-        ext_z += [100.0 * p.measured_z_m for p in pts]
-        circles = {}
-    for c in circles.values():
-        ext_x += [c.cx - c.r, c.cx + c.r]
-        ext_z += [c.cy - c.r, c.cy + c.r]
-    pad = 10.0
-    dx0, dx1 = min(ext_x) - pad, max(ext_x) + pad
-    dz0, dz1 = min(ext_z) - pad, max(ext_z) + pad
+            c = minimum_enclosing_circle(sel)
+            if c.r > 0:
+                out[st] = (c.cx, c.cy, c.r)
+    return out
 
-    left, right, bottom, legend_h = 52.0, 12.0, 40.0, 44.0
-    top = 8.0
-    plot_w = width - left - right
-    plot_h_max = max_height - bottom - legend_h - top
-    scale = min(plot_w / (dx1 - dx0), plot_h_max / (dz1 - dz0))   # points per cm, equal axes
-    # Widen the data range on the axis with room to spare, keeping the scale equal.
-    cxm, czm = (dx0 + dx1) / 2, (dz0 + dz1) / 2
-    half_x, half_z = plot_w / scale / 2, (dz1 - dz0) / 2
-    plot_h = (dz1 - dz0) * scale
-    height = plot_h + bottom + legend_h + top
-    ax = Axes(left, bottom + legend_h, plot_w, plot_h, cxm - half_x, cxm + half_x,
-              czm - half_z, czm + half_z)
-    d = Drawing(width, height)
-    ax.draw_frame(d, "Left (-) / right (+) of target centre, x (cm)",
-                  "Below (-) / above (+), z (cm)", equal=True, tick_target=12)
 
-    # Ice surface (below it nothing is physical) and the virtual net opening (Fig. 6 / Fig. 9).
-    if ax.y0 < -h_cm < ax.y1:
-        d.add(Rect(ax.left, ax.bottom, ax.width, ax.py(-h_cm) - ax.bottom, fillColor=colors.HexColor(
-            "#eef5fb"), strokeColor=None))
-        d.add(Line(ax.left, ax.py(-h_cm), ax.left + ax.width, ax.py(-h_cm), strokeColor=ICE,
-                   strokeWidth=2))
-        d.add(String(ax.left + 4, ax.py(-h_cm) - 10, "ice surface", fontName=FONT, fontSize=7.5,
+def _net_cm(target: TargetSpec) -> tuple[float, float, float, float]:
+    h = 100.0 * target.height_m
+    x0 = 100.0 * (target.net_offset_x_m - NET_WIDTH_M / 2)
+    return x0, x0 + 100.0 * NET_WIDTH_M, -h, 100.0 * NET_HEIGHT_M - h
+
+
+@dataclass(frozen=True)
+class FaceLayout:
+    """One window (cm around the target centre) and one scale (points per cm) for a page's faces."""
+
+    x0: float
+    x1: float
+    z0: float
+    z1: float
+    scale: float
+    left: float = 40.0
+    bottom: float = 30.0
+    top: float = 4.0
+
+    @property
+    def plot_w(self) -> float:
+        return (self.x1 - self.x0) * self.scale
+
+    @property
+    def plot_h(self) -> float:
+        return (self.z1 - self.z0) * self.scale
+
+    @property
+    def width(self) -> float:
+        return self.plot_w + self.left + 6.0
+
+    @property
+    def height(self) -> float:
+        return self.plot_h + self.bottom + self.top
+
+
+def face_layout(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], cell_width: float,
+                max_height: float, *, measured: bool = False) -> FaceLayout:
+    """The shared window and scale so that every face fits cell_width x max_height points."""
+    ext_x: list[float] = []
+    ext_z: list[float] = []
+    for t in targets:
+        nx0, nx1, nz0, nz1 = _net_cm(t)
+        r = 50.0 * t.diameter_m
+        ext_x += [nx0, nx1, -r, r]
+        ext_z += [nz0 - 8.0, nz1 + 12.0, -r, r]
+        pts = [p for p in points if p.target == t.name and (p.has_measurement or not measured)]
+        ext_x += [100 * p.x_m for p in pts]
+        ext_z += [100 * p.z_m for p in pts]
+        if measured:
+            ext_x += [100 * p.measured_x_m for p in pts]
+            ext_z += [100 * p.measured_z_m for p in pts]
+        else:
+            for cx, cz, cr in _circles(pts).values():
+                ext_x += [cx - cr, cx + cr]
+                ext_z += [max(cz - cr, nz0 - 8.0), cz + cr]
+    pad = 8.0
+    x0, x1 = min(ext_x) - pad, max(ext_x) + pad
+    z0, z1 = min(ext_z) - pad, max(ext_z) + pad
+    probe = FaceLayout(x0, x1, z0, z1, 1.0)
+    avail_w = cell_width - probe.left - 6.0
+    avail_h = max_height - probe.bottom - probe.top
+    scale = max(min(avail_w / (x1 - x0), avail_h / (z1 - z0)), 1e-3)
+    # Widen the window on the axis with room to spare, so the face fills its cell at that scale.
+    extra_x = avail_w / scale - (x1 - x0)
+    return FaceLayout(x0 - extra_x / 2, x1 + extra_x / 2, z0, z1, scale)
+
+
+def _segments(flags: list[int | None], pts: list[tuple[float, float]]
+              ) -> list[tuple[int, list[float]]]:
+    """Runs of consecutive points with the same flag (None: not drawn) as (flag, polyline)."""
+    out: list[tuple[int, list[float]]] = []
+    prev = None
+    for f, (x, y) in zip(flags, pts):
+        if f is None:
+            prev = None
+            continue
+        if prev is None or f != prev:
+            start = out[-1][1][-2:] if out and prev is not None else []
+            out.append((f, start + [x, y]))
+        else:
+            out[-1][1].extend([x, y])
+        prev = f
+    return [(f, line) for f, line in out if len(line) >= 4]
+
+
+def shot_face(points: Sequence[ShotPoint], target: TargetSpec, layout: FaceLayout, *,
+              measured: bool = False, ylabel: bool = True) -> Drawing:
+    """One target face: shots as the shooter sees them (x right, z up, cm), at the layout's scale.
+
+    measured=True draws thesis Fig. 6 instead: each shot's model estimate E joined by a dotted line
+    to its measured position M (open circle), for the shots that have a measurement.
+    """
+    register_fonts()
+    pts = [p for p in points if p.target == target.name and (p.has_measurement or not measured)]
+    lay = layout
+    d = Drawing(lay.width, lay.height)
+    ax = Axes(lay.left, lay.bottom, lay.plot_w, lay.plot_h, lay.x0, lay.x1, lay.z0, lay.z1)
+    step = nice_step(max(lay.x1 - lay.x0, lay.z1 - lay.z0), 6)
+    ax.draw_frame(d, "left (\u2212) / right (+) of centre, cm",
+                  "below (\u2212) / above (+), cm" if ylabel else "", step=step)
+    nx0, nx1, nz0, nz1 = _net_cm(target)
+    r_cm = 50.0 * target.diameter_m
+
+    if ax.y0 < nz0 < ax.y1:   # the ice: nothing below it is physical
+        d.add(Rect(ax.left, ax.bottom, ax.width, ax.py(nz0) - ax.bottom, fillColor=ICE_FILL,
+                   strokeColor=None))
+        d.add(Line(ax.left, ax.py(nz0), ax.right, ax.py(nz0), strokeColor=ICE, strokeWidth=2))
+        d.add(String(ax.left + 3, ax.py(nz0) - 8.5, "ice", fontName=FONT, fontSize=6.5,
                      fillColor=colors.HexColor("#2e6f9e")))
-    d.add(Rect(ax.px(net_x0), ax.py(net_z0), (net_x1 - net_x0) * scale, (net_z1 - net_z0) * scale,
-               fillColor=None, strokeColor=colors.HexColor("#444444"), strokeWidth=1.4,
-               strokeDashArray=[6, 3]))
-    # Quadrant axes through the target centre.
-    d.add(Line(ax.px(0), ax.bottom, ax.px(0), ax.bottom + ax.height, strokeColor=AXIS,
-               strokeWidth=0.6))
-    d.add(Line(ax.left, ax.py(0), ax.left + ax.width, ax.py(0), strokeColor=AXIS, strokeWidth=0.6))
-    d.add(Circle(ax.px(0), ax.py(0), r_cm * scale, fillColor=TARGET_FILL,
-                 strokeColor=colors.HexColor("#b8860b"), strokeWidth=1.0))
-    for txt, fx, fy, anchor in (("Top left", 0.0, 1.0, "start"), ("Top right", 1.0, 1.0, "end"),
-                                ("Bottom left", 0.0, 0.0, "start"),
-                                ("Bottom right", 1.0, 0.0, "end")):
-        x = ax.left + 5 if fx == 0 else ax.left + ax.width - 5
-        floor = ax.py(-h_cm) if ax.y0 < -h_cm < ax.y1 else ax.bottom
-        y = ax.bottom + ax.height - 11 if fy == 1 else floor + 4
-        d.add(String(x, y, txt, fontName=FONT, fontSize=7.5, fillColor=AXIS, textAnchor=anchor))
+    d.add(Rect(ax.px(nx0), ax.py(nz0), (nx1 - nx0) * lay.scale, (nz1 - nz0) * lay.scale,
+               fillColor=None, strokeColor=NET, strokeWidth=1.3, strokeDashArray=[5, 2.5]))
+    d.add(Line(ax.px(0), ax.bottom, ax.px(0), ax.top, strokeColor=AXIS, strokeWidth=0.5))
+    d.add(Line(ax.left, ax.py(0), ax.right, ax.py(0), strokeColor=AXIS, strokeWidth=0.5))
+    d.add(Circle(ax.px(0), ax.py(0), r_cm * lay.scale, fillColor=TARGET_FILL,
+                 strokeColor=TARGET_EDGE, strokeWidth=1.0))
 
+    dense = len(pts) > DENSITY_FROM and not measured
+    if dense:
+        _density(d, ax, pts, lay.scale)
     order = shot_types_of(pts)
-    msize = 6.0
+    msize = 3.2 if dense else 5.5
+    opacity = 0.45 if dense else 0.75
     for st in order:
         col, kind = type_style(st, order)
-        sel = [p for p in pts if p.shot_type == st]
-        if st in circles:
-            c = circles[st]
-            ring = _circle_pts(c.cx, c.cy, c.r)
-            ring = [ax.px(v) if i % 2 == 0 else ax.py(v) for i, v in enumerate(ring)]
-            d.add(PolyLine(ring, strokeColor=col, strokeWidth=0.8, strokeDashArray=[1.5, 2.5]))
-        for p in sel:
+        for p in (q for q in pts if q.shot_type == st):
+            x, y = ax.px(100 * p.x_m), ax.py(100 * p.z_m)
             if measured:
-                mx, mz = ax.px(100 * p.measured_x_m), ax.py(100 * p.measured_z_m)
-                d.add(Line(ax.px(100 * p.x_m), ax.py(100 * p.z_m), mx, mz, strokeColor=INK,
-                           strokeWidth=0.7, strokeDashArray=[1.2, 1.8]))
-                d.add(Circle(mx, mz, msize / 2, fillColor=colors.white, strokeColor=INK, strokeWidth=0.9))
-            d.add(marker(kind, ax.px(100 * p.x_m), ax.py(100 * p.z_m), msize, col))
-    for st in ([] if measured else order):   # mean points of impact on top
-        col, _ = type_style(st, order)
-        sel = [p for p in pts if p.shot_type == st]
-        mx = ax.px(100 * sum(p.x_m for p in sel) / len(sel))
-        mz = ax.py(100 * sum(p.z_m for p in sel) / len(sel))
-        d.add(Line(mx - 6, mz - 6, mx + 6, mz + 6, strokeColor=colors.black, strokeWidth=3.2))
-        d.add(Line(mx - 6, mz + 6, mx + 6, mz - 6, strokeColor=colors.black, strokeWidth=3.2))
-        d.add(Line(mx - 5, mz - 5, mx + 5, mz + 5, strokeColor=col, strokeWidth=1.8))
-        d.add(Line(mx - 5, mz + 5, mx + 5, mz - 5, strokeColor=col, strokeWidth=1.8))
+                mx, my = ax.px(100 * p.measured_x_m), ax.py(100 * p.measured_z_m)
+                d.add(Line(x, y, mx, my, strokeColor=INK, strokeWidth=0.6,
+                           strokeDashArray=[1.2, 1.6]))
+                d.add(Circle(mx, my, 2.6, fillColor=colors.white, strokeColor=INK,
+                             strokeWidth=0.8))
+            d.add(marker(kind, x, y, msize, col, stroke=None if dense else colors.white,
+                         stroke_width=0.3, opacity=opacity))
+    # The target's edge on top of the shots, so it stays visible under any number of them.
+    d.add(Circle(ax.px(0), ax.py(0), r_cm * lay.scale, fillColor=None, strokeColor=TARGET_EDGE,
+                 strokeWidth=1.2))
+    if not measured:
+        for st, (cx, cz, cr) in _circles(pts).items():
+            col, _ = type_style(st, order)
+            _grouping_circle(d, ax, (cx, cz, cr), (nx0, nx1, nz0, nz1), col)
+        for st in order:
+            col, kind = type_style(st, order)
+            sel = [p for p in pts if p.shot_type == st]
+            d.add(mean_marker(kind, ax.px(100 * sum(p.x_m for p in sel) / len(sel)),
+                              ax.py(100 * sum(p.z_m for p in sel) / len(sel)), col))
+        _quadrant_labels(d, ax, pts, (nx0, nx1, nz0, nz1))
+    if not pts:
+        d.add(String(ax.left + ax.width / 2, ax.bottom + ax.height * 0.72,
+                     "no measured shots" if measured else "no shots at this target",
+                     fontName=FONT_BOLD, fontSize=9, fillColor=INK, textAnchor="middle"))
+    return d
 
-    items: list[tuple[object, str]] = []
+
+def _density(d: Drawing, ax: Axes, pts: Sequence[ShotPoint], scale: float) -> None:
+    """Shade square cells (about 7 points wide) by how many shots fell in them."""
+    cell = max(2.0, round(7.0 / scale))
+    xs = np.array([100 * p.x_m for p in pts])
+    zs = np.array([100 * p.z_m for p in pts])
+    ix = np.floor(xs / cell).astype(int)
+    iz = np.floor(zs / cell).astype(int)
+    cells, counts = np.unique(np.stack([ix, iz], axis=1), axis=0, return_counts=True)
+    top = float(counts.max())
+    for (cx, cz), c in zip(cells, counts):
+        x0, z0 = cx * cell, cz * cell
+        if x0 + cell < ax.x0 or x0 > ax.x1 or z0 + cell < ax.y0 or z0 > ax.y1:
+            continue
+        d.add(Rect(ax.px(x0), ax.py(z0), cell * scale, cell * scale, fillColor=DENSITY,
+                   fillOpacity=0.12 + 0.6 * math.sqrt(c / top), strokeColor=None))
+
+
+def _grouping_circle(d: Drawing, ax: Axes, circle: tuple[float, float, float],
+                     net: tuple[float, float, float, float], col: colors.Color) -> None:
+    """The circle solid inside the net, dashed outside it, not drawn below the ice or off the chart."""
+    cx, cz, r = circle
+    nx0, nx1, nz0, nz1 = net
+    pts, flags = [], []
+    for a in np.linspace(0.0, 2 * math.pi, 241):
+        x, z = cx + r * math.cos(a), cz + r * math.sin(a)
+        pts.append((ax.px(x), ax.py(z)))
+        if z < nz0 or not (ax.x0 <= x <= ax.x1 and ax.y0 <= z <= ax.y1):
+            flags.append(None)
+        else:
+            flags.append(1 if (nx0 <= x <= nx1 and z <= nz1) else 2)
+    for flag, line in _segments(flags, pts):
+        d.add(PolyLine(line, strokeColor=col, strokeWidth=0.9,
+                       strokeDashArray=None if flag == 1 else [3, 2.2]))
+
+
+def _label(d: Drawing, x: float, y: float, text: str, anchor: str, fs: float = 6.5) -> None:
+    """Small grey text on a white backing, so that it stays legible over shots and circles."""
+    w = text_width(text, fs)
+    x0 = x if anchor == "start" else (x - w if anchor == "end" else x - w / 2)
+    d.add(Rect(x0 - 1.2, y - 1.6, w + 2.4, fs + 1.6, fillColor=colors.white, fillOpacity=0.8,
+               strokeColor=None))
+    d.add(String(x, y, text, fontName=FONT, fontSize=fs, fillColor=MUTED, textAnchor=anchor))
+
+
+def _quadrant_labels(d: Drawing, ax: Axes, pts: Sequence[ShotPoint],
+                     net: tuple[float, float, float, float]) -> None:
+    """Counts of the misses per quadrant in the net's corners, and of the misses outside the net."""
+    if not pts:
+        return
+    nx0, nx1, nz0, nz1 = net
+    q = quadrant_counts(pts)
+    fs = 6.5
+    spots = (("top left", "top_left", nx0, nz1, "start", -1),
+             ("top right", "top_right", nx1, nz1, "end", -1),
+             ("bottom left", "bottom_left", nx0, nz0, "start", 1),
+             ("bottom right", "bottom_right", nx1, nz0, "end", 1))
+    for label, key, x, z, anchor, up in spots:
+        px = ax.px(x) + (3 if anchor == "start" else -3)
+        py = ax.py(z) + (3 if up > 0 else -fs - 2)
+        _label(d, px, py, f"{label} {q[key]}", anchor, fs)
+    _label(d, min(ax.px(nx1), ax.right - 2), min(ax.py(nz1) + 3, ax.top - fs - 1),
+           f"missed the net {q['missed_net']}", "end", fs)
+
+
+def face_legend(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], width: float, *,
+                measured: bool = False) -> Drawing:
+    """The legend of a page's faces: exactly what they draw, in the colours they draw it."""
+    pts = [p for p in points if any(p.target == t.name for t in targets)
+           and (p.has_measurement or not measured)]
+    order = shot_types_of(pts)
+    items: list[tuple[Swatch, str]] = []
+    circles = {st for t in targets for st in _circles([p for p in pts if p.target == t.name])}
+    dense = not measured and any(sum(p.target == t.name for p in pts) > DENSITY_FROM for t in targets)
     for st in order:
         col, kind = type_style(st, order)
-        n = sum(1 for p in pts if p.shot_type == st)
-        items.append((lambda dd, x, y, k=kind, c=col: dd.add(marker(k, x, y, 7, c)),
-                      f"{st.capitalize()} shot (n = {n})"))
+        name = st.capitalize()
+        items.append((lambda dd, x, y, k=kind, c=col: dd.add(marker(k, x, y, 6, c, opacity=0.75)),
+                      f"{name} shot" if not measured else f"{name}: model estimate E"))
         if not measured:
-            items.append((lambda dd, x, y, c=col: [dd.add(Line(x - 5, y - 5, x + 5, y + 5,
-                          strokeColor=c, strokeWidth=1.8)), dd.add(Line(x - 5, y + 5, x + 5, y - 5,
-                          strokeColor=c, strokeWidth=1.8))], f"{st} mean"))
+            items.append((lambda dd, x, y, k=kind, c=col: dd.add(mean_marker(k, x, y, c, 10)),
+                          f"{name} mean"))
+            if st in circles:
+                items.append((lambda dd, x, y, c=col: [
+                    dd.add(Line(x - 8, y, x - 1, y, strokeColor=c, strokeWidth=0.9)),
+                    dd.add(Line(x + 1, y, x + 8, y, strokeColor=c, strokeWidth=0.9,
+                                strokeDashArray=[3, 2.2]))], f"{name} grouping circle"))
     if measured:
-        items.append((lambda dd, x, y: dd.add(Circle(x, y, 3, fillColor=colors.white, strokeColor=INK)),
-                      "Measured M (dotted line to the model's E)"))
-    items.append((lambda dd, x, y: dd.add(Circle(x, y, 5, fillColor=TARGET_FILL,
-                  strokeColor=colors.HexColor("#b8860b"))),
-                  f"Target \u00d8 {100 * target.diameter_m:.0f} cm"))
-    items.append((lambda dd, x, y: dd.add(Line(x - 7, y, x + 7, y, strokeColor=colors.HexColor(
-        "#444444"), strokeWidth=1.4, strokeDashArray=[4, 2])),
-        f"Net opening {100 * NET_WIDTH_M:.0f} \u00d7 {100 * NET_HEIGHT_M:.0f} cm"))
-    if not measured:
-        items.append((lambda dd, x, y: dd.add(Line(x - 7, y, x + 7, y, strokeColor=AXIS,
-                      strokeWidth=0.8, strokeDashArray=[1.5, 2.5])), "Grouping circle"))
-    _legend(d, items, left, legend_h - 14, plot_w)
-    if not pts:
-        d.add(String(ax.left + ax.width / 2, ax.bottom + ax.height * 0.75, "No shots at this target",
-                     fontName=FONT_BOLD, fontSize=11, fillColor=INK, textAnchor="middle"))
-    return d
+        items.append((lambda dd, x, y: dd.add(Circle(x, y, 2.6, fillColor=colors.white,
+                                                     strokeColor=INK, strokeWidth=0.8)),
+                      "Measured M (dotted line to E)"))
+    if dense:
+        items.append((lambda dd, x, y: dd.add(Rect(x - 6, y - 4, 12, 8, fillColor=DENSITY,
+                                                   fillOpacity=0.5, strokeColor=None)),
+                      "Shading: more shots"))
+    dia = sorted({fmt(100 * t.diameter_m, 0) for t in targets})
+    items.append((lambda dd, x, y: dd.add(Circle(x, y, 4.5, fillColor=TARGET_FILL,
+                                                 strokeColor=TARGET_EDGE)),
+                  f"Target \u00d8 {' / '.join(dia)} cm"))
+    items.append((lambda dd, x, y: dd.add(Line(x - 8, y, x + 8, y, strokeColor=NET, strokeWidth=1.3,
+                                               strokeDashArray=[4, 2])),
+                  f"Net opening {fmt(100 * NET_WIDTH_M, 0)} \u00d7 {fmt(100 * NET_HEIGHT_M, 0)} cm"))
+    items.append((lambda dd, x, y: dd.add(Line(x - 8, y, x + 8, y, strokeColor=ICE, strokeWidth=2)),
+                  "Ice"))
+    return legend(items, width)
 
 
-def trend_chart(sessions: Sequence[SessionAccuracy], metric: str, ylabel: str, width: float,
-                height: float, *, y_floor: float | None = 0.0, y_ceiling: float | None = None
-                ) -> Drawing:
-    """One line per shot type x target (plus all shots) of a cell metric across sessions."""
+# ----------------------------------------------------------------------------- trends
+
+def trend_chart(trend: Sequence[TrendPoint], metric: str, ylabel: str, width: float, height: float,
+                *, current: frozenset[str] = frozenset(), small_n: int = 10) -> Drawing:
+    """A player's sessions (oldest left): the value with its 95 % interval and n on every point.
+
+    metric "on_target" (percent, Wilson interval) or "radial" (cm, t interval); sessions in
+    `current` are the report's own (bold label, larger marker), those with n < small_n hollow.
+    """
+    register_fonts()
     d = Drawing(width, height)
-    keys: list[tuple[str, str]] = []
-    for s in sessions:
-        for c in s.cells:
-            if (c.shot_type, c.target) not in keys:
-                keys.append((c.shot_type, c.target))
-    types = order_names((k[0] for k in keys), SHOT_TYPE_ORDER)
-    tnames = order_names((k[1] for k in keys), TARGET_ORDER)
-    keys.sort(key=lambda k: (types.index(k[0]), tnames.index(k[1])))
-    series: list[tuple[str, list[float | None], colors.Color, str, tuple | None, float]] = []
-    for st, tg in keys:
-        vals = []
-        for s in sessions:
-            c = next((c for c in s.cells if (c.shot_type, c.target) == (st, tg)), None)
-            v = getattr(c, metric) if c is not None and c.n else None
-            vals.append(v if v is not None and math.isfinite(v) else None)
-        col, kind = type_style(st, types)
-        series.append((f"{st.capitalize()} {tg}", vals, col, kind,
-                       TARGET_DASH[tnames.index(tg) % len(TARGET_DASH)], 1.2))
-    overall = [getattr(s.overall, metric) if s.overall.n else None for s in sessions]
-    series.append(("All shots", overall, colors.black, "square", None, 2.2))
-
-    allv = [v for _, vals, *_ in series for v in vals if v is not None]
-    lo = min(allv, default=0.0)
-    hi = max(allv, default=1.0)
-    if y_floor is not None:
-        lo = min(lo, y_floor)
-    pad = 0.08 * (hi - lo or 1.0)
-    lo_p = lo if y_floor is not None and lo == y_floor else lo - pad
-    hi_p = hi + pad
-    if y_ceiling is not None:
-        hi_p = min(max(hi_p, lo_p + 1e-6), y_ceiling * 1.05)
-    n = len(sessions)
-    left, right, bottom, top, legend_h = 56.0, 12.0, 34.0, 6.0, 20.0
-    ax = Axes(left, bottom + legend_h, width - left - right, height - bottom - top - legend_h,
-              -0.5, n - 0.5, lo_p, hi_p)
-    ax.draw_frame(d, "", ylabel, xticks=False)
-    every = max(1, math.ceil(n / 10))
-    for i, s in enumerate(sessions):
-        if i % every == 0 or i == n - 1:
-            d.add(String(ax.px(i), ax.bottom - 10, s.label, fontName=FONT, fontSize=7.5,
-                         fillColor=INK, textAnchor="middle"))
-            d.add(String(ax.px(i), ax.bottom - 19, f"n = {s.overall.n}", fontName=FONT,
-                         fontSize=6.5, fillColor=AXIS, textAnchor="middle"))
-    items: list[tuple[object, str]] = []
-    for name, vals, col, kind, dash, lw in series:
-        run: list[float] = []
-        for i, v in enumerate(vals):
-            if v is not None:
-                run += [ax.px(i), ax.py(v)]
-        if len(run) >= 4:
-            d.add(PolyLine(run, strokeColor=col, strokeWidth=lw,
-                           strokeDashArray=list(dash) if dash else None))
-        for i, v in enumerate(vals):
-            if v is not None:
-                d.add(marker(kind, ax.px(i), ax.py(v), 5.5, col))
-        items.append((lambda dd, x, y, c=col, k=kind, ds=dash, w=lw: [
-            dd.add(Line(x - 8, y, x + 8, y, strokeColor=c, strokeWidth=w,
-                        strokeDashArray=list(ds) if ds else None)),
-            dd.add(marker(k, x, y, 5, c))], name))
-    _legend(d, items, left, 6, ax.width)
+    if metric == "on_target":
+        vals = [(t.on_target_pct, t.on_target_lo, t.on_target_hi) for t in trend]
+    else:
+        vals = [(t.mean_radial_cm, max(t.mean_radial_lo, 0.0) if math.isfinite(t.mean_radial_lo)
+                 else math.nan, t.mean_radial_hi) for t in trend]
+    finite = [v for trip in vals for v in trip if math.isfinite(v)]
+    lo = 0.0
+    hi = max(finite, default=1.0)
+    if metric == "on_target":
+        hi = min(max(hi, 10.0), 100.0)
+    hi = hi * 1.12 + 1e-9
+    if metric == "on_target":
+        hi = min(hi, 108.0)
+    left, right, bottom, top = 38.0, 8.0, 28.0, 14.0
+    n = len(trend)
+    ax = Axes(left, bottom, width - left - right, height - bottom - top, -0.5, n - 0.5, lo, hi)
+    ax.draw_frame(d, "", "", xticks=False, y_target=4,
+                  step=nice_step(min(hi, 100.0) if metric == "on_target" else hi, 4))
+    d.add(String(left, height - 9, ylabel, fontName=FONT_BOLD, fontSize=8, fillColor=INK))
+    col = colors.HexColor("#1f5fbf")
+    line = [c for i, (v, _, _) in enumerate(vals) if math.isfinite(v) for c in (ax.px(i), ax.py(v))]
+    if len(line) >= 4:
+        d.add(PolyLine(line, strokeColor=col, strokeWidth=1.2))
+    every = max(1, math.ceil(n / 8))
+    for i, (t, (v, vlo, vhi)) in enumerate(zip(trend, vals)):
+        x = ax.px(i)
+        mine = t.date in current
+        if math.isfinite(vlo) and math.isfinite(vhi):
+            y0, y1 = ax.py(vlo), ax.py(min(vhi, ax.y1))
+            d.add(Line(x, y0, x, y1, strokeColor=col, strokeWidth=0.9))
+            d.add(Line(x - 3, y0, x + 3, y0, strokeColor=col, strokeWidth=0.9))
+            if vhi <= ax.y1:
+                d.add(Line(x - 3, y1, x + 3, y1, strokeColor=col, strokeWidth=0.9))
+        if math.isfinite(v):
+            small = t.n < small_n
+            d.add(Circle(x, ax.py(v), 4.2 if mine else 3.0,
+                         fillColor=colors.white if small else col, strokeColor=col,
+                         strokeWidth=1.3 if mine else 0.9))
+            label_y = min(ax.py(vhi) if math.isfinite(vhi) else ax.py(v), ax.top - 8) + 3
+            d.add(String(x + 5, max(label_y, ax.py(v) + 5), f"n = {t.n}", fontName=FONT,
+                         fontSize=6.5, fillColor=MUTED))
+        if i % every == 0 or i == n - 1 or mine:
+            d.add(String(x, ax.bottom - 9, nice_date(t.date), fontName=FONT_BOLD if mine else FONT,
+                         fontSize=6.8, fillColor=INK, textAnchor="middle"))
+            if mine:
+                d.add(String(x, ax.bottom - 17, "this report", fontName=FONT, fontSize=6,
+                             fillColor=MUTED, textAnchor="middle"))
     return d
 
+
+# ----------------------------------------------------------------------------- Bland-Altman
 
 def bland_altman_chart(ba: BlandAltman, title: str, width: float, height: float) -> Drawing:
     """D against M (cm) with the bias line, the bias +/- 1.96 SD limits and the regression line."""
+    register_fonts()
     d = Drawing(width, height)
     m = [100 * v for v in ba.measured_m]
     dd = [100 * v for v in ba.difference_m]
@@ -378,39 +565,36 @@ def bland_altman_chart(ba: BlandAltman, title: str, width: float, height: float)
     x_lo, x_hi = (min(m), max(m)) if m else (-1.0, 1.0)
     ypad = 0.12 * (y_hi - y_lo or 2.0)
     xpad = 0.06 * (x_hi - x_lo or 2.0)
-    left, right, bottom, top = 48.0, 62.0, 38.0, 20.0
+    left, right, bottom, top = 46.0, 58.0, 36.0, 20.0
     ax = Axes(left, bottom, width - left - right, height - bottom - top,
               x_lo - xpad, x_hi + xpad, y_lo - ypad, y_hi + ypad)
-    axis = ba.axis.upper()
-    ax.draw_frame(d, f"Measured position M{axis.lower()} (cm)",
-                  f"Error D{axis.lower()} = E - M (cm)", tick_target=5)
-    d.add(String(left, height - 13, f"{title} (n = {ba.n})", fontName=FONT_BOLD, fontSize=9.5,
+    axis = ba.axis.lower()
+    ax.draw_frame(d, f"Measured position M{axis} (cm)", f"Error D{axis} = E \u2212 M (cm)",
+                  x_target=5, y_target=6)
+    d.add(String(left, height - 13, f"{title} (n = {ba.n})", fontName=FONT_BOLD, fontSize=9,
                  fillColor=INK))
     if math.isfinite(ba.bias_m):
         specs = [(ba.bias_m, "bias", colors.HexColor("#1f5fbf"), None, 1.4)]
         if math.isfinite(ba.sd_m):
             specs += [(ba.loa_upper_m, "+1.96 SD", colors.HexColor("#c0392b"), [5, 3], 1.1),
-                      (ba.loa_lower_m, "-1.96 SD", colors.HexColor("#c0392b"), [5, 3], 1.1)]
+                      (ba.loa_lower_m, "\u22121.96 SD", colors.HexColor("#c0392b"), [5, 3], 1.1)]
         for v, name, col, dash, lw in specs:
             y = ax.py(100 * v)
-            d.add(Line(ax.left, y, ax.left + ax.width, y, strokeColor=col, strokeWidth=lw,
+            d.add(Line(ax.left, y, ax.right, y, strokeColor=col, strokeWidth=lw,
                        strokeDashArray=dash))
-            d.add(String(ax.left + ax.width + 3, y + 1, name, fontName=FONT, fontSize=7,
-                         fillColor=col))
-            d.add(String(ax.left + ax.width + 3, y - 7.5, f"{100 * v:.2f} cm",
-                         fontName=FONT, fontSize=7, fillColor=col))
+            d.add(String(ax.right + 3, y + 1, name, fontName=FONT, fontSize=7, fillColor=col))
+            d.add(String(ax.right + 3, y - 7.5, f"{fmt(100 * v, 2)} cm", fontName=FONT,
+                         fontSize=7, fillColor=col))
     if math.isfinite(ba.slope) and m:
         mbar = sum(m) / len(m)
         xa, xb = ax.x0, ax.x1
         ya = 100 * ba.intercept_m + ba.slope * (xa - mbar)
         yb = 100 * ba.intercept_m + ba.slope * (xb - mbar)
         if ax.y0 <= ya <= ax.y1 and ax.y0 <= yb <= ax.y1:
-            d.add(Line(ax.px(xa), ax.py(ya), ax.px(xb), ax.py(yb), strokeColor=colors.HexColor(
-                "#2e8b57"), strokeWidth=1.0, strokeDashArray=[1.5, 2]))
+            d.add(Line(ax.px(xa), ax.py(ya), ax.px(xb), ax.py(yb),
+                       strokeColor=colors.HexColor("#2e8b57"), strokeWidth=1.0,
+                       strokeDashArray=[1.5, 2]))
     for x, y in zip(m, dd):
-        d.add(Circle(ax.px(x), ax.py(y), 2.3, fillColor=colors.HexColor("#555555"),
-                     strokeColor=None))
-    if not m:
-        d.add(String(ax.left + ax.width / 2, ax.bottom + ax.height / 2, "no measured shots",
-                     fontName=FONT, fontSize=9, fillColor=INK, textAnchor="middle"))
+        d.add(Circle(ax.px(x), ax.py(y), 2.2, fillColor=colors.HexColor("#555555"),
+                     fillOpacity=0.75, strokeColor=None))
     return d

@@ -1,314 +1,429 @@
-"""The Shot Accuracy Report PDF (thesis Appendix B), laid out with ReportLab Platypus.
+"""The Shot Accuracy Report PDF (after thesis Appendix B), laid out with ReportLab Platypus.
 
-Pages: 1 summary (header, metrics table, definitions, quadrant breakdown); 2 shot accuracy chart(s);
-then, when there is data for them, study averages and per-session trends; model validation
-(Tables 3-4, t-tests) and Bland-Altman plots.
+Player report (the default, 1-2 pages): header, a headline in plain words, the target faces, the
+per-condition table, where the misses went, the trend across sessions, definitions.
+Staff report (`staff=True`): the same pages, then the shots left out and why, study averages,
+model validation (thesis Tables 3-4, paired t, Welch's t for handedness), Bland-Altman plots and
+Fig. 6 (estimate E joined to the measured M).
 """
 
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Sequence
-from dataclasses import replace
-from datetime import date
 from pathlib import Path
-from xml.sax.saxutils import escape
 
 from reportlab.lib import colors
 from reportlab.lib.enums import TA_CENTER, TA_LEFT
 from reportlab.lib.pagesizes import A4, letter
 from reportlab.lib.styles import ParagraphStyle
 from reportlab.lib.units import mm
+from reportlab.pdfgen.canvas import Canvas
 from reportlab.platypus import (
     CondPageBreak, KeepTogether, PageBreak, Paragraph, SimpleDocTemplate, Spacer, Table, TableStyle,
 )
 
 from puckapp.analysis.accuracy import (
-    QUADRANT_KEYS, SHOT_TYPE_ORDER, AccuracyCell, SessionAccuracy, ShotPoint, accuracy_table,
-    study_average_table, order_names, quadrant_breakdown, session_accuracy,
+    QUADRANT_KEYS, SHOT_TYPE_ORDER, AccuracyCell, ShotPoint, accuracy_cell, accuracy_table,
+    order_names, quadrant_counts, session_trend, study_average_table,
 )
 from puckapp.analysis.validation import HandednessTest, ValidationSummary, validate
 from puckapp.errors import PuckappError
-from puckapp.report.charts import FONT, FONT_BOLD, bland_altman_chart, shot_chart, trend_chart
-from puckapp.report.model import ReportData
+from puckapp.report.charts import (
+    bland_altman_chart, face_layout, face_legend, shot_face, trend_chart,
+)
+from puckapp.report.headline import SMALL_N, headline_lines
+from puckapp.report.model import ReportData, TargetSpec
+from puckapp.report.text import (
+    DASH, FONT, FONT_BOLD, date_span, draw_text, ellipsize, fmt, fmt_p, hand_text, kmh, markup,
+    nice_date, plural, register_fonts,
+)
 
-DASH = "\u2013"
 HEAD_BG = colors.HexColor("#dfe7f1")
-SUB_BG = colors.HexColor("#eef2f7")
+BAND = colors.HexColor("#1f3b5c")
+HEADLINE_BG = colors.HexColor("#f3f6fa")
 RULE = colors.HexColor("#9aa5b1")
+ZEBRA = colors.HexColor("#f6f8fa")
+MUTED = colors.HexColor("#5f6b77")
 
-STYLE = {
-    "title": ParagraphStyle("title", fontName=FONT_BOLD, fontSize=18, leading=22, spaceAfter=6),
-    "h2": ParagraphStyle("h2", fontName=FONT_BOLD, fontSize=13, leading=16, spaceBefore=8,
-                         spaceAfter=5),
-    "body": ParagraphStyle("body", fontName=FONT, fontSize=10, leading=13),
-    "small": ParagraphStyle("small", fontName=FONT, fontSize=8.8, leading=11.5, spaceAfter=2.5,
-                            alignment=TA_LEFT),
-    "cell": ParagraphStyle("cell", fontName=FONT, fontSize=9.5, leading=11.5),
-    "cellb": ParagraphStyle("cellb", fontName=FONT_BOLD, fontSize=9.5, leading=11.5),
-}
-
-METRIC_ROWS: tuple[tuple[str, str, int], ...] = (
-    ("Mean Left-Right Distance (cm)", "mean_lr_cm", 1),
-    ("Mean Vertical Distance (cm)", "mean_vertical_cm", 1),
-    ("Mean Radial Distance (cm)", "mean_radial_cm", 1),
-    ("Grouping Size (cm)", "grouping_cm", 1),
-    ("Mean Shot Velocity (m/s)", "mean_speed_mps", 1),
-    ("On Target (%)", "on_target_pct", 0),
-    ("Shots (n)", "n", 0),
-)
-QUADRANT_LABELS = {"on_target": "On Target", "top_left": "Top Left", "top_right": "Top Right",
-                   "bottom_left": "Bottom Left", "bottom_right": "Bottom Right"}
-
-DEFINITIONS: tuple[tuple[str, str], ...] = (
-    ("Mean Left-Right Distance", "Average horizontal distance from the center of the target "
-     "(negative numbers are left of the target, positive numbers are right of the target)."),
-    ("Mean Vertical Distance", "Average vertical distance from the center of the target "
-     "(negative numbers are below the target, positive numbers are above the target)."),
-    ("Mean Radial Distance", "Average total distance from the center of the target."),
-    ("Grouping Size", "Diameter of the smallest circle that contains all shots "
-     "(0 for a single shot)."),
-    ("Mean Shot Velocity", "Average puck speed at release."),
-    ("On Target", "Share of shots whose distance from the center is no more than the target "
-     "radius (edge counts as on target)."),
-    ("Quadrants", "Shots that miss the target are counted by where they pass relative to its "
-     "center, as seen by the shooter; a miss exactly level with the center counts as top, exactly "
-     "in line with it as right. On-target shots count only as On Target."),
-)
+STYLE: dict[str, ParagraphStyle] = {}
 
 
-# ----------------------------------------------------------------------------- formatting
-
-def fmt(v: float | int | None, nd: int = 1) -> str:
-    """A number for a table cell; en dash for missing values."""
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return DASH
-    return f"{v:.{nd}f}"
-
-
-def fmt_p(p: float) -> str:
-    if not math.isfinite(p):
-        return DASH
-    return "< 0.001" if p < 0.001 else f"{p:.3f}"
-
-
-def nice_date(s: str) -> str:
-    try:
-        d = date.fromisoformat(s[:10])
-    except (ValueError, TypeError):
-        return s
-    return f"{d.strftime('%b')} {d.day}, {d.year}"
-
-
-def date_text(sessions: Sequence[str]) -> str:
-    if not sessions:
-        return DASH
-    if len(sessions) == 1:
-        return nice_date(sessions[0])
-    ordered = sorted(sessions)
-    return f"{nice_date(ordered[0])} {DASH} {nice_date(ordered[-1])} ({len(sessions)} sessions)"
-
-
-def hand_text(h: str) -> str:
-    return {"L": "Left", "R": "Right"}.get(h.upper(), h or DASH)
+def _styles() -> dict[str, ParagraphStyle]:
+    if not STYLE:
+        register_fonts()
+        STYLE.update({
+            "title": ParagraphStyle("title", fontName=FONT_BOLD, fontSize=17, leading=21,
+                                    textColor=BAND),
+            "kind": ParagraphStyle("kind", fontName=FONT, fontSize=9, leading=11, textColor=MUTED,
+                                   alignment=2),
+            "name": ParagraphStyle("name", fontName=FONT_BOLD, fontSize=13, leading=16),
+            "h1": ParagraphStyle("h1", fontName=FONT_BOLD, fontSize=14, leading=17,
+                                 spaceAfter=2, textColor=BAND),
+            "h2": ParagraphStyle("h2", fontName=FONT_BOLD, fontSize=11.5, leading=14,
+                                 spaceBefore=7, spaceAfter=3, textColor=BAND),
+            "h3": ParagraphStyle("h3", fontName=FONT_BOLD, fontSize=9.5, leading=12, spaceBefore=3,
+                                 spaceAfter=2),
+            "body": ParagraphStyle("body", fontName=FONT, fontSize=9.5, leading=12.5),
+            "small": ParagraphStyle("small", fontName=FONT, fontSize=7.8, leading=10,
+                                    spaceAfter=2, alignment=TA_LEFT, textColor=colors.HexColor("#333333")),
+            "cell": ParagraphStyle("cell", fontName=FONT, fontSize=8.6, leading=10.6),
+            "cellc": ParagraphStyle("cellc", fontName=FONT, fontSize=8.6, leading=10.6,
+                                    alignment=TA_CENTER),
+            "key": ParagraphStyle("key", fontName=FONT_BOLD, fontSize=8.6, leading=10.6,
+                                  textColor=MUTED),
+            "hl_key": ParagraphStyle("hl_key", fontName=FONT_BOLD, fontSize=9.5, leading=12.5),
+            "hl": ParagraphStyle("hl", fontName=FONT, fontSize=9.5, leading=12.5),
+            "th": ParagraphStyle("th", fontName=FONT_BOLD, fontSize=8.4, leading=10,
+                                 alignment=TA_CENTER),
+            "thl": ParagraphStyle("thl", fontName=FONT_BOLD, fontSize=8.4, leading=10),
+            "face": ParagraphStyle("face", fontName=FONT_BOLD, fontSize=9, leading=11),
+        })
+    return STYLE
 
 
 def P(text: str, style: str = "body") -> Paragraph:
-    return Paragraph(text, STYLE[style])
+    """A Paragraph of markup (callers escape user text with text.markup)."""
+    return Paragraph(text, _styles()[style])
+
+
+QUADRANT_LABELS = {"on_target": "On target", "top_left": "Top left", "top_right": "Top right",
+                   "bottom_left": "Bottom left", "bottom_right": "Bottom right",
+                   "missed_net": "Missed the net"}
+
+DEFINITIONS: tuple[tuple[str, str], ...] = (
+    ("Left\u2013right, vertical", "where a shot crosses the target plane, from the target's "
+     "centre as the shooter sees it: negative is left of / below the centre, positive right of / "
+     "above it."),
+    ("Mean radial distance", "average straight-line distance from the centre."),
+    ("Grouping", "diameter of the smallest circle that holds every shot (0 for one shot)."),
+    ("SD", "standard deviation: how far shots typically scatter around their own average. "
+     "RMS radial distance combines the average miss and the scatter: the square root of the mean "
+     "squared distance from the centre."),
+    ("On target", "the shot's distance from the centre is no more than the target's radius "
+     "(the edge counts as on target)."),
+    ("Quadrants", "misses inside the net by where they pass the centre (level with it counts as "
+     "top, in line with it as right); misses outside the 183 \u00d7 122 cm opening count as "
+     "missed the net."),
+    ("Speed", "puck speed at release, m/s (km/h in brackets)."),
+)
+
+METRIC_ROWS: tuple[tuple[str, str, int], ...] = (
+    ("Shots (n)", "n", 0),
+    ("On target (%)", "on_target_pct", 0),
+    ("Mean left\u2013right (cm)", "mean_lr_cm", 1),
+    ("Mean vertical (cm)", "mean_vertical_cm", 1),
+    ("Mean radial distance (cm)", "mean_radial_cm", 1),
+    ("Grouping (cm)", "grouping_cm", 1),
+    ("SD left\u2013right (cm)", "sd_lr_cm", 1),
+    ("SD vertical (cm)", "sd_vertical_cm", 1),
+    ("RMS radial distance (cm)", "rms_radial_cm", 1),
+    ("Mean shot speed, m/s (km/h)", "mean_speed_mps", 1),
+)
 
 
 # ----------------------------------------------------------------------------- tables
 
-def grid_columns(data: ReportData, points: Sequence[ShotPoint]) -> list[tuple[str, str]]:
-    """Table columns: shot types (wrist, slap always) x targets (the report's, else near/far)."""
-    types = order_names(list(SHOT_TYPE_ORDER) + [p.shot_type for p in points], SHOT_TYPE_ORDER)
-    targets = [t.name for t in data.resolved_targets()] or ["near", "far"]
-    return [(st, tg) for st in types for tg in targets]
-
-
-def _table_style(header_rows: int, ncols: int, nrows: int) -> TableStyle:
+def _table_style(header_rows: int, nrows: int) -> TableStyle:
     cmds = [
-        ("FONT", (0, 0), (-1, -1), FONT, 9.5),
-        ("FONT", (0, 0), (-1, header_rows - 1), FONT_BOLD, 9.5),
+        ("FONT", (0, 0), (-1, -1), FONT, 8.6),
         ("BACKGROUND", (0, 0), (-1, header_rows - 1), HEAD_BG),
         ("ALIGN", (1, 0), (-1, -1), "CENTER"),
         ("VALIGN", (0, 0), (-1, -1), "MIDDLE"),
         ("LINEBELOW", (0, header_rows - 1), (-1, header_rows - 1), 0.8, RULE),
         ("BOX", (0, 0), (-1, -1), 0.8, RULE),
         ("INNERGRID", (0, header_rows), (-1, -1), 0.25, colors.HexColor("#d0d6dd")),
-        ("TOPPADDING", (0, 0), (-1, -1), 3.5),
-        ("BOTTOMPADDING", (0, 0), (-1, -1), 3.5),
+        ("TOPPADDING", (0, 0), (-1, -1), 2.2),
+        ("BOTTOMPADDING", (0, 0), (-1, -1), 2.2),
     ]
     for r in range(header_rows, nrows):
         if (r - header_rows) % 2 == 1:
-            cmds.append(("BACKGROUND", (0, r), (-1, r), colors.HexColor("#f6f8fa")))
+            cmds.append(("BACKGROUND", (0, r), (-1, r), ZEBRA))
     return TableStyle(cmds)
 
 
-def metrics_table(cells: Sequence[AccuracyCell], columns: Sequence[tuple[str, str]],
-                  width: float) -> Table:
-    """Appendix B's table: metric rows, shot type x target columns; en dash for empty cells."""
-    by_key = {(c.shot_type, c.target): c for c in cells}
-    types = list(dict.fromkeys(st for st, _ in columns))
-    head1 = [""]
-    head2 = [""]
-    spans = []
-    for st in types:
-        tgs = [tg for s, tg in columns if s == st]
-        start = len(head1)
-        head1 += [st.capitalize()] + [""] * (len(tgs) - 1)
-        head2 += [tg.capitalize() for tg in tgs]
-        spans.append(("SPAN", (start, 0), (start + len(tgs) - 1, 0)))
-    rows = [head1, head2]
+def _columns(points: Sequence[ShotPoint], targets: Sequence[TargetSpec]) -> list[tuple[str, str]]:
+    """(shot type, target) columns that have shots, wrist before slap, targets in report order."""
+    have = {(p.shot_type, p.target) for p in points}
+    types = order_names([p.shot_type for p in points], SHOT_TYPE_ORDER)
+    return [(st, t.name) for st in types for t in targets if (st, t.name) in have]
+
+
+def _cell_value(c: AccuracyCell | None, attr: str, nd: int) -> str:
+    if c is None or not c.n:
+        return DASH
+    v = getattr(c, attr)
+    if attr == "mean_speed_mps":
+        return DASH if not math.isfinite(v) else f"{fmt(v, 1)} ({fmt(kmh(v), 0)})"
+    return fmt(v, nd)
+
+
+def metrics_table(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], width: float,
+                  *, cells: Sequence[AccuracyCell] | None = None) -> Table:
+    """Metric rows x (shot type, target) columns, plus all shots together."""
+    columns = _columns(points, targets)
+    by_key = {(c.shot_type, c.target): c for c in (cells if cells is not None else accuracy_table(points))}
+    overall = accuracy_cell(list(points), "all", "all")
+    with_all = len(columns) > 1
+    head = [P("", "thl")] + [P(markup(f"{st.capitalize()} {tg}", True), "th") for st, tg in columns]
+    if with_all:
+        head.append(P("All shots", "th"))
+    rows = [head]
     for label, attr, nd in METRIC_ROWS:
-        row = [label]
-        for key in columns:
-            c = by_key.get(key)
-            row.append(fmt(getattr(c, attr), nd) if c is not None and c.n else
-                       ("0" if attr == "n" else DASH))
+        row = [label] + [_cell_value(by_key.get(k), attr, nd) for k in columns]
+        if with_all:
+            row.append(_cell_value(overall, attr, nd))
         rows.append(row)
-    label_w = min(200.0, width * 0.42)
-    col_w = (width - label_w) / max(len(columns), 1)
-    t = Table(rows, colWidths=[label_w] + [col_w] * len(columns), repeatRows=2)
-    style = _table_style(2, len(columns) + 1, len(rows))
-    for s in spans:
-        style.add(*s)
-    for i in range(1, len(types)):
-        col = 1 + sum(1 for s, _ in columns if s in types[:i])
-        style.add("LINEBEFORE", (col, 0), (col, -1), 0.8, RULE)
+    label_w = min(150.0, width * 0.3)
+    ncol = len(columns) + (1 if with_all else 0)
+    col_w = (width - label_w) / max(ncol, 1)
+    t = Table(rows, colWidths=[label_w] + [col_w] * ncol, repeatRows=1)
+    style = _table_style(1, len(rows))
+    if with_all:
+        style.add("LINEBEFORE", (-1, 0), (-1, -1), 0.8, RULE)
+        style.add("FONT", (-1, 1), (-1, -1), FONT_BOLD, 8.6)
     t.setStyle(style)
     return t
 
 
-def quadrant_table(points: Sequence[ShotPoint], columns: Sequence[tuple[str, str]],
-                   width: float) -> Table:
-    """% of shots (and counts) per quadrant for each column and for all of the player's shots."""
-    head = ["% of shots (count)"] + [f"{st.capitalize()} {tg}" for st, tg in columns] + ["All shots"]
+def quadrant_table(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], width: float) -> Table:
+    """Share (and count) of shots per category, per column and for all shots."""
+    columns = _columns(points, targets)
     groups = [[p for p in points if (p.shot_type, p.target) == key] for key in columns]
-    groups.append(list(points))
-    qs = [quadrant_breakdown(g) for g in groups]
+    with_all = len(columns) > 1
+    if with_all:
+        groups.append(list(points))
+    head = [P("% of shots (count)", "thl")] + \
+        [P(markup(f"{st.capitalize()} {tg}", True), "th") for st, tg in columns]
+    if with_all:
+        head.append(P("All shots", "th"))
+    counts = [quadrant_counts(g) for g in groups]
     rows = [head]
     for k in QUADRANT_KEYS:
-        row = [QUADRANT_LABELS[k]]
-        for g, q in zip(groups, qs):
-            row.append(DASH if not g else f"{q[k]:.0f}% ({round(q[k] * len(g) / 100)})")
-        rows.append(row)
-    label_w = min(130.0, width * 0.26)
-    col_w = (width - label_w) / (len(columns) + 1)
-    t = Table(rows, colWidths=[label_w] + [col_w] * (len(columns) + 1))
-    style = _table_style(1, len(head), len(rows))
-    style.add("FONT", (-1, 1), (-1, -1), FONT_BOLD, 9.5)
-    style.add("LINEBEFORE", (-1, 0), (-1, -1), 0.8, RULE)
-    style.add("FONT", (0, 0), (-1, 0), FONT_BOLD, 8.5)
+        rows.append([QUADRANT_LABELS[k]] + [f"{fmt(100.0 * c[k] / len(g), 0)} % ({c[k]})"
+                                            for g, c in zip(groups, counts)])
+    label_w = min(150.0, width * 0.3)
+    ncol = len(groups)
+    t = Table(rows, colWidths=[label_w] + [(width - label_w) / max(ncol, 1)] * ncol)
+    style = _table_style(1, len(rows))
+    if with_all:
+        style.add("LINEBEFORE", (-1, 0), (-1, -1), 0.8, RULE)
+        style.add("FONT", (-1, 1), (-1, -1), FONT_BOLD, 8.6)
     t.setStyle(style)
     return t
 
 
 def simple_table(rows: list[list[str]], col_widths: Sequence[float], header_rows: int = 1,
-                 font_size: float = 9.0) -> Table:
-    """A numeric table whose header cells wrap instead of overflowing."""
-    head_style = ParagraphStyle("th", fontName=FONT_BOLD, fontSize=font_size,
-                                leading=font_size + 2, alignment=TA_CENTER)
-    rows = [[Paragraph(escape(c), head_style) for c in r] for r in rows[:header_rows]] + \
-        rows[header_rows:]
-    t = Table(rows, colWidths=list(col_widths), repeatRows=header_rows)
-    style = _table_style(header_rows, len(rows[0]), len(rows))
+                 font_size: float = 8.4, wrap: bool = False) -> Table:
+    """A numeric table whose header cells (and, with wrap, body cells) wrap instead of overflowing."""
+    head = [[P(markup(c, True), "th") for c in r] for r in rows[:header_rows]]
+    body = rows[header_rows:]
+    if wrap:
+        body = [[P(markup(c), "cell") for c in r] for r in body]
+    t = Table(head + body, colWidths=list(col_widths), repeatRows=header_rows)
+    style = _table_style(header_rows, len(rows))
     style.add("FONT", (0, header_rows), (-1, -1), FONT, font_size)
-    style.add("FONT", (0, 0), (-1, header_rows - 1), FONT_BOLD, font_size)
+    if wrap:
+        style.add("VALIGN", (0, 0), (-1, -1), "TOP")
     t.setStyle(style)
     return t
 
 
-# ----------------------------------------------------------------------------- sections
+# ----------------------------------------------------------------------------- header, headline
 
-def summary_section(data: ReportData, width: float) -> list:
-    pts = list(data.points)
-    columns = grid_columns(data, pts)
-    info = [
-        ["Player", data.player or DASH, "Shooting hand", hand_text(data.handedness)],
-        ["Date(s)", date_text(data.resolved_sessions()), "Facility", data.facility or DASH],
-    ]
+def _kv_table(rows: list[tuple[str, str]], width: float) -> Table:
+    key_w = 62.0
+    t = Table([[P(k, "key"), P(v, "cell")] for k, v in rows], colWidths=[key_w, width - key_w])
+    t.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6), ("VALIGN", (0, 0), (-1, -1), "TOP"),
+                           ("TOPPADDING", (0, 0), (-1, -1), 1.0),
+                           ("BOTTOMPADDING", (0, 0), (-1, -1), 1.0),
+                           ("LEFTPADDING", (0, 0), (-1, -1), 0)]))
+    return t
+
+
+def _targets_text(targets: Sequence[TargetSpec]) -> str:
+    if not targets:
+        return DASH
+    sizes = {(t.diameter_m, t.height_m) for t in targets}
+    if len(sizes) == 1:
+        names = " and ".join(markup(t.name) for t in targets) if len(targets) <= 3 else \
+            ", ".join(markup(t.name) for t in targets)
+        dia, h = next(iter(sizes))
+        return f"{names}: \u00d8 {fmt(100 * dia, 0)} cm, centre {fmt(100 * h, 0)} cm above the ice"
+    return "; ".join(f"{markup(t.name)}: \u00d8 {fmt(100 * t.diameter_m, 0)} cm, centre "
+                     f"{fmt(100 * t.height_m, 0)} cm up" for t in targets)
+
+
+def _excluded_summary(data: ReportData) -> str:
+    if not data.excluded:
+        return ""
+    reasons = Counter(_short_reason(e) for e in data.excluded)
+    parts = ", ".join(f"{r} ({n})" for r, n in reasons.most_common())
+    return f"; {len(data.excluded)} not analysed: {markup(parts)}"
+
+
+def _short_reason(e) -> str:
+    """The reason's kind: the text before its first colon ('insufficient data')."""
+    if e.status == "error":
+        return "unreadable"
+    first = e.reasons[0] if e.reasons else "excluded"
+    return first.split(":", 1)[0].strip() or "excluded"
+
+
+def header_section(data: ReportData, width: float) -> list:
+    kind = "Staff report" if data.staff else "Player report"
+    band = Table([[P(markup(data.title), "title"), P(kind, "kind")]],
+                 colWidths=[width * 0.7, width * 0.3])
+    band.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6), ("VALIGN", (0, 0), (-1, -1), "BOTTOM"),
+                              ("LEFTPADDING", (0, 0), (-1, -1), 0),
+                              ("RIGHTPADDING", (0, 0), (-1, -1), 0),
+                              ("LINEBELOW", (0, 0), (-1, 0), 1.4, BAND),
+                              ("BOTTOMPADDING", (0, 0), (-1, -1), 4)]))
+    who = markup(data.player or DASH, True)
+    ident = f" \u00b7 player {data.player_id}" if data.player_id is not None else ""
+    dates = data.resolved_sessions()
+    rows = [("Player", f"<font size=12.5>{who}</font>{ident} \u00b7 shoots "
+                       f"{hand_text(data.handedness).lower()}"),
+            ("Sessions" if len(dates) != 1 else "Session", markup(data.scope) if data.scope
+             else date_span(dates)),
+            ("Facility", markup(data.facility) if data.facility else DASH)]
     if data.air_conditions:
-        info.append(["Air conditions", data.air_conditions, "", ""])
+        rows.append(("Conditions", "<br/>".join(markup(a) for a in data.air_conditions)))
+    rows.append(("Targets", _targets_text(data.resolved_targets())))
+    n = len(data.points)
+    rows.append(("Shots", f"{plural(n, 'analysed shot')}{_excluded_summary(data)}"))
+    # The model behind the numbers (issue 11 adds the calibration profile in use here).
+    rows.append(("Model", markup(data.model) if data.model else "puckapp 6-DOF flight model"))
+    return [band, Spacer(1, 5), _kv_table(rows, width), Spacer(1, 6)]
+
+
+def headline_section(data: ReportData, width: float) -> list:
     targets = data.resolved_targets()
-    ttext = "; ".join(
-        f"{t.name.capitalize()}: height {100 * t.height_m:.0f} cm, diameter "
-        f"{100 * t.diameter_m:.0f} cm" for t in targets) or DASH
-    info.append(["Targets", ttext, "", ""])
-    lw, rw = 80.0, 84.0
-    info_rows = [[P(f"<b>{escape(a)}</b>", "cell"), P(escape(b), "cell"),
-                  P(f"<b>{escape(c)}</b>", "cell"), P(escape(d), "cell")] for a, b, c, d in info]
-    info_t = Table(info_rows, colWidths=[lw, width * 0.55 - lw, rw, width * 0.45 - rw])
-    st = TableStyle([("VALIGN", (0, 0), (-1, -1), "TOP"),
-                     ("TOPPADDING", (0, 0), (-1, -1), 1.5), ("BOTTOMPADDING", (0, 0), (-1, -1), 1.5),
-                     ("LEFTPADDING", (0, 0), (-1, -1), 0)])
-    for r, row in enumerate(info):
-        if not row[2]:
-            st.add("SPAN", (1, r), (3, r))
-    info_t.setStyle(st)
-
-    if targets and len({(t.height_m, t.diameter_m) for t in targets}) == 1:
-        tline = (f"Target Height = {100 * targets[0].height_m:.0f} cm (center, above the ice)"
-                 f"&nbsp;&nbsp;&nbsp;&nbsp;Target Diameter = {100 * targets[0].diameter_m:.0f} cm")
-    else:
-        tline = "Target heights and diameters as listed above."
-    defs = [P(f"<b>{escape(k)}:</b> {escape(v)}", "small") for k, v in DEFINITIONS]
-    return [
-        P(escape(data.title), "title"),
-        info_t,
-        Spacer(1, 8),
-        P("Accuracy by Shot Type and Target", "h2"),
-        metrics_table(accuracy_table(pts), columns, width),
-        Spacer(1, 4),
-        P(tline, "small"),
-        Spacer(1, 4),
-        KeepTogether([P("Definitions", "h2"), *defs]),
-        KeepTogether([P("Breakdown by Quadrant", "h2"), quadrant_table(pts, columns, width)]),
-    ]
+    dias = {t.diameter_m for t in targets}
+    target_text = (f"{fmt(100 * next(iter(dias)), 0)} cm target" if len(dias) == 1 else "target")
+    lines = headline_lines(list(data.points), list(data.resolved_history()), target_text=target_text)
+    rows = [[P(markup(k), "hl_key"), P(markup(v), "hl")] for k, v in lines]
+    t = Table(rows, colWidths=[104.0, width - 104.0])
+    t.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6), ("BACKGROUND", (0, 0), (-1, -1), HEADLINE_BG),
+                           ("BOX", (0, 0), (-1, -1), 0.8, RULE),
+                           ("LINEBEFORE", (0, 0), (0, -1), 3.0, BAND),
+                           ("VALIGN", (0, 0), (-1, -1), "TOP"),
+                           ("TOPPADDING", (0, 0), (-1, -1), 2.0),
+                           ("BOTTOMPADDING", (0, 0), (-1, -1), 2.0),
+                           ("TOPPADDING", (0, 0), (-1, 0), 5.0),
+                           ("BOTTOMPADDING", (0, -1), (-1, -1), 5.0),
+                           ("LEFTPADDING", (0, 0), (0, -1), 8.0)]))
+    return [t]
 
 
-def chart_section(data: ReportData, width: float, frame_h: float) -> list:
-    out: list = []
-    targets = data.resolved_targets()
-    per_page = 2 if len(targets) > 1 else 1
-    max_h = (frame_h - 24) / per_page - 24
+# ----------------------------------------------------------------------------- faces
+
+def faces_block(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], width: float,
+                max_height: float, *, measured: bool = False, per_row: int = 2) -> list:
+    """Target faces in rows of per_row at one shared scale, a title over each, one legend below."""
+    per_row = max(1, min(per_row, len(targets)))
+    cell_w = width / per_row
+    lay = face_layout(points, targets, cell_w, max_height, measured=measured)
+    cells = []
     for i, t in enumerate(targets):
-        if i and i % per_page == 0:
-            out.append(PageBreak())
-        heading = "Shot Accuracy Chart" + (" (continued)" if i >= per_page and i % per_page == 0
-                                           else "")
-        block = []
-        if i % per_page == 0:
-            block.append(P(heading, "h2"))
-        block.append(P(f"<b>{escape(t.name.capitalize())} target</b> {DASH} impacts as seen by the "
-                       "shooter, in cm from the target center; dashed outline: virtual net on the "
-                       "ice.", "small"))
-        block.append(shot_chart(data.points, t, width, max_h))
-        out.append(KeepTogether(block))
+        sel = [p for p in points if p.target == t.name and (p.has_measurement or not measured)]
+        kinds = Counter(p.shot_type for p in sel)
+        split = ", ".join(f"{k} {kinds[k]}" for k in order_names(kinds, SHOT_TYPE_ORDER))
+        title = f"{markup(t.name.capitalize(), True)} target \u00b7 {plural(len(sel), 'shot')}" + \
+            (f" ({split})" if len(kinds) > 1 else "")
+        cells.append([P(title, "face"), shot_face(points, t, lay, measured=measured,
+                                                  ylabel=i % per_row == 0)])
+    rows = []
+    for i in range(0, len(cells), per_row):
+        chunk = cells[i:i + per_row]
+        rows.append([c[0] for c in chunk] + [""] * (per_row - len(chunk)))
+        rows.append([c[1] for c in chunk] + [""] * (per_row - len(chunk)))
+    t = Table(rows, colWidths=[cell_w] * per_row)
+    t.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6), ("LEFTPADDING", (0, 0), (-1, -1), 0), ("RIGHTPADDING", (0, 0), (-1, -1), 0),
+                           ("TOPPADDING", (0, 0), (-1, -1), 1), ("BOTTOMPADDING", (0, 0), (-1, -1), 1),
+                           ("VALIGN", (0, 0), (-1, -1), "TOP")]))
+    return [t, face_legend(points, targets, width, measured=measured)]
+
+
+def faces_section(data: ReportData, width: float, max_height: float) -> list:
+    targets = list(data.resolved_targets())
+    out: list = [P("Where the shots went", "h2"),
+                 P("Each face shows the target as the shooter sees it, in cm from its centre, "
+                   "every face at the same scale. Large hollow markers: the average point of "
+                   "impact of each shot type.", "small")]
+    for i in range(0, len(targets), 4):
+        page = targets[i:i + 4]
+        if i:
+            out += [PageBreak(), P("Where the shots went (continued)", "h2")]
+        h = max_height if len(page) <= 2 else max_height * 0.9
+        out += faces_block(data.points, page, width, h)
+    return out
+
+
+# ----------------------------------------------------------------------------- trend
+
+def trend_section(data: ReportData, width: float) -> list:
+    history = list(data.resolved_history())
+    trend = session_trend(p for p in history if p.session_date)
+    out: list = [P("Progress across sessions", "h2")]
+    if len(trend) < 2:
+        out.append(P("The progress charts appear from the player's second session on.", "small"))
+        return out
+    current = frozenset(p.session_date for p in data.points)
+    if current >= {t.date for t in trend}:
+        current = frozenset()        # every session is the report's own: nothing to pick out
+    cw = width / 2
+    charts = Table([[trend_chart(trend, "on_target", "On target (%)", cw - 4, 150, current=current,
+                                 small_n=SMALL_N),
+                     trend_chart(trend, "radial", "Average distance from the centre (cm)", cw - 4,
+                                 150, current=current, small_n=SMALL_N)]],
+                   colWidths=[cw, cw])
+    charts.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6), ("LEFTPADDING", (0, 0), (-1, -1), 0),
+                                ("RIGHTPADDING", (0, 0), (-1, -1), 0)]))
+    notes = ("All of a session's shots together, oldest session on the left; bars are 95 % "
+             "intervals (Wilson for the on-target share, Student's t for the distance).")
+    small = [t for t in trend if t.n < SMALL_N]
+    if small:
+        notes += (f" Hollow points: sessions with fewer than {SMALL_N} shots "
+                  f"({', '.join(nice_date(t.date) for t in small)}); their values can swing a lot "
+                  "by chance, so read them with care.")
+    if current and len(trend) > len(current):
+        notes += " Earlier sessions are shown for context."
+    return out + [charts, P(notes, "small")]
+
+
+def definitions_section() -> list:
+    return [P("What the numbers mean", "h3"),
+            *[P(f"<b>{k}:</b> {v}", "small") for k, v in DEFINITIONS]]
+
+
+# ----------------------------------------------------------------------------- staff pages
+
+def excluded_section(data: ReportData, width: float) -> list:
+    out: list = [P("Shots not in the numbers", "h2")]
+    if not data.excluded:
+        return out + [P("Every recorded shot of this report was analysed.", "small")]
+    rows = [["File", "Date", "Type", "Target", "Status", "Reason"]]
+    for e in data.excluded:
+        rows.append([e.file, nice_date(e.date), e.shot_type, e.target, e.status,
+                     "; ".join(e.reasons) or DASH])
+    w = width
+    out.append(simple_table(rows, [w * 0.22, w * 0.12, w * 0.08, w * 0.09, w * 0.11, w * 0.38],
+                            wrap=True))
     return out
 
 
 def study_section(data: ReportData, width: float) -> list:
     sp = list(data.study_points or ())
     players = {p.player for p in sp}
+    targets = [t for t in data.resolved_targets() if any(p.target == t.name for p in sp)]
     return [
-        P("Average Values for All Study Participants", "h2"),
-        metrics_table(study_average_table(sp), grid_columns(data, sp), width),
-        Spacer(1, 3),
-        P(f"Computed over the pooled shots of all {len(players)} participant(s) "
-          f"({len(sp)} shots), this player included.", "small"),
-        Spacer(1, 6),
-    ]
-
-
-def trend_section(sessions: Sequence[SessionAccuracy], width: float, chart_h: float) -> list:
-    return [
-        P("Trends by Session", "h2"),
-        P("Each line is one shot type and target; the thick black line is all shots of the "
-          "session together.", "small"),
-        trend_chart(sessions, "mean_radial_cm", "Mean radial distance (cm)", width, chart_h),
-        Spacer(1, 6),
-        trend_chart(sessions, "on_target_pct", "On target (%)", width, chart_h, y_ceiling=100.0),
+        P("Average values for all study participants", "h2"),
+        metrics_table(sp, targets, width, cells=study_average_table(sp)),
+        Spacer(1, 2),
+        P(f"The pooled shots of all {plural(len(players), 'participant')} ({plural(len(sp), 'shot')}), "
+          "this player included.", "small"),
     ]
 
 
@@ -324,82 +439,91 @@ def mean_sd(mean: float, sd: float) -> str:
     return cm(mean) if not math.isfinite(sd) else f"{cm(mean)} \u00b1 {cm(sd)}"
 
 
+def _cap(s: str) -> str:
+    return "All" if s == "all" else s.capitalize()
+
+
 def validation_section(v: ValidationSummary, width: float, frame_h: float,
                        study_handedness: Sequence[HandednessTest] = ()) -> list:
+    many_targets = len({b.label for b in v.bland_altman if b.label != "all"}) > 1
     out: list = [
-        P("Model Validation", "h2"),
-        P(f"For {v.n} shots the puck position M was also measured (optical motion capture, the "
-          "reference) on an evaluation plane and compared with the model's estimate E at the same "
-          "distance. Error D = E - M: negative values mean the model placed the puck left of / "
-          "below the measured position.", "small"),
-        Spacer(1, 4),
-        P("<b>Mean absolute error</b> (thesis Table 3)", "body"),
-        Spacer(1, 2),
+        P("Model validation", "h2"),
+        P(f"For {plural(v.n, 'shot')} the puck position M was also measured (optical motion "
+          "capture, the reference) on the target plane and compared with the model's estimate E. "
+          "Error D = E \u2212 M: negative values mean the model placed the puck left of / below "
+          "the measured position.", "small"),
+        P("Mean absolute error (thesis Table 3)", "h3"),
     ]
     rows = [["Shot type", "Target", "n", "MAE X (cm)", "MAE Z (cm)", "MAE total (cm)",
              "Eval. distance (m)"]]
-    for c in list(v.mae) + [v.mae_all]:
-        rows.append([c.shot_type.capitalize() if c.shot_type != "all" else "All shots",
+    mae = list(v.mae) + ([v.mae_all] if len(v.mae) > 1 else [])
+    for c in mae:
+        rows.append([_cap(c.shot_type) if c.shot_type != "all" else "All shots",
                      c.target.capitalize() if c.target != "all" else "", str(c.n),
                      cm(c.mae_x_m), cm(c.mae_z_m), cm(c.mae_total_m), fmt(c.mean_evaluation_y_m, 1)])
     w = width / 7
-    out += [simple_table(rows, [w * 1.1, w * 0.9, w * 0.6, w, w, w * 1.2, w * 1.2]), Spacer(1, 8)]
+    out += [simple_table(rows, [w * 1.1, w * 0.9, w * 0.6, w, w, w * 1.2, w * 1.2]), Spacer(1, 4)]
 
-    out += [P("<b>Bland-Altman agreement</b> (thesis Table 4, Appendix A) "
-              f"{DASH} limits of agreement = bias \u00b1 1.96 SD; proportional bias c from "
-              "D = bias + c (M - mean M)", "body"), Spacer(1, 2)]
-    rows = [["Condition", "n", "Bias (cm)", "SD (cm)", "Lower 95% (cm)", "Upper 95% (cm)",
+    out += [P("Bland\u2013Altman agreement (thesis Table 4, Appendix A)", "h3"),
+            P("Limits of agreement = bias \u00b1 1.96 SD; proportional bias c from "
+              "D = bias + c (M \u2212 mean M).", "small")]
+    rows = [["Condition", "n", "Bias (cm)", "SD (cm)", "Lower 95 % (cm)", "Upper 95 % (cm)",
              "c \u00b1 SE", "p (c)"]]
-    ordered = sorted(v.bland_altman, key=lambda b: (b.axis, b.label == "all"))
+    ordered = sorted((b for b in v.bland_altman if many_targets or b.label != "all"),
+                     key=lambda b: (b.axis, b.label == "all"))
     for b in ordered:
         name = "All shots" if b.label == "all" else f"{b.label.capitalize()} shots"
-        c_txt = DASH if not math.isfinite(b.slope) else f"{b.slope:.3f} \u00b1 {b.slope_stderr:.3f}"
+        c_txt = DASH if not math.isfinite(b.slope) else f"{fmt(b.slope, 3)} \u00b1 {fmt(b.slope_stderr, 3)}"
         rows.append([f"{name} {DASH} {b.axis.upper()}", str(b.n), cm(b.bias_m), cm(b.sd_m),
                      cm(b.loa_lower_m), cm(b.loa_upper_m), c_txt, fmt_p(b.slope_p)])
     w = width / 8
     out += [simple_table(rows, [w * 1.6, w * 0.5, w * 0.9, w * 0.8, w * 1.1, w * 1.1, w * 1.2,
-                                w * 0.8]), Spacer(1, 8)]
+                                w * 0.8]), Spacer(1, 4)]
 
-    out += [P("<b>Paired t-tests</b>, estimated E vs measured M (t > 0: E larger)", "body"),
-            Spacer(1, 2)]
+    out += [P("Paired t-tests, estimate E against measurement M (t &gt; 0: E larger)", "h3")]
     rows = [["Shots", "Axis", "n", "Mean E (cm)", "Mean M (cm)", "t", "df", "p"]]
     for t in v.paired:
-        rows.append(["All" if t.label == "all" else t.label.capitalize(), t.axis.upper(),
-                     str(t.n), mean_sd(t.mean_estimated_m, t.sd_estimated_m),
-                     mean_sd(t.mean_measured_m, t.sd_measured_m), fmt(t.t, 2),
-                     str(t.df), fmt_p(t.p)])
-    w = width / 8
+        if t.label == "all" and not many_targets:
+            continue
+        rows.append([_cap(t.label), t.axis.upper(), str(t.n),
+                     mean_sd(t.mean_estimated_m, t.sd_estimated_m),
+                     mean_sd(t.mean_measured_m, t.sd_measured_m), fmt(t.t, 2), str(t.df),
+                     fmt_p(t.p)])
     out += [simple_table(rows, [w * 0.9, w * 0.6, w * 0.6, w * 1.6, w * 1.6, w * 0.9, w * 0.7,
-                                w * 1.1]), Spacer(1, 8)]
+                                w * 1.1]), Spacer(1, 4)]
 
+    handedness = list(study_handedness or v.handedness)
     whose = "all study participants" if study_handedness else "this player's shots"
-    out += [P("<b>Handedness</b>: model error D of left- vs right-handed shooters "
-              f"(independent t-test, {whose})", "body"), Spacer(1, 2)]
+    method = handedness[0].method if handedness else "Welch's t-test"
+    out += [P(f"Handedness: model error D of left- against right-handed shooters ({whose})", "h3"),
+            P(f"{method} (unequal variances, Welch\u2013Satterthwaite degrees of freedom): groups "
+              "of very different size and spread are the rule here.", "small")]
     rows = [["Axis", "Left n", "Left D (cm)", "Right n", "Right D (cm)", "t", "df", "p"]]
-    handedness = study_handedness or v.handedness
     for h in handedness:
         rows.append([h.axis.upper(), str(h.n_left), mean_sd(h.mean_left_m, h.sd_left_m),
-                     str(h.n_right), mean_sd(h.mean_right_m, h.sd_right_m),
-                     fmt(h.t, 2), str(h.df), fmt_p(h.p)])
+                     str(h.n_right), mean_sd(h.mean_right_m, h.sd_right_m), fmt(h.t, 2),
+                     fmt(h.df, 1), fmt_p(h.p)])
     out += [simple_table(rows, [w * 0.6, w * 0.7, w * 1.6, w * 0.7, w * 1.6, w * 0.9, w * 0.7,
                                 w * 1.2]),
-            Spacer(1, 3), P("Values are mean \u00b1 SD.", "small")]
+            Spacer(1, 2), P("Values are mean \u00b1 SD.", "small")]
 
-    # Bland-Altman plots, two per row: X then Z, one column per target.
-    plots = [b for b in ordered if b.label != "all"] or list(ordered)
-    out += [PageBreak(), P("Bland-Altman Plots", "h2"),
-            P("Model error D against measured position M. Solid line: bias (mean D); dashed: "
-              "95% limits of agreement (bias \u00b1 1.96 SD); dotted green: proportional-bias "
-              "regression.", "small"), Spacer(1, 4)]
+    plots = [b for b in ordered if b.label != "all" or not many_targets]
+    plots = [b for b in plots if b.n >= 3] if many_targets else [b for b in ordered if b.n >= 3]
+    out += [CondPageBreak(min(frame_h, 2 * 300.0) * 0.5), P("Bland\u2013Altman plots", "h2")]
+    if not plots:
+        out.append(P("The plots need at least three measured shots per target.", "small"))
+        return out
+    out += [P("Model error D against measured position M. Solid line: bias (mean D); dashed: "
+              "95 % limits of agreement (bias \u00b1 1.96 SD); dotted green: proportional-bias "
+              "regression.", "small"), Spacer(1, 3)]
     cw = width / 2
     nrows = math.ceil(len(plots) / 2)
     ch = min(300.0, (frame_h - 70) / max(min(nrows, 2), 1) - 6)
-    cells = [bland_altman_chart(b, f"{'All' if b.label == 'all' else b.label.capitalize()} "
-                                f"shots {DASH} {b.axis.upper()} direction", cw - 6, ch)
-             for b in plots]
+    cells = [bland_altman_chart(b, f"{_cap(b.label)} shots {DASH} {b.axis.upper()} direction",
+                                cw - 6, ch) for b in plots]
     grid = [cells[i:i + 2] + [""] * (2 - len(cells[i:i + 2])) for i in range(0, len(cells), 2)]
     t = Table(grid, colWidths=[cw, cw])
-    t.setStyle(TableStyle([("LEFTPADDING", (0, 0), (-1, -1), 0), ("RIGHTPADDING", (0, 0), (-1, -1), 0),
+    t.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6), ("LEFTPADDING", (0, 0), (-1, -1), 0), ("RIGHTPADDING", (0, 0), (-1, -1), 0),
                            ("TOPPADDING", (0, 0), (-1, -1), 3), ("BOTTOMPADDING", (0, 0), (-1, -1), 3)]))
     out.append(t)
     return out
@@ -411,89 +535,140 @@ def measured_section(data: ReportData, width: float, frame_h: float) -> list:
                if any(p.target == t.name and p.has_measurement for p in data.points)]
     if not targets:
         return []
-    out: list = [PageBreak(), P("Model and Measurement on the Target Face", "h2"),
-                 P("Each shot's model estimate E (filled symbol) joined by a dotted line to the "
-                   "position M the cameras measured on the same plane (open circle), as in the "
-                   "thesis's Fig. 6.", "small"), Spacer(1, 4)]
-    h = (frame_h - 60) / min(len(targets), 2) - 20
-    for t in targets:
-        out += [P(f"<b>{t.name.capitalize()} target</b>", "body"),
-                shot_chart(data.points, t, width, h, measured=True), Spacer(1, 6)]
-    return out
+    return [CondPageBreak(frame_h * 0.5), P("Model and measurement on the target face", "h2"),
+            P("Each shot's model estimate E (filled symbol) joined by a dotted line to the "
+              "position M the cameras measured on the same plane (open circle), as in the "
+              "thesis's Fig. 6. Both faces at the same scale.", "small"), Spacer(1, 3),
+            *faces_block(data.points, targets, width, (frame_h - 90) / 2, measured=True,
+                         per_row=1)]
+
+
+def no_shots_section(data: ReportData) -> list:
+    """Zero analysed shots: say so, count the excluded shots and give their reasons."""
+    n = len(data.excluded)
+    if n:
+        reasons = Counter(_short_reason(e) for e in data.excluded)
+        why = "; ".join(f"{plural(k, 'shot')}: {markup(r)}" for r, k in reasons.most_common())
+        text = (f"None of the {plural(n, 'recorded shot')} could be analysed, so there are no "
+                f"accuracy figures yet. {why}. The list below gives each file and the full reason; "
+                "re-record or re-import those shots to include them.")
+    else:
+        text = "No shots are recorded for this choice yet."
+    return [P("No analysed shots", "h2"), P(text, "body"), Spacer(1, 6)]
 
 
 # ----------------------------------------------------------------------------- document
 
-def _sessions_for_trend(data: ReportData) -> list[SessionAccuracy]:
-    """Sessions for the trend page, oldest first, with ISO dates shown as "Jan 18, 2019"."""
-    if data.session_accuracy is not None:
-        ses = sorted(data.session_accuracy, key=lambda s: (s.date, s.label))
-    elif len({p.session_date for p in data.points if p.session_date}) >= 2:
-        ses = session_accuracy(p for p in data.points if p.session_date)
-    else:
-        return []
-    return [replace(s, label=nice_date(s.label)) for s in ses]
+class _NumberedCanvas(Canvas):
+    """A canvas that knows the page count when it draws each page's footer ("Page 2 of 3")."""
+
+    footer: tuple[str, float, float, float] = ("", 0.0, 0.0, 0.0)  # text, x0, x1, y
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._pages: list[dict] = []
+
+    def showPage(self) -> None:  # noqa: N802 (ReportLab's name)
+        self._pages.append(dict(self.__dict__))
+        self._startPage()
+
+    def save(self) -> None:
+        total = len(self._pages)
+        for state in self._pages:
+            self.__dict__.update(state)
+            self._draw_footer(total)
+            super().showPage()
+        super().save()
+
+    def _draw_footer(self, total: int) -> None:
+        text, x0, x1, y = self.footer
+        page = f"Page {self._pageNumber} of {total}"
+        self.saveState()
+        self.setFillColor(colors.HexColor("#666666"))
+        self.setStrokeColor(colors.HexColor("#c8ced6"))
+        self.setLineWidth(0.5)
+        self.line(x0, y + 10, x1, y + 10)
+        self.setFont(FONT, 7.5)
+        self.drawRightString(x1, y, page)
+        room = x1 - x0 - self.stringWidth(page, FONT, 7.5) - 18
+        draw_text(self, x0, y, ellipsize(text, 7.5, room), 7.5)
+        self.restoreState()
 
 
 def write_report(data: ReportData, out_path: str | Path, *, compress: bool = True) -> Path:
-    """Write the player's Shot Accuracy Report PDF and return its path.
+    """Write the player's (or, with data.staff, the staff) report PDF and return its path.
 
-    compress=False leaves page content streams readable (used by tests to find the text).
-    Raises PuckappError when the file cannot be written.
+    compress=False leaves page content streams readable. Raises PuckappError when the file cannot
+    be written or a shot has no finite position.
     """
+    register_fonts()
     path = Path(out_path)
     size = {"a4": A4, "letter": letter}.get(data.page_size.lower())
     if size is None:
         raise PuckappError(f"{path}: unknown page size {data.page_size!r} (use A4 or letter)")
-    for i, p in enumerate(list(data.points) + list(data.study_points or ())):
+    for i, p in enumerate(list(data.points) + list(data.study_points or ())
+                          + list(data.history or ())):
         if not (math.isfinite(p.x_m) and math.isfinite(p.z_m)):
             who = f"player {p.player!r} " if p.player else ""
             raise PuckappError(f"{path}: shot {i + 1} of {who}has no finite impact position "
                                f"(x={p.x_m}, z={p.z_m})")
-    margin_x, margin_top, margin_bottom = 18 * mm, 15 * mm, 17 * mm
+    margin_x, margin_top, margin_bottom = 16 * mm, 13 * mm, 16 * mm
     width = size[0] - 2 * margin_x - 12                   # minus the frame's 6 pt padding
     frame_h = size[1] - margin_top - margin_bottom - 12
 
-    story: list = summary_section(data, width)
-    story += [PageBreak(), *chart_section(data, width, frame_h)]
+    story: list = header_section(data, width)
+    if not data.points:
+        story += no_shots_section(data)
+        story += excluded_section(data, width)[1:] if data.excluded else []
+    else:
+        story += headline_section(data, width)
+        story += faces_section(data, width, min(250.0, frame_h * 0.36))
+        story += [KeepTogether([P("By shot type and target", "h2"),
+                                metrics_table(data.points, data.resolved_targets(), width)])]
+        story += [KeepTogether([P("Where the misses went", "h2"),
+                                quadrant_table(data.points, data.resolved_targets(), width)])]
+        story += [KeepTogether(trend_section(data, width))]
+        story += [KeepTogether(definitions_section())]
+        if data.staff:
+            story += _staff_story(data, width, frame_h)
 
-    sessions = _sessions_for_trend(data)
-    has_study = bool(data.study_points)
-    if has_study or len(sessions) >= 2:
-        story.append(PageBreak())
-        if has_study:
-            story += study_section(data, width)
-        if len(sessions) >= 2:
-            chart_h = 200.0 if has_study else 300.0
-            story += [CondPageBreak(2 * chart_h + 40), *trend_section(sessions, width, chart_h)]
+    scope = data.scope or date_span(data.resolved_sessions())
+    kind = "staff report" if data.staff else "report"
+    footer_text = f"{data.title} ({kind}) {DASH} {data.player} {DASH} {scope}"
 
+    class Numbered(_NumberedCanvas):
+        footer = (footer_text, margin_x, size[0] - margin_x, 8 * mm)
+
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        doc = SimpleDocTemplate(
+            str(path), pagesize=size, leftMargin=margin_x, rightMargin=margin_x,
+            topMargin=margin_top, bottomMargin=margin_bottom, title=f"{data.title}: {data.player}",
+            author="puckapp", subject=f"Shot accuracy of {data.player}", keywords=data.keywords,
+            creator="puckapp", pageCompression=1 if compress else 0, invariant=1,
+            initialFontName=FONT)   # no stray, non-embedded Helvetica on any page
+        doc.build(story, canvasmaker=Numbered)
+    except OSError as e:
+        raise PuckappError(f"{path}: cannot write report: {e.strerror or e}") from e
+    return path
+
+
+def _staff_story(data: ReportData, width: float, frame_h: float) -> list:
+    out: list = [PageBreak(), P("Staff pages: exclusions, study data, model validation", "h1"),
+                 Spacer(1, 2)]
+    out += excluded_section(data, width)
+    if data.study_points and len({p.player for p in data.study_points}) > 1:
+        out += study_section(data, width)
     v = validate(data.points)
     if v.n:
         study_v = validate(data.study_points) if data.study_points else None
         hand = study_v.handedness if study_v is not None and study_v.n else ()
         if hand and not any(h.n_left and h.n_right for h in hand):
             hand = ()
-        story += [PageBreak(), *validation_section(v, width, frame_h, hand)]
-        story += measured_section(data, width, frame_h)
-
-    footer_text = f"{data.title} {DASH} {data.player}"
-
-    def on_page(canvas, doc) -> None:
-        canvas.saveState()
-        canvas.setFont(FONT, 8)
-        canvas.setFillColor(colors.HexColor("#666666"))
-        canvas.drawString(margin_x, 9 * mm, footer_text)
-        canvas.drawRightString(size[0] - margin_x, 9 * mm, f"Page {doc.page}")
-        canvas.restoreState()
-
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        doc = SimpleDocTemplate(
-            str(path), pagesize=size, leftMargin=margin_x, rightMargin=margin_x,
-            topMargin=margin_top, bottomMargin=margin_bottom, title=data.title,
-            author="puckapp", subject=f"Shot accuracy of {data.player}",
-            pageCompression=1 if compress else 0, invariant=1)
-        doc.build(story, onFirstPage=on_page, onLaterPages=on_page)
-    except OSError as e:
-        raise PuckappError(f"{path}: cannot write report: {e.strerror or e}") from e
-    return path
+        out += [CondPageBreak(frame_h * 0.45), *validation_section(v, width, frame_h, hand)]
+        out += measured_section(data, width, frame_h)
+    else:
+        out += [P("Model validation", "h2"),
+                P("No shot of this report has a measured position on the target plane, so the "
+                  "model cannot be checked against the cameras here.", "small")]
+    return out

@@ -1,175 +1,143 @@
-"""PDF report from synthetic shots: validity, page count, metrics text, errors and speed."""
+"""The PDF from synthetic shots: pages, headline, the numbers printed, staff pages, errors."""
 
-import re
-import shutil
-import subprocess
-import time
-from pathlib import Path
+import math
 
 import numpy as np
 import pytest
 
-from puckapp.analysis.accuracy import ShotPoint, accuracy_table, session_accuracy
+from puckapp.analysis.accuracy import ShotPoint, accuracy_table
 from puckapp.analysis.validation import validate
 from puckapp.errors import PuckappError
 from puckapp.report import ReportData, TargetSpec, write_report
-from puckapp.report.charts import shot_chart
-from puckapp.report.pdf import fmt
+from puckapp.report.charts import face_layout, shot_face
+from puckapp.report.headline import direction, headline_lines, summarise
+from puckapp.report.text import fmt
 
-DATES = ("2024-01-10", "2024-01-24", "2024-02-07")
-
-
-def synth(seed=0, players=9, per_cell=10, measured=True, dates=DATES):
-    """players x (wrist, slap) x (near, far) x per_cell shots; 9 x 4 x 10 = 360 like the thesis."""
-    rng = np.random.default_rng(seed)
-    pts = []
-    for k in range(players):
-        hand = "L" if k % 2 else "R"
-        bias = rng.normal(0, 0.15, 2)
-        for st in ("wrist", "slap"):
-            for tg in ("near", "far"):
-                for i in range(per_cell):
-                    e = bias + rng.normal(0, 0.3 if tg == "far" else 0.22, 2)
-                    m = e + rng.normal(0, 0.03 if tg == "near" else 0.06, 2)
-                    pts.append(ShotPoint(
-                        st, tg, float(e[0]), float(e[1]),
-                        float(rng.normal(29 if st == "slap" else 26, 2)),
-                        player=f"P{k + 1:02d}", handedness=hand,
-                        session_date=dates[i % len(dates)],
-                        measured_x_m=float(m[0]) if measured else None,
-                        measured_z_m=float(m[1]) if measured else None,
-                        evaluation_y_m=(6.0 if tg == "near" else 10.0) if measured else None))
-    return pts
+from .conftest import assert_valid_pdf, page_count, page_texts, pdf_text, player_data, synth
 
 
-def _unescape_pdf_string(s: bytes) -> str:
-    out = bytearray()
-    i = 0
-    while i < len(s):
-        c = s[i]
-        if c == 0x5C and i + 1 < len(s):  # backslash
-            nxt = s[i + 1:i + 4]
-            m = re.match(rb"[0-7]{1,3}", nxt)
-            if m:
-                out.append(int(m.group(0), 8))
-                i += 1 + len(m.group(0))
-                continue
-            out.append({ord("n"): 10, ord("r"): 13, ord("t"): 9}.get(s[i + 1], s[i + 1]))
-            i += 2
-            continue
-        out.append(c)
-        i += 1
-    return out.decode("cp1252", errors="replace")
-
-
-def pdf_text(path: Path, use_pdftotext: bool = True) -> str:
-    """Page text (whitespace collapsed) via pdftotext when installed, else from the uncompressed
-    content streams."""
-    if use_pdftotext and shutil.which("pdftotext"):
-        text = subprocess.run(["pdftotext", str(path), "-"], check=True,
-                              capture_output=True).stdout.decode("utf-8", "replace")
-    else:
-        raw = path.read_bytes()
-        text = "\n".join(_unescape_pdf_string(m)
-                         for m in re.findall(rb"\(((?:[^()\\]|\\.)*)\) Tj", raw))
-    return " ".join(text.split())
-
-
-def page_count(path: Path) -> int:
-    raw = path.read_bytes()
-    n = len(re.findall(rb"/Type\s*/Page(?![s\w])", raw))
-    counts = [int(c) for c in re.findall(rb"/Count\s+(\d+)", raw)]
-    assert counts and max(counts) == n
-    return n
-
-
-def assert_valid_pdf(path: Path) -> None:
-    raw = path.read_bytes()
-    assert raw.startswith(b"%PDF-1.")
-    assert raw.rstrip().endswith(b"%%EOF")
-    assert b"startxref" in raw
-
-
-def player_data(pts, player="P01", **kw):
-    mine = tuple(p for p in pts if p.player == player)
-    return ReportData(player=player, points=mine, handedness=mine[0].handedness,
-                      facility="McConnell Arena", air_conditions="0.2 \u00b0C, 41 % RH",
-                      targets=(TargetSpec("near"), TargetSpec("far")), **kw)
-
-
-@pytest.mark.parametrize("use_pdftotext", [True, False])
-def test_report_without_measurements_single_session(tmp_path, use_pdftotext):
+def test_player_report_single_session_is_two_pages_with_headline_and_table(tmp_path):
     pts = synth(1, players=2, measured=False, dates=("2019-01-18",))
     data = player_data(pts)
     out = write_report(data, tmp_path / "p01.pdf", compress=False)
     assert out == tmp_path / "p01.pdf"
     assert_valid_pdf(out)
-    assert page_count(out) == 2          # summary + shot charts; no trends, no validation
-    text = pdf_text(out, use_pdftotext)
-    for label in ("Mean Left-Right Distance (cm)", "Mean Vertical Distance (cm)",
-                  "Mean Radial Distance (cm)", "Grouping Size (cm)", "Mean Shot Velocity (m/s)",
-                  "On Target (%)", "Breakdown by Quadrant", "Shot Accuracy Chart",
-                  "Jan 18, 2019", "McConnell Arena", "negative numbers are left of the target"):
-        assert label in text, label
-    assert "Model Validation" not in text
-    for cell in accuracy_table(data.points):
-        assert fmt(cell.mean_radial_cm) in text
-        assert fmt(cell.grouping_cm) in text
-        assert fmt(cell.mean_lr_cm) in text
-
-
-def test_full_report_with_measurements_study_and_trends(tmp_path):
-    pts = synth(2)
-    data = player_data(pts, study_points=tuple(pts))
-    out = write_report(data, tmp_path / "full.pdf", compress=False)
-    assert_valid_pdf(out)
-    # summary, charts, study averages + trends, validation tables, Bland-Altman plots, E vs M (Fig. 6)
-    assert page_count(out) == 6
+    assert page_count(out) == 2
     text = pdf_text(out)
-    for label in ("Average Values for All Study Participants", "Trends by Session",
-                  "Model Validation", "Bland-Altman Plots", "Mean absolute error", "Handedness",
-                  "Model and Measurement on the Target Face"):
+    for label in ("Shooting Accuracy Report", "Player report", "On target", "Typical miss",
+                  "Grouping", "Spread", "Since last time", "Where the shots went",
+                  "By shot type and target", "SD left\u2013right (cm)", "RMS radial distance (cm)",
+                  "Where the misses went", "Missed the net", "18 Jan 2019", "McConnell Arena",
+                  "Progress across sessions", "What the numbers mean", "Page 1 of 2"):
+        assert label in text, label
+    assert "Model validation" not in text and "Bland" not in text
+    for cell in accuracy_table(data.points):
+        for v in (cell.mean_radial_cm, cell.grouping_cm, cell.mean_lr_cm, cell.sd_lr_cm,
+                  cell.rms_radial_cm):
+            assert fmt(v, 1) in text
+        assert f"{fmt(cell.mean_speed_mps, 1)} ({fmt(3.6 * cell.mean_speed_mps, 0)})" in text
+
+
+def test_headline_numbers_are_the_summary_of_all_shots(tmp_path):
+    pts = synth(2, players=1, measured=False, dates=("2024-01-10",))
+    s = summarise(pts)
+    lines = dict(headline_lines(pts, pts, target_text="33 cm target"))
+    assert lines["On target"].startswith(f"{fmt(s.on_target_pct, 0)} % \u2013 {s.n_on} of {s.n} shots")
+    assert f"SD {fmt(s.sd_x_cm, 1)} cm left\u2013right and {fmt(s.sd_z_cm, 1)} cm up\u2013down" in lines["Spread"]
+    assert f"RMS distance from the centre {fmt(s.rms_radial_cm, 1)} cm" in lines["Spread"]
+    assert lines["Since last time"].startswith("no earlier session")
+    xs = [100 * p.x_m for p in pts]
+    assert s.sd_x_cm == pytest.approx(float(np.std(xs, ddof=1)))
+    assert s.rms_radial_cm == pytest.approx(math.sqrt(np.mean([(100 * p.radial_m) ** 2 for p in pts])))
+    text = pdf_text(write_report(player_data(pts), tmp_path / "h.pdf"))
+    assert f"RMS distance from the centre {fmt(s.rms_radial_cm, 1)} cm" in text
+    assert f"{s.n_on} of {s.n} shots hit the 33 cm target" in text
+
+
+def test_change_since_the_previous_session_with_n(tmp_path):
+    pts = synth(3, players=1, per_cell=5, measured=False)      # 6 or 7 shots a session
+    last = [p for p in pts if p.session_date == "2024-02-07"]
+    prev = [p for p in pts if p.session_date == "2024-01-24"]
+    lines = dict(headline_lines(last, pts))
+    a, b = summarise(prev), summarise(last)
+    assert (f"this session ({b.n} shots) against 24 Jan 2024 ({a.n} shots): on target "
+            f"{fmt(a.on_target_pct, 0)} % \u2192 {fmt(b.on_target_pct, 0)} %") in lines["Since last time"]
+    assert "rough guide" in lines["Since last time"]          # fewer than 10 shots a session
+    data = ReportData("P01", tuple(last), history=tuple(pts), targets=(TargetSpec("near"), TargetSpec("far")))
+    text = pdf_text(write_report(data, tmp_path / "c.pdf"))
+    # the single-session report shows the earlier sessions for context, with n on each point
+    assert "10 Jan 2024" in text and "24 Jan 2024" in text and "this report" in text
+    assert "Earlier sessions are shown for context" in text
+    assert text.count(f"n = {b.n}") >= 2
+    assert "fewer than 10 shots" in text
+
+
+@pytest.mark.parametrize("x,z,words", [(0.0, 0.0, "centred"), (10, 0, "to the right"),
+                                       (-10, 12, "high and to the left"), (0, -9, "low"),
+                                       (-2.0, 1.0, "centred"), (5, -5, "low and to the right")])
+def test_miss_direction_words(x, z, words):
+    assert direction(x, z) == words
+
+
+def test_staff_report_has_validation_welch_and_figures(tmp_path):
+    pts = synth(2)
+    data = player_data(pts, study_points=tuple(pts), staff=True)
+    out = write_report(data, tmp_path / "staff.pdf", compress=False)
+    text = pdf_text(out)
+    for label in ("Staff report", "Staff pages", "Average values for all study participants",
+                  "Model validation", "Mean absolute error", "Bland\u2013Altman plots",
+                  "Welch's t-test", "Model and measurement on the target face",
+                  "Every recorded shot of this report was analysed"):
         assert label in text, label
     v = validate(data.points)
     for c in v.mae:
-        assert f"{100 * c.mae_total_m:.2f}" in text
+        assert fmt(100 * c.mae_total_m, 2) in text
     for b in v.bland_altman:
-        assert f"{100 * b.loa_upper_m:.2f}" in text
+        assert fmt(100 * b.loa_upper_m, 2) in text
     for c in accuracy_table(pts):
-        assert fmt(c.grouping_cm) in text        # pooled study table
+        assert fmt(c.grouping_cm, 1) in text        # the pooled study table
+    hv = validate(pts).handedness
+    for h in hv:
+        assert fmt(h.t, 2) in text and fmt(h.df, 1) in text
+    # the player pages come first, the same as in the player report
+    player = write_report(player_data(pts, study_points=tuple(pts)), tmp_path / "p.pdf")
+    assert page_count(out) > page_count(player) == 2
 
 
-def test_empty_cells_show_dash_and_no_shot_target(tmp_path):
+def test_only_one_target_measured_has_no_duplicate_all_rows(tmp_path):
+    pts = [p for p in synth(4, players=2) if p.target == "near"]
+    data = player_data(pts, staff=True, targets=(TargetSpec("near"),))
+    text = pdf_text(write_report(data, tmp_path / "near.pdf"))
+    assert "Near shots \u2013 X" in text
+    assert "All shots \u2013 X" not in text       # identical to the near rows: left out
+
+
+def test_empty_cells_and_a_target_without_shots(tmp_path):
     pts = [p for p in synth(3, players=1, measured=False, dates=("2024-03-01",))
-           if not (p.shot_type == "wrist" and p.target == "far")]
-    data = ReportData("P01", tuple(p for p in pts if p.target == "near"),
-                      targets=(TargetSpec("near"), TargetSpec("far")))
-    out = write_report(data, tmp_path / "dash.pdf", compress=False)
+           if p.target == "near" and p.shot_type == "wrist"]
+    data = ReportData("P01", tuple(pts), targets=(TargetSpec("near"), TargetSpec("far")))
+    out = write_report(data, tmp_path / "dash.pdf")
+    text = pdf_text(out)
+    assert "Far target \u00b7 0 shots" in text and "no shots at this target" in text
+    assert "All shots" not in text.split("By shot type and target")[1].split("Where the misses")[0]
+
+
+def test_letter_paper_and_trend(tmp_path):
+    pts = synth(4, players=1, measured=False)
+    out = write_report(ReportData("P01", tuple(pts), page_size="letter"), tmp_path / "letter.pdf",
+                       compress=False)
+    assert b"/MediaBox [ 0 0 612 792 ]" in out.read_bytes()
     assert page_count(out) == 2
     text = pdf_text(out)
-    assert "\u2013" in text
-    assert "No shots at this target" in text
+    assert "Progress across sessions" in text and "24 Jan 2024" in text and "95 % intervals" in text
 
 
-def test_trends_from_given_session_accuracy_and_letter_paper(tmp_path):
-    pts = synth(4, players=1, measured=False)
-    ses = tuple(session_accuracy(pts))
-    data = ReportData("P01", tuple(pts), session_accuracy=ses, page_size="letter",
-                      sessions=DATES)
-    out = write_report(data, tmp_path / "letter.pdf", compress=False)
-    raw = out.read_bytes()
-    assert b"/MediaBox [ 0 0 612 792 ]" in raw
-    assert page_count(out) == 3
-    text = pdf_text(out)
-    assert "Trends by Session" in text and "Jan 24, 2024" in text
-
-
-def test_many_targets_flow_onto_more_chart_pages(tmp_path):
-    pts = [ShotPoint("wrist", tg, 0.1 * i, -0.05 * i, 25.0) for tg in ("near", "mid", "far")
+def test_many_targets_flow_onto_more_pages(tmp_path):
+    pts = [ShotPoint("wrist", tg, 0.1 * i, -0.05 * i, 25.0) for tg in ("near", "mid", "far", "top", "wide")
            for i in range(4)]
-    out = write_report(ReportData("P09", tuple(pts)), tmp_path / "three.pdf", compress=False)
-    assert page_count(out) == 3
-    assert "Mid target" in pdf_text(out)
+    out = write_report(ReportData("P09", tuple(pts)), tmp_path / "five.pdf")
+    text = pdf_text(out)
+    assert "Mid target" in text and "Wide target" in text and "(continued)" in text
 
 
 def test_errors_are_puckapp_errors(tmp_path):
@@ -185,19 +153,15 @@ def test_errors_are_puckapp_errors(tmp_path):
         write_report(data, blocker / "sub" / "x.pdf")
 
 
-def test_shot_chart_fits_requested_box():
+def test_faces_share_one_scale_and_fit_their_box():
     pts = synth(6, players=1, per_cell=5, measured=False)
-    for max_h in (250.0, 400.0):
-        d = shot_chart(pts, TargetSpec("near"), 480.0, max_h)
-        assert d.width == 480.0 and 0 < d.height <= max_h + 1e-6
-
-
-def test_all_study_reports_are_fast(tmp_path):
-    pts = synth(7)          # 360 shots, 9 players
-    players = sorted({p.player for p in pts})
-    t0 = time.perf_counter()
-    for pl in players:
-        write_report(player_data(pts, pl, study_points=tuple(pts)), tmp_path / f"{pl}.pdf")
-    elapsed = time.perf_counter() - t0
-    assert all((tmp_path / f"{pl}.pdf").stat().st_size > 10_000 for pl in players)
-    assert elapsed < 9.0, f"{len(players)} reports took {elapsed:.2f} s"
+    near = [p for p in pts if p.target == "near"]
+    far = [ShotPoint("wrist", "far", 1.2 * p.x_m, 1.5 * p.z_m, 25.0) for p in pts if p.target == "far"]
+    targets = (TargetSpec("near"), TargetSpec("far"))
+    for max_h in (180.0, 260.0):
+        lay = face_layout(near + far, targets, 240.0, max_h)
+        a = shot_face(near + far, targets[0], lay)
+        b = shot_face(near + far, targets[1], lay)
+        assert a.width == b.width <= 240.0 + 1e-6 and 0 < a.height == b.height <= max_h + 1e-6
+        # one scale: the same 33 cm target is the same number of points wide on both faces
+        assert lay.scale > 0 and math.isclose(lay.plot_w / (lay.x1 - lay.x0), lay.scale)

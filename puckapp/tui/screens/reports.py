@@ -1,4 +1,4 @@
-"""Reports: the Appendix B metrics of a player and session in the app, and the PDF written on demand."""
+"""Reports: a player's metrics in the app; the player or staff PDF and the shot export on demand."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Button, DataTable, Footer, Input, Label, Select, Static
 
-from puckapp.store import get_session, list_players, list_sessions
+from puckapp.store import list_players, list_sessions
 from puckapp.tui.components.nav import NavBar
 from puckapp.tui.core import fmt
 from puckapp.tui.screens.base import MainScreen
@@ -23,9 +23,14 @@ METRICS = (("Mean left-right distance (cm)", "mean_lr_cm", "+.1f"),
            ("Grouping size (cm)", "grouping_cm", ".1f"),
            ("Mean shot velocity (m/s)", "mean_speed_mps", ".1f"),
            ("On target (%)", "on_target_pct", ".0f"),
-           ("Shots (n)", "n", "d"))
+           ("Shots (n)", "n", "d"),
+           ("SD left-right (cm)", "sd_lr_cm", ".1f"),
+           ("SD vertical (cm)", "sd_vertical_cm", ".1f"),
+           ("RMS radial distance (cm)", "rms_radial_cm", ".1f"))
 QUADRANTS = (("on target", "on_target"), ("top left", "top_left"), ("top right", "top_right"),
-             ("bottom left", "bottom_left"), ("bottom right", "bottom_right"))
+             ("bottom left", "bottom_left"), ("bottom right", "bottom_right"),
+             ("missed the net", "missed_net"))
+EXPORT_FORMATS = (("CSV", "csv"), ("Parquet", "parquet"), ("JSON", "json"))
 
 
 def _cells(store, player: str, session_id: int | None):
@@ -34,21 +39,30 @@ def _cells(store, player: str, session_id: int | None):
     return accuracy_cells(store, player, session_id)
 
 
-def _write(store, player: str, session_id: int | None, folder: Path):
-    from puckapp.report.build import default_report_path, write_player_report
+def _write(store, player: str, session_id: int | None, folder: Path, staff: bool = False):
+    from puckapp.report.build import write_player_report
 
-    label = get_session(store, session_id).date if session_id is not None else "all_sessions"
-    out = default_report_path(player, label, folder)
-    return write_player_report(store, player, session_id, out)
+    return write_player_report(store, player, session_id, directory=folder, staff=staff)
+
+
+def _export(store, player: str | None, session_id: int | None, folder: Path, fmt_name: str):
+    from puckapp.report.export import default_export_name, shots_frame, write_export
+    from puckapp.store import get_player
+
+    who = get_player(store, player) if player is not None else None
+    df = shots_frame(store, session_id=session_id, player=who.id if who else None)
+    name = default_export_name(who.name if who else None, who.id if who else None, session_id, fmt_name)
+    return write_export(df, folder / name, fmt_name), len(df)
 
 
 class ReportsScreen(MainScreen):
     MODE = "reports"
-    BINDINGS = [Binding("g", "generate", "Generate PDF"), Binding("r", "reload", "Reload")]
+    BINDINGS = [Binding("g", "generate", "Player PDF"), Binding("s", "staff", "Staff PDF"),
+                Binding("e", "export", "Export"), Binding("r", "reload", "Reload")]
 
     def compose(self) -> ComposeResult:
         yield NavBar(self.MODE)
-        yield Static("Reports — Appendix B shot accuracy", classes="screen-title")
+        yield Static("Reports — shot accuracy for players and staff", classes="screen-title")
         with Horizontal(classes="toolbar tall"):
             with Vertical(classes="field"):
                 yield Label("Player")
@@ -58,10 +72,13 @@ class ReportsScreen(MainScreen):
                 yield Select([("all sessions", ALL)], prompt="choose a session", id="r-session", value=ALL,
                              allow_blank=False, compact=True)
             with Vertical(classes="field wide"):
-                yield Label("PDF folder")
+                yield Label("Folder (PDFs and exports)")
                 yield Input(str(self.papp.report_dir), id="r-folder", compact=True)
         with Horizontal(classes="buttons"):
-            yield Button("Generate PDF (g)", variant="primary", id="r-generate", compact=True)
+            yield Button("Player PDF (g)", variant="primary", id="r-generate", compact=True)
+            yield Button("Staff PDF (s)", id="r-staff", compact=True)
+            yield Button("Export (e)", id="r-export", compact=True)
+            yield Select(EXPORT_FORMATS, value="csv", allow_blank=False, id="r-format", compact=True)
         yield Static("Choose a player to see the metrics.", id="r-status")
         table = DataTable(id="r-metrics", zebra_stripes=True, cursor_type="row")
         yield table
@@ -99,7 +116,8 @@ class ReportsScreen(MainScreen):
             self.query_one("#r-session", Select).value = session_id
 
     def on_select_changed(self, event: Select.Changed) -> None:
-        self._metrics()
+        if event.select.id != "r-format":
+            self._metrics()
 
     def _metrics(self) -> None:
         player, session_id = self.selection()
@@ -124,29 +142,65 @@ class ReportsScreen(MainScreen):
         n = sum(c.n for c in cells)
         self.query_one("#r-status", Static).update(
             f"{n} analysed shot(s) · quadrants: where the misses went, as seen by the shooter · "
-            "[b]g[/] writes the PDF")
+            "[b]g[/] player PDF · [b]s[/] staff PDF · [b]e[/] export the shots")
 
     def on_button_pressed(self, event: Button.Pressed) -> None:
         if event.button.id == "r-generate":
             self.action_generate()
+        elif event.button.id == "r-staff":
+            self.action_staff()
+        elif event.button.id == "r-export":
+            self.action_export()
 
-    def action_generate(self) -> None:
+    def _folder(self) -> Path:
+        return Path(self.query_one("#r-folder", Input).value.strip() or self.papp.report_dir).expanduser()
+
+    def action_generate(self, staff: bool = False) -> None:
         player, session_id = self.selection()
         if player is None:
             self.app.notify("Choose a player first", severity="warning")
             return
-        folder = Path(self.query_one("#r-folder", Input).value.strip() or self.papp.report_dir).expanduser()
-        self.query_one("#r-status", Static).update("Writing the PDF…")
+        folder = self._folder()
+        self.query_one("#r-status", Static).update("Writing the staff PDF…" if staff else "Writing the PDF…")
         app = self.papp
 
         def job():
             with app.core.fresh() as store:
-                return _write(store, player, session_id, folder)
+                return _write(store, player, session_id, folder, staff)
         app.background(job, self._written, what="report",
                        on_error=lambda: self.query_one("#r-status", Static).update("[red]No PDF written.[/]"))
 
+    def action_staff(self) -> None:
+        self.action_generate(staff=True)
+
     def _written(self, result) -> None:
         self.last_report = result.path
-        self.app.notify(f"Report written to {result.path}", markup=False)
+        kind = "Staff report" if result.staff else "Report"
+        verb = "replaced" if result.replaced else "written to"
+        self.app.notify(f"{kind} {verb} {result.path}", markup=False)
+        if result.message:
+            self.app.notify(result.message, severity="warning", markup=False, timeout=8)
         self._fill(result.cells)
-        self.query_one("#r-status", Static).update(f"[green]PDF written:[/] {escape(str(result.path))}")
+        self.query_one("#r-status", Static).update(
+            f"[green]{kind} {'replaced' if result.replaced else 'written'}:[/] {escape(str(result.path))}")
+
+    def action_export(self) -> None:
+        player, session_id = self.selection()
+        fmt_name = self.query_one("#r-format", Select).value
+        fmt_name = fmt_name if isinstance(fmt_name, str) else "csv"
+        folder = self._folder()
+        self.query_one("#r-status", Static).update("Exporting the shots…")
+        app = self.papp
+
+        def job():
+            with app.core.fresh() as store:
+                return _export(store, player, session_id, folder, fmt_name)
+
+        def done(result) -> None:
+            path, n = result
+            self.last_export = path
+            self.app.notify(f"Exported {n} shot(s) to {path}", markup=False)
+            self.query_one("#r-status", Static).update(
+                f"[green]Exported {n} shot(s):[/] {escape(str(path))}")
+        app.background(job, done, what="export",
+                       on_error=lambda: self.query_one("#r-status", Static).update("[red]Nothing exported.[/]"))

@@ -1,0 +1,77 @@
+"""`puckapp report`: a player's PDF accuracy report (player or staff), or just its metrics."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from puckapp.cli.store_cmds import add_data_argument, open_store_from_args, store_errors
+from puckapp.errors import PuckappError
+
+
+def register(sub) -> None:
+    q = sub.add_parser(
+        "report", help="write a player's PDF accuracy report (player or --staff)",
+        description="Write the Shot Accuracy Report of a player for one session, a date range, or "
+                    "all sessions. The player report (1-2 pages) has a headline in plain words, "
+                    "the target faces, the per-condition table and the trend; --staff adds the "
+                    "staff pages (shots left out and why, study averages, model validation, "
+                    "Bland-Altman, Fig. 6). Default file: reports/<name>_p<id>_<sessions>"
+                    "[_staff].pdf. An existing file is replaced only by the same report.")
+    q.add_argument("--player", required=True, metavar="NAME")
+    q.add_argument("--session", type=int, metavar="ID")
+    q.add_argument("--from", dest="date_from", metavar="YYYY-MM-DD", help="first session date")
+    q.add_argument("--to", dest="date_to", metavar="YYYY-MM-DD", help="last session date")
+    q.add_argument("--staff", action="store_true",
+                   help="the staff report: the player's pages plus validation and study pages")
+    q.add_argument("--out", metavar="FILE.pdf|DIR/", help="PDF path, or a folder for the default name")
+    q.add_argument("--page-size", choices=["A4", "letter"], default="A4")
+    q.add_argument("--no-pdf", action="store_true", help="print the metrics only")
+    add_data_argument(q)
+    q.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    q.set_defaults(func=run_report)
+
+
+@store_errors
+def run_report(args: argparse.Namespace) -> int:
+    from puckapp.report.build import write_player_report
+
+    if args.session is not None and (args.date_from or args.date_to):
+        raise PuckappError("give --session or --from/--to, not both")
+    with open_store_from_args(args, create=False) as store:
+        res = write_player_report(store, args.player, args.session, args.out, date_from=args.date_from,
+                                  date_to=args.date_to, write_pdf=not args.no_pdf,
+                                  page_size=args.page_size, staff=args.staff)
+    if args.json:
+        print(json.dumps({"player": args.player, "session": args.session, "n_shots": res.n_shots,
+                          "pdf": str(res.path) if res.path else None,
+                          "cells": [c.to_json() for c in res.cells],
+                          "staff": res.staff, "replaced": res.replaced,
+                          "n_excluded": res.n_excluded, "message": res.message or None,
+                          "excluded": [{"file": e.file, "date": e.date, "shot_type": e.shot_type,
+                                        "target": e.target, "status": e.status,
+                                        "reasons": list(e.reasons)} for e in res.excluded]}))
+        return 0
+    if res.path:
+        kind = "staff report" if res.staff else "report"
+        verb = "replaced (same report, regenerated)" if res.replaced else "written to"
+        print(f"{kind} {verb}: {res.path}" if res.replaced else f"{kind} {verb} {res.path}")
+    if res.message:
+        sys.stdout.write(f"note: {res.message}\n")
+    elif res.n_excluded:
+        print(f"  {res.n_shots} analysed shot(s); {res.n_excluded} not analysed "
+              "(listed with their reasons in the staff report)")
+    for c in res.cells:
+        print(f"  {c.shot_type:5s} {c.target:6s} n={c.n:3d}  L-R {number_text(c.mean_lr_cm, 1, 6, True)} cm  "
+              f"vertical {number_text(c.mean_vertical_cm, 1, 6, True)} cm  radial {number_text(c.mean_radial_cm, 1, 5)} cm  "
+              f"grouping {number_text(c.grouping_cm, 1, 5)} cm  speed {number_text(c.mean_speed_mps, 1, 4)} m/s  "
+              f"on target {number_text(c.on_target_pct, 0, 3)} %")
+    return 0
+
+
+def number_text(v: float, nd: int, width: int, sign: bool = False) -> str:
+    """A number as the report shows it (halves rounded up), ASCII minus, right-aligned."""
+    from puckapp.report.text import fmt
+
+    return fmt(v, nd, sign=sign).replace("\u2212", "-").replace("\u2013", "-").rjust(width)

@@ -1,0 +1,221 @@
+"""Shot export: one row per stored shot (who, where, launch, prediction, measurement, status,
+model options) as a pandas DataFrame, written as CSV, Parquet (pyarrow) or JSON.
+
+The columns are documented in docs/export.md; `COLUMNS` is their order. Values are SI or cm as in
+the store (no rounding); missing values are empty (NaN / null). Files are written next to the
+destination and renamed into place, so a failed export never leaves half a file.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from puckapp.errors import PuckappError
+
+FORMATS: tuple[str, ...] = ("csv", "parquet", "json")
+REASON_SEPARATOR = "; "
+
+# (column, pandas dtype) in export order.
+COLUMNS: tuple[tuple[str, str], ...] = (
+    ("shot_id", "Int64"), ("player", "string"), ("player_id", "Int64"), ("hand", "string"),
+    ("session_id", "Int64"), ("date", "string"), ("facility", "string"),
+    ("target", "string"), ("target_diameter_m", "float64"), ("target_height_m", "float64"),
+    ("shot_type", "string"), ("file", "string"), ("capture_file", "string"), ("format", "string"),
+    ("launch_speed_mps", "float64"), ("launch_speed_kmh", "float64"),
+    ("elevation_deg", "float64"), ("azimuth_deg", "float64"), ("aoa_deg", "float64"),
+    ("spin_rps", "float64"),
+    ("release_x_m", "float64"), ("release_y_m", "float64"), ("release_z_m", "float64"),
+    ("predicted_x_cm", "float64"), ("predicted_z_cm", "float64"),
+    ("predicted_radial_cm", "float64"), ("predicted_time_s", "float64"), ("hit_ice", "boolean"),
+    ("on_target", "boolean"),
+    ("measured_x_cm", "float64"), ("measured_z_cm", "float64"), ("measured_y_m", "float64"),
+    ("error_x_cm", "float64"), ("error_z_cm", "float64"), ("error_radial_cm", "float64"),
+    ("status", "string"), ("reasons", "string"), ("reason_codes", "string"),
+    ("model_aero", "boolean"), ("model_magnus", "boolean"), ("model_cl_scale", "float64"),
+    ("model_cd_scale", "float64"), ("model_cm_scale", "float64"),
+    ("model_coefficients", "string"), ("model_rho_kg_m3", "float64"),
+    ("model_options", "string"), ("created_at", "string"), ("updated_at", "string"),
+)
+COLUMN_NAMES: tuple[str, ...] = tuple(c for c, _ in COLUMNS)
+
+
+def _num(v: Any) -> float:
+    if isinstance(v, bool) or v is None:
+        return math.nan
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return math.nan
+    return x if math.isfinite(x) else math.nan
+
+
+def _vec(v: Any, i: int) -> float:
+    return _num(v[i]) if isinstance(v, (list, tuple)) and len(v) > i else math.nan
+
+
+def _flag(v: Any) -> bool | None:
+    return bool(v) if isinstance(v, bool) else None
+
+
+def _model_options_text(o: Mapping[str, Any]) -> str:
+    """The model options as compact JSON, without the (long) coefficient table itself."""
+    return json.dumps({k: v for k, v in sorted(o.items()) if k != "coefficient_table"},
+                      ensure_ascii=False, separators=(",", ":"))
+
+
+def shot_row(shot, player, session) -> dict[str, Any]:
+    """One export row of a stored shot (see COLUMNS)."""
+    launch = shot.launch or {}
+    pred = shot.prediction or {}
+    meas = shot.measured or {}
+    opts = shot.model_options or {}
+    target = next((t for t in session.targets if t.id == shot.target_id), None)
+    px, pz = _num(pred.get("x_cm")), _num(pred.get("z_cm"))
+    dia = target.diameter_m if target else math.nan
+    on = None if math.isnan(px) or math.isnan(pz) or math.isnan(dia) else \
+        bool(math.hypot(px, pz) <= 50.0 * dia)
+    ex, ez = _num(meas.get("error_x_cm")), _num(meas.get("error_z_cm"))
+    analysis = (shot.extra or {}).get("analysis") or {}
+    codes = analysis.get("reason_codes") or []
+    speed = _num(launch.get("speed_mps"))
+    coeff = opts.get("coefficients_csv") or opts.get("coefficients")
+    return {
+        "shot_id": shot.id, "player": player.name, "player_id": player.id, "hand": player.hand,
+        "session_id": session.id, "date": session.date, "facility": session.facility or None,
+        "target": shot.target, "target_diameter_m": dia,
+        "target_height_m": target.height_m if target else math.nan,
+        "shot_type": shot.shot_type, "file": shot.original_name, "capture_file": shot.capture_file,
+        "format": shot.format,
+        "launch_speed_mps": speed, "launch_speed_kmh": 3.6 * speed,
+        "elevation_deg": _num(launch.get("elevation_deg")),
+        "azimuth_deg": _num(launch.get("azimuth_deg")), "aoa_deg": _num(launch.get("aoa_deg")),
+        "spin_rps": _num(launch.get("spin_rps")),
+        "release_x_m": _vec(launch.get("position_m"), 0),
+        "release_y_m": _vec(launch.get("position_m"), 1),
+        "release_z_m": _vec(launch.get("position_m"), 2),
+        "predicted_x_cm": px, "predicted_z_cm": pz,
+        "predicted_radial_cm": _num(pred.get("radial_cm")),
+        "predicted_time_s": _num(pred.get("time_s")), "hit_ice": _flag(pred.get("hit_ice")),
+        "on_target": on,
+        "measured_x_cm": _num(meas.get("x_cm")), "measured_z_cm": _num(meas.get("z_cm")),
+        "measured_y_m": _num(meas.get("y_m")), "error_x_cm": ex, "error_z_cm": ez,
+        "error_radial_cm": math.hypot(ex, ez) if not (math.isnan(ex) or math.isnan(ez)) else math.nan,
+        "status": shot.status,
+        "reasons": REASON_SEPARATOR.join(str(r) for r in shot.exclusions) or None,
+        "reason_codes": ",".join(str(c) for c in codes) or None,
+        "model_aero": _flag(opts.get("aero")), "model_magnus": _flag(opts.get("magnus")),
+        "model_cl_scale": _num(opts.get("cl_scale")), "model_cd_scale": _num(opts.get("cd_scale")),
+        "model_cm_scale": _num(opts.get("cm_scale")),
+        "model_coefficients": str(coeff) if coeff is not None else None,
+        "model_rho_kg_m3": _num(opts.get("rho")),
+        "model_options": _model_options_text(opts) if opts else None,
+        "created_at": shot.created_at or None, "updated_at": shot.updated_at or None,
+    }
+
+
+def frame(rows: Iterable[Mapping[str, Any]]) -> pd.DataFrame:
+    """Rows as a DataFrame with the export's column order and dtypes."""
+    df = pd.DataFrame(list(rows), columns=list(COLUMN_NAMES))
+    return df.astype({c: t for c, t in COLUMNS})
+
+
+def shots_frame(store, *, session_id: int | None = None, player: str | int | None = None) -> pd.DataFrame:
+    """The export of one session, one player (both: their intersection) or every shot, ordered by
+    session date, session, player and shot id. Unknown session or player: PuckappError."""
+    from puckapp.store import get_player, get_session, list_players, list_sessions, list_shots
+
+    if session_id is not None:
+        get_session(store, session_id)            # a clear error for an unknown session
+    who = get_player(store, player) if player is not None else None
+    players = {p.id: p for p in list_players(store)}
+    sessions = {s.id: s for s in list_sessions(store)}
+    shots = list_shots(store, session_id=session_id, player=who.id if who else None)
+    shots.sort(key=lambda s: (sessions[s.session_id].date, s.session_id,
+                              players[s.player_id].name.casefold(), s.id))
+    return frame(shot_row(s, players[s.player_id], sessions[s.session_id]) for s in shots)
+
+
+def default_export_name(player_name: str | None, player_id: int | None, session_id: int | None,
+                        fmt: str) -> str:
+    """shots_all.csv, shots_s3.csv, <name>_p<id>_shots.csv or <name>_p<id>_s3_shots.csv."""
+    from puckapp.report.naming import report_filename
+
+    scope = f"s{session_id}_shots" if session_id is not None else "shots"
+    if player_name is None or player_id is None:
+        return f"shots_{'all' if session_id is None else f's{session_id}'}.{fmt}"
+    return report_filename(player_name, player_id, scope).removesuffix(".pdf") + f".{fmt}"
+
+
+def read_export(path: str | Path, fmt: str | None = None) -> pd.DataFrame:
+    """An export file read back with pandas, with the export's dtypes (for checks and notebooks)."""
+    p = Path(path)
+    fmt = (fmt or p.suffix.lstrip(".")).lower()
+    if fmt == "csv":
+        df = pd.read_csv(p, dtype={c: ("object" if t == "boolean" else t) for c, t in COLUMNS},
+                         keep_default_na=False, na_values=[""], float_precision="round_trip")
+        for c, t in COLUMNS:
+            if t == "boolean":
+                df[c] = df[c].map({"True": True, "False": False, True: True, False: False}).astype("boolean")
+        return df
+    if fmt == "parquet":
+        return pd.read_parquet(p).astype({c: t for c, t in COLUMNS})
+    if fmt == "json":
+        raw = json.loads(p.read_text(encoding="utf-8"))
+        return frame(raw)
+    raise PuckappError(f"{p}: unknown export format {fmt!r} (use {', '.join(FORMATS)})")
+
+
+def _plain(v: Any) -> Any:
+    """numpy scalars as Python values, for json."""
+    if hasattr(v, "item"):
+        return v.item()
+    raise TypeError(f"cannot export {type(v).__name__}")
+
+
+def write_export(df: pd.DataFrame, out: str | Path, fmt: str) -> Path:
+    """Write df to out as csv, parquet or json, atomically; PuckappError naming out on failure."""
+    path = Path(out)
+    if fmt not in FORMATS:
+        raise PuckappError(f"unknown export format {fmt!r} (use {', '.join(FORMATS)})")
+    if fmt == "parquet":
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise PuckappError("parquet export needs pyarrow: pip install 'puckapp[parquet]' "
+                               "(or use --format csv or json)") from None
+    if path.is_dir():
+        raise PuckappError(f"{path}: is a folder; give a file name for --out")
+    blocker = next((a for a in path.parents if a.exists() and not a.is_dir()), None)
+    if blocker is not None:
+        raise PuckappError(f"{path}: cannot write the export: {blocker} is a file, not a folder")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PuckappError(f"{path}: cannot create folder {path.parent}: {exc.strerror or exc}") from None
+    tmp = path.with_name(f".{path.name[:100]}.{os.getpid()}.part")
+    try:
+        if fmt == "csv":
+            df.to_csv(tmp, index=False, encoding="utf-8")
+        elif fmt == "parquet":
+            df.to_parquet(tmp, index=False, engine="pyarrow")
+        else:
+            # json (not DataFrame.to_json, which keeps 10 digits) writes every float exactly.
+            records = df.astype(object).where(df.notna(), None).to_dict(orient="records")
+            tmp.write_text(json.dumps(records, ensure_ascii=False, indent=1, default=_plain) + "\n",
+                           encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise PuckappError(f"{path}: cannot write the export: {exc.strerror or exc}") from None
+    finally:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+    return path

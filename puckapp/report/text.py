@@ -1,0 +1,203 @@
+"""Text for the PDF: the embedded font, CJK fallback runs, and the way numbers and dates are shown.
+
+The report embeds DejaVu Sans (shipped as package data with its licence, puckapp/report/fonts/), so
+Latin-extended, Greek and Cyrillic names print and the PDF text layer carries the real characters.
+DejaVu has no CJK glyphs: those runs switch to one of ReportLab's built-in CID fonts (not embedded;
+every PDF reader ships them), chosen by script.
+"""
+
+from __future__ import annotations
+
+import math
+import unicodedata
+from collections.abc import Iterable
+from datetime import date
+from decimal import ROUND_HALF_UP, Decimal, InvalidOperation
+from functools import lru_cache
+from importlib import resources
+from xml.sax.saxutils import escape
+
+from reportlab.graphics.shapes import STATE_DEFAULTS
+from reportlab.pdfbase import pdfmetrics
+from reportlab.pdfbase.cidfonts import UnicodeCIDFont
+from reportlab.pdfbase.ttfonts import TTFont
+
+FONT = "DejaVuSans"
+FONT_BOLD = "DejaVuSans-Bold"
+CJK_FONTS = {"zh": "STSong-Light", "ja": "HeiseiKakuGo-W5", "ko": "HYSMyeongJo-Medium"}
+DASH = "\u2013"
+ELLIPSIS = "\u2026"
+MONTHS = ("Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec")
+
+
+@lru_cache(maxsize=1)
+def register_fonts() -> frozenset[int]:
+    """Register the embedded TrueType fonts and the CID fallbacks once; returns DejaVu's code points."""
+    folder = resources.files("puckapp.report") / "fonts"
+    with resources.as_file(folder / "DejaVuSans.ttf") as regular, \
+            resources.as_file(folder / "DejaVuSans-Bold.ttf") as bold:
+        face = TTFont(FONT, str(regular))
+        pdfmetrics.registerFont(face)
+        pdfmetrics.registerFont(TTFont(FONT_BOLD, str(bold)))
+    pdfmetrics.registerFontFamily(FONT, normal=FONT, bold=FONT_BOLD, italic=FONT, boldItalic=FONT_BOLD)
+    for name in CJK_FONTS.values():
+        pdfmetrics.registerFont(UnicodeCIDFont(name))
+    # Drawings start from ReportLab's default state (Helvetica): start them in the embedded font.
+    STATE_DEFAULTS["fontName"] = FONT
+    return frozenset(face.face.charToGlyph)
+
+
+def _is_cjk(ch: str) -> bool:
+    cp = ord(ch)
+    return (0x1100 <= cp <= 0x11FF or 0x2E80 <= cp <= 0x9FFF or 0xA960 <= cp <= 0xA97F
+            or 0xAC00 <= cp <= 0xD7FF or 0xF900 <= cp <= 0xFAFF or 0xFE30 <= cp <= 0xFE4F
+            or 0xFF00 <= cp <= 0xFFEF or 0x20000 <= cp <= 0x3FFFF)
+
+
+def _cjk_font(text: str) -> str:
+    """The CID font for the CJK runs of text: Korean for Hangul, Japanese for kana, else Chinese."""
+    if any(0xAC00 <= ord(c) <= 0xD7AF or 0x1100 <= ord(c) <= 0x11FF or 0x3130 <= ord(c) <= 0x318F
+           for c in text):
+        return CJK_FONTS["ko"]
+    if any(0x3040 <= ord(c) <= 0x30FF or 0x31F0 <= ord(c) <= 0x31FF for c in text):
+        return CJK_FONTS["ja"]
+    return CJK_FONTS["zh"]
+
+
+def clean(text: object) -> str:
+    """Text as printed: NFC, control and format characters dropped, whitespace runs as one space."""
+    out = []
+    for c in unicodedata.normalize("NFC", str(text)):
+        cat = unicodedata.category(c)
+        if c in "\t\n\r\x0b\x0c" or cat in ("Zl", "Zp"):
+            out.append(" ")
+        elif cat not in ("Cc", "Cf", "Cs", "Co", "Cn"):
+            out.append(c)
+    return " ".join("".join(out).split())
+
+
+def runs(text: str, font: str = FONT) -> list[tuple[str, str]]:
+    """Split text into (font name, run) pieces: CJK characters DejaVu lacks go to a CID font."""
+    have = register_fonts()
+    cjk = _cjk_font(text)
+    out: list[tuple[str, str]] = []
+    for ch in text:
+        name = cjk if (ord(ch) not in have and _is_cjk(ch)) else font
+        if out and out[-1][0] == name:
+            out[-1] = (name, out[-1][1] + ch)
+        else:
+            out.append((name, ch))
+    return out
+
+
+def markup(text: object, bold: bool = False) -> str:
+    """Paragraph markup of plain text: escaped, with <font> switches for CJK runs."""
+    parts = []
+    for name, run in runs(clean(text), FONT_BOLD if bold else FONT):
+        body = escape(run)
+        parts.append(body if name in (FONT, FONT_BOLD) else f'<font name="{name}">{body}</font>')
+    return "".join(parts)
+
+
+def text_width(text: str, size: float, font: str = FONT) -> float:
+    return sum(pdfmetrics.stringWidth(r, name, size) for name, r in runs(text, font))
+
+
+def ellipsize(text: str, size: float, max_width: float, font: str = FONT) -> str:
+    """text cut with an ellipsis so that it fits max_width points."""
+    text = clean(text)
+    if text_width(text, size, font) <= max_width:
+        return text
+    lo, hi = 0, len(text)
+    while lo < hi:   # the longest prefix that fits with the ellipsis
+        mid = (lo + hi + 1) // 2
+        if text_width(text[:mid].rstrip() + ELLIPSIS, size, font) <= max_width:
+            lo = mid
+        else:
+            hi = mid - 1
+    return text[:lo].rstrip() + ELLIPSIS
+
+
+def draw_text(canvas, x: float, y: float, text: str, size: float, font: str = FONT,
+              anchor: str = "start") -> None:
+    """Draw text on a canvas in its font runs (CJK through the CID fonts); anchor start/end."""
+    pieces = runs(clean(text), font)
+    if anchor == "end":
+        x -= sum(pdfmetrics.stringWidth(r, name, size) for name, r in pieces)
+    for name, run in pieces:
+        canvas.setFont(name, size)
+        canvas.drawString(x, y, run)
+        x += pdfmetrics.stringWidth(run, name, size)
+
+
+# ----------------------------------------------------------------------------- numbers and words
+
+def round_half_up(v: float, nd: int = 0) -> Decimal:
+    """v rounded for display with halves away from zero (12.5 -> 13), from its shortest repr."""
+    try:
+        q = Decimal(1).scaleb(-nd)
+        return Decimal(repr(float(v))).quantize(q, rounding=ROUND_HALF_UP)
+    except InvalidOperation:
+        return Decimal(float(v))
+
+
+def fmt(v: float | int | None, nd: int = 1, *, sign: bool = False) -> str:
+    """A number for people: halves rounded up, no "-0", en dash when missing; sign=True adds '+'."""
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return DASH
+    if isinstance(v, int) and not isinstance(v, bool) and nd == 0:
+        d = Decimal(v)
+    else:
+        d = round_half_up(v, nd)
+    if d == 0:
+        d = abs(d)
+    s = f"{d:.{nd}f}"
+    if s.startswith("-"):
+        s = "\u2212" + s[1:]
+    elif sign and d != 0:
+        s = "+" + s
+    return s
+
+
+def fmt_p(p: float) -> str:
+    if not math.isfinite(p):
+        return DASH
+    return "< 0.001" if p < 0.001 else fmt(p, 3)
+
+
+def plural(n: int, word: str, many: str | None = None) -> str:
+    """'1 shot', '2 shots' (many: an irregular plural)."""
+    return f"{n} {word if n == 1 else (many or word + 's')}"
+
+
+def kmh(mps: float) -> float:
+    return 3.6 * mps
+
+
+def speed_text(mps: float) -> str:
+    """m/s with km/h beside it, e.g. '28.9 m/s (104 km/h)'."""
+    if not math.isfinite(mps):
+        return DASH
+    return f"{fmt(mps, 1)} m/s ({fmt(kmh(mps), 0)} km/h)"
+
+
+def nice_date(s: str) -> str:
+    """The report's one date format: '14 Nov 2026' (ISO input; other text is returned as is)."""
+    try:
+        d = date.fromisoformat(str(s)[:10])
+    except (ValueError, TypeError):
+        return str(s)
+    return f"{d.day} {MONTHS[d.month - 1]} {d.year}"
+
+
+def date_span(dates: Iterable[str]) -> str:
+    ordered = sorted(set(dates))
+    if not ordered:
+        return DASH
+    if len(ordered) == 1:
+        return nice_date(ordered[0])
+    return f"{nice_date(ordered[0])} {DASH} {nice_date(ordered[-1])} ({plural(len(ordered), 'session')})"
+
+
+def hand_text(h: str) -> str:
+    return {"L": "Left", "R": "Right"}.get((h or "").upper(), h or DASH)
