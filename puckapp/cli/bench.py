@@ -15,9 +15,10 @@ def _sections() -> dict:
     """Bench sections beyond the flight model: name -> function(args) -> dict of figures."""
     from puckapp.cli.bench_capture import bench_capture
     from puckapp.cli.bench_fmu import bench_fmu
+    from puckapp.cli.bench_report import bench_report
     from puckapp.cli.bench_study import bench_study
 
-    return {"capture": bench_capture, "study": bench_study, "fmu": bench_fmu}
+    return {"capture": bench_capture, "study": bench_study, "fmu": bench_fmu, "report": bench_report}
 
 
 SECTIONS: dict = _sections()
@@ -119,6 +120,6 @@ def run(args: argparse.Namespace) -> int:
               f"({r['compared_shots']} shots compared)")
         print(f"  single shot (median)    {r['single_shot_ms']:10.2f} ms")
     for key, value in results.items():
-        if key.split("_")[0] in ("capture", "study", "fmu", "million"):
+        if key.split("_")[0] in ("capture", "study", "fmu", "million", "report"):
             print(f"  {key:30s} {value:.4g}" if isinstance(value, float) else f"  {key:30s} {value}")
     return 0

@@ -62,8 +62,9 @@ def _point(shot, player, session) -> ShotPoint | None:
 
 
 def shot_points(store, *, player=None, session_ids=None, date_from: str | None = None,
-                date_to: str | None = None) -> list[ShotPoint]:
-    """ShotPoints of stored ok shots, filtered by player, sessions and/or a date range."""
+                date_to: str | None = None, shots=None) -> list[ShotPoint]:
+    """ShotPoints of stored ok shots, filtered by player, sessions and/or a date range
+    (shots: already listed Shot rows to use instead of reading them again)."""
     from puckapp.store import get_player, list_players, list_sessions, list_shots
 
     players = {p.id: p for p in list_players(store)}
@@ -75,9 +76,11 @@ def shot_points(store, *, player=None, session_ids=None, date_from: str | None =
     if date_to:
         sessions = {i: s for i, s in sessions.items() if s.date <= date_to}
     who = get_player(store, player) if player is not None else None
+    if shots is None:
+        shots = list_shots(store, player=who.id if who else None)
     out = []
-    for shot in list_shots(store, player=who.id if who else None):
-        if shot.session_id in sessions:
+    for shot in shots:
+        if shot.session_id in sessions and (who is None or shot.player_id == who.id):
             p = _point(shot, players[shot.player_id], sessions[shot.session_id])
             if p is not None:
                 out.append(p)
@@ -162,8 +165,10 @@ def write_player_report(store, player, session_id: int | None = None, out: str |
                     if (not date_from or s.date >= date_from) and (not date_to or s.date <= date_to)]
     sessions.sort(key=lambda s: (s.date, s.id))
     by_id = {s.id: s for s in sessions}
-    points = shot_points(store, player=who.id, session_ids=list(by_id))
-    mine = [s for s in list_shots(store, player=who.id) if s.session_id in by_id]
+    stored = list_shots(store) if staff else list_shots(store, player=who.id)   # read once
+    own = [s for s in stored if s.player_id == who.id]
+    points = shot_points(store, player=who.id, session_ids=list(by_id), shots=own)
+    mine = [s for s in own if s.session_id in by_id]
     excluded = tuple(_excluded(s, by_id[s.session_id]) for s in mine
                      if s.status != "ok" or "x_cm" not in (s.prediction or {}))
     cells = accuracy_table(points)
@@ -179,15 +184,15 @@ def write_player_report(store, player, session_id: int | None = None, out: str |
     sessions_used = [s for s in sessions if s.date in used]
     last = used[-1] if used else None
     all_sessions = list_sessions(store)
-    history = shot_points(store, player=who.id,
+    history = shot_points(store, player=who.id, shots=own,
                           session_ids=[s.id for s in all_sessions if last and s.date <= last])
-    study = shot_points(store, session_ids=list(by_id)) if staff else []
+    study = shot_points(store, session_ids=list(by_id), shots=stored) if staff else []
     targets: dict[str, TargetSpec] = {}
     for s in sessions_used:
         for t in s.targets:
             targets.setdefault(t.name, TargetSpec(t.name, t.diameter_m, t.height_m))
     shown = tuple(t for name, t in targets.items()
-                  if any(p.target == name for p in points)) if points else ()
+                  if any(p.target == name for p in points)) if points else tuple(targets.values())
     facility = ", ".join(dict.fromkeys(clean(s.facility) for s in sessions_used if s.facility))
     air = tuple(a for a in (_air_line(s) for s in sessions_used) if a)
     label = scope_label(session_id, [sessions[0].date] if session_id is not None else used)
@@ -206,7 +211,7 @@ def write_player_report(store, player, session_id: int | None = None, out: str |
                       scope=scope_words[0].upper() + scope_words[1:], staff=staff,
                       page_size=page_size, keywords=identity_text(who.id, label, kind))
     path = _target_path(out, directory, who, label, staff)
-    replaced = _check_overwrite(path, data.keywords)
+    replaced = _check_overwrite(path, data.keywords, explicit=bool(out) and not Path(out).is_dir())
     if not path.parent.exists():
         try:
             path.parent.mkdir(parents=True)
@@ -236,8 +241,9 @@ def _target_path(out, directory, who, label: str, staff: bool) -> Path:
                                Path(directory) if directory else DEFAULT_REPORT_DIR, staff=staff)
 
 
-def _check_overwrite(path: Path, identity: str) -> bool:
-    """True when path exists and will be replaced; PuckappError when it is another report."""
+def _check_overwrite(path: Path, identity: str, *, explicit: bool) -> bool:
+    """True when path exists and will be replaced: the same report, or (explicit: the user named
+    the file) any file that is not a puckapp report. PuckappError for another report."""
     if not path.exists():
         return False
     if path.is_dir():
@@ -246,4 +252,7 @@ def _check_overwrite(path: Path, identity: str) -> bool:
     if found is not None and found != identity:
         raise PuckappError(f"{path}: holds another report ({found.removeprefix('puckapp-report ')}); "
                            "not overwritten: choose another --out or remove that file")
+    if found is None and not explicit:
+        raise PuckappError(f"{path}: exists and is not a puckapp report; not overwritten: "
+                           "remove it or name it with --out")
     return True

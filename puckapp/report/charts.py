@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from reportlab.graphics.shapes import Circle, Drawing, Group, Line, PolyLine, Polygon, Rect, String
@@ -73,18 +74,26 @@ def _shape_points(kind: str, x: float, y: float, h: float) -> list[float] | None
     return None
 
 
+_OCTAGON = [(math.cos(math.pi * (k + 0.5) / 4), math.sin(math.pi * (k + 0.5) / 4)) for k in range(8)]
+
+
+def dot(x: float, y: float, r: float, **style):
+    """A small filled circle: an octagon below 3.5 pt radius (looks the same, draws far faster)."""
+    if r >= 3.5:
+        return Circle(x, y, r, **style)
+    return Polygon([v for cx, cy in _OCTAGON for v in (x + r * cx, y + r * cy)], **style)
+
+
 def marker(kind: str, x: float, y: float, size: float, fill: colors.Color | None, *,
            stroke: colors.Color | None = colors.white, stroke_width: float = 0.4,
-           opacity: float = 1.0) -> Group:
-    """A marker of the given kind centred on (x, y); size is its width in points."""
+           opacity: float = 1.0):
+    """A marker shape of the given kind centred on (x, y); size is its width in points."""
     h = size / 2.0
     style = dict(strokeColor=stroke, strokeWidth=stroke_width, fillColor=fill)
     if fill is not None and opacity < 1.0:
         style["fillOpacity"] = opacity
     pts = _shape_points(kind, x, y, h)
-    g = Group()
-    g.add(Circle(x, y, h, **style) if pts is None else Polygon(pts, **style))
-    return g
+    return dot(x, y, h, **style) if pts is None else Polygon(pts, **style)
 
 
 def mean_marker(kind: str, x: float, y: float, col: colors.Color, size: float = 11.0) -> Group:
@@ -219,6 +228,11 @@ def legend(items: Sequence[tuple[Swatch, str]], width: float, font_size: float =
 
 def _circles(points: Sequence[ShotPoint]) -> dict[str, tuple[float, float, float]]:
     """Grouping circle (cx, cz, r in cm) of each shot type with at least two shots."""
+    return dict(_circles_of(tuple(points)))
+
+
+@lru_cache(maxsize=64)
+def _circles_of(points: tuple[ShotPoint, ...]) -> tuple[tuple[str, tuple[float, float, float]], ...]:
     out = {}
     for st in shot_types_of(points):
         sel = [(100 * p.x_m, 100 * p.z_m) for p in points if p.shot_type == st]
@@ -226,7 +240,7 @@ def _circles(points: Sequence[ShotPoint]) -> dict[str, tuple[float, float, float
             c = minimum_enclosing_circle(sel)
             if c.r > 0:
                 out[st] = (c.cx, c.cy, c.r)
-    return out
+    return tuple(out.items())
 
 
 def _net_cm(target: TargetSpec) -> tuple[float, float, float, float]:
@@ -281,10 +295,8 @@ def face_layout(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], cell
         if measured:
             ext_x += [100 * p.measured_x_m for p in pts]
             ext_z += [100 * p.measured_z_m for p in pts]
-        else:
-            for cx, cz, cr in _circles(pts).values():
-                ext_x += [cx - cr, cx + cr]
-                ext_z += [max(cz - cr, nz0 - 8.0), cz + cr]
+        # Grouping circles do not widen the window: they are clipped to it (a wide circle would
+        # otherwise shrink every face on the page).
     pad = 8.0
     x0, x1 = min(ext_x) - pad, max(ext_x) + pad
     z0, z1 = min(ext_z) - pad, max(ext_z) + pad
@@ -327,7 +339,7 @@ def shot_face(points: Sequence[ShotPoint], target: TargetSpec, layout: FaceLayou
     lay = layout
     d = Drawing(lay.width, lay.height)
     ax = Axes(lay.left, lay.bottom, lay.plot_w, lay.plot_h, lay.x0, lay.x1, lay.z0, lay.z1)
-    step = nice_step(max(lay.x1 - lay.x0, lay.z1 - lay.z0), 6)
+    step = nice_step(max(lay.x1 - lay.x0, lay.z1 - lay.z0), 8)
     ax.draw_frame(d, "left (\u2212) / right (+) of centre, cm",
                   "below (\u2212) / above (+), cm" if ylabel else "", step=step)
     nx0, nx1, nz0, nz1 = _net_cm(target)
@@ -360,8 +372,8 @@ def shot_face(points: Sequence[ShotPoint], target: TargetSpec, layout: FaceLayou
                 mx, my = ax.px(100 * p.measured_x_m), ax.py(100 * p.measured_z_m)
                 d.add(Line(x, y, mx, my, strokeColor=INK, strokeWidth=0.6,
                            strokeDashArray=[1.2, 1.6]))
-                d.add(Circle(mx, my, 2.6, fillColor=colors.white, strokeColor=INK,
-                             strokeWidth=0.8))
+                d.add(dot(mx, my, 2.6, fillColor=colors.white, strokeColor=INK,
+                          strokeWidth=0.8))
             d.add(marker(kind, x, y, msize, col, stroke=None if dense else colors.white,
                          stroke_width=0.3, opacity=opacity))
     # The target's edge on top of the shots, so it stays visible under any number of them.
@@ -594,7 +606,7 @@ def bland_altman_chart(ba: BlandAltman, title: str, width: float, height: float)
             d.add(Line(ax.px(xa), ax.py(ya), ax.px(xb), ax.py(yb),
                        strokeColor=colors.HexColor("#2e8b57"), strokeWidth=1.0,
                        strokeDashArray=[1.5, 2]))
+    grey = colors.HexColor("#555555")
     for x, y in zip(m, dd):
-        d.add(Circle(ax.px(x), ax.py(y), 2.2, fillColor=colors.HexColor("#555555"),
-                     fillOpacity=0.75, strokeColor=None))
+        d.add(dot(ax.px(x), ax.py(y), 2.2, fillColor=grey, fillOpacity=0.75, strokeColor=None))
     return d

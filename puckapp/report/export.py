@@ -158,8 +158,10 @@ def read_export(path: str | Path, fmt: str | None = None) -> pd.DataFrame:
     p = Path(path)
     fmt = (fmt or p.suffix.lstrip(".")).lower()
     if fmt == "csv":
+        # pandas 3 parses floats exactly by default; pandas 2 needs "round_trip" for that.
+        exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
         df = pd.read_csv(p, dtype={c: ("object" if t == "boolean" else t) for c, t in COLUMNS},
-                         keep_default_na=False, na_values=[""], float_precision="round_trip")
+                         keep_default_na=False, na_values=[""], **exact)
         for c, t in COLUMNS:
             if t == "boolean":
                 df[c] = df[c].map({"True": True, "False": False, True: True, False: False}).astype("boolean")

@@ -116,7 +116,8 @@ def headline_lines(points: Sequence[ShotPoint], history: Sequence[ShotPoint], *,
     n_miss = s.n - s.n_on
     if n_miss:
         where = direction(s.miss_x_cm, s.miss_z_cm)
-        head = ("no side stands out" if where == "centred" else f"mostly {where}")
+        head = ("no side stands out" if where == "centred"
+                else (f"mostly {where}" if n_miss >= 3 else where))
         net = (f"; {s.n_missed_net} missed the net" if s.n_missed_net else "")
         out.append(("Typical miss", f"{head}, {fmt(s.miss_radial_cm, 0)} cm from the centre on "
                                     f"average ({plural(n_miss, 'miss', 'misses')}{net})."))

@@ -58,7 +58,7 @@ def _styles() -> dict[str, ParagraphStyle]:
                                     textColor=BAND),
             "kind": ParagraphStyle("kind", fontName=FONT, fontSize=9, leading=11, textColor=MUTED,
                                    alignment=2),
-            "name": ParagraphStyle("name", fontName=FONT_BOLD, fontSize=13, leading=16),
+            "name": ParagraphStyle("name", fontName=FONT_BOLD, fontSize=13, leading=16.5),
             "h1": ParagraphStyle("h1", fontName=FONT_BOLD, fontSize=14, leading=17,
                                  spaceAfter=2, textColor=BAND),
             "h2": ParagraphStyle("h2", fontName=FONT_BOLD, fontSize=11.5, leading=14,
@@ -232,9 +232,10 @@ def simple_table(rows: list[list[str]], col_widths: Sequence[float], header_rows
 
 # ----------------------------------------------------------------------------- header, headline
 
-def _kv_table(rows: list[tuple[str, str]], width: float) -> Table:
+def _kv_table(rows: list[tuple[str, str | list]], width: float) -> Table:
     key_w = 62.0
-    t = Table([[P(k, "key"), P(v, "cell")] for k, v in rows], colWidths=[key_w, width - key_w])
+    t = Table([[P(k, "key"), v if isinstance(v, list) else P(v, "cell")] for k, v in rows],
+              colWidths=[key_w, width - key_w])
     t.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6), ("VALIGN", (0, 0), (-1, -1), "TOP"),
                            ("TOPPADDING", (0, 0), (-1, -1), 1.0),
                            ("BOTTOMPADDING", (0, 0), (-1, -1), 1.0),
@@ -280,11 +281,14 @@ def header_section(data: ReportData, width: float) -> list:
                               ("RIGHTPADDING", (0, 0), (-1, -1), 0),
                               ("LINEBELOW", (0, 0), (-1, 0), 1.4, BAND),
                               ("BOTTOMPADDING", (0, 0), (-1, -1), 4)]))
-    who = markup(data.player or DASH, True)
-    ident = f" \u00b7 player {data.player_id}" if data.player_id is not None else ""
+    ident = [f"player {data.player_id}"] if data.player_id is not None else []
+    if (data.handedness or "").upper() in ("L", "R"):
+        ident.append(f"shoots {hand_text(data.handedness).lower()}")
+    who = [P(markup(data.player or DASH, True), "name")]
+    if ident:
+        who.append(P(" \u00b7 ".join(ident), "cell"))
     dates = data.resolved_sessions()
-    rows = [("Player", f"<font size=12.5>{who}</font>{ident} \u00b7 shoots "
-                       f"{hand_text(data.handedness).lower()}"),
+    rows = [("Player", who),
             ("Sessions" if len(dates) != 1 else "Session", markup(data.scope) if data.scope
              else date_span(dates)),
             ("Facility", markup(data.facility) if data.facility else DASH)]
@@ -409,7 +413,7 @@ def excluded_section(data: ReportData, width: float) -> list:
         rows.append([e.file, nice_date(e.date), e.shot_type, e.target, e.status,
                      "; ".join(e.reasons) or DASH])
     w = width
-    out.append(simple_table(rows, [w * 0.22, w * 0.12, w * 0.08, w * 0.09, w * 0.11, w * 0.38],
+    out.append(simple_table(rows, [w * 0.21, w * 0.14, w * 0.08, w * 0.09, w * 0.11, w * 0.37],
                             wrap=True))
     return out
 
@@ -487,25 +491,29 @@ def validation_section(v: ValidationSummary, width: float, frame_h: float,
             continue
         rows.append([_cap(t.label), t.axis.upper(), str(t.n),
                      mean_sd(t.mean_estimated_m, t.sd_estimated_m),
-                     mean_sd(t.mean_measured_m, t.sd_measured_m), fmt(t.t, 2), str(t.df),
-                     fmt_p(t.p)])
+                     mean_sd(t.mean_measured_m, t.sd_measured_m), fmt(t.t, 2),
+                     str(t.df) if math.isfinite(t.t) else DASH, fmt_p(t.p)])
     out += [simple_table(rows, [w * 0.9, w * 0.6, w * 0.6, w * 1.6, w * 1.6, w * 0.9, w * 0.7,
                                 w * 1.1]), Spacer(1, 4)]
 
     handedness = list(study_handedness or v.handedness)
     whose = "all study participants" if study_handedness else "this player's shots"
     method = handedness[0].method if handedness else "Welch's t-test"
-    out += [P(f"Handedness: model error D of left- against right-handed shooters ({whose})", "h3"),
-            P(f"{method} (unequal variances, Welch\u2013Satterthwaite degrees of freedom): groups "
-              "of very different size and spread are the rule here.", "small")]
-    rows = [["Axis", "Left n", "Left D (cm)", "Right n", "Right D (cm)", "t", "df", "p"]]
-    for h in handedness:
-        rows.append([h.axis.upper(), str(h.n_left), mean_sd(h.mean_left_m, h.sd_left_m),
-                     str(h.n_right), mean_sd(h.mean_right_m, h.sd_right_m), fmt(h.t, 2),
-                     fmt(h.df, 1), fmt_p(h.p)])
-    out += [simple_table(rows, [w * 0.6, w * 0.7, w * 1.6, w * 0.7, w * 1.6, w * 0.9, w * 0.7,
-                                w * 1.2]),
-            Spacer(1, 2), P("Values are mean \u00b1 SD.", "small")]
+    out += [P(f"Handedness: model error D of left- against right-handed shooters ({whose})", "h3")]
+    if not any(h.n_left and h.n_right for h in handedness):
+        out.append(P("Needs measured shots of both left- and right-handed shooters; the staff "
+                     "report of a study with both compares them here.", "small"))
+    else:
+        out.append(P(f"{method} (unequal variances, Welch\u2013Satterthwaite degrees of freedom): "
+                     "groups of very different size and spread are the rule here.", "small"))
+        rows = [["Axis", "Left n", "Left D (cm)", "Right n", "Right D (cm)", "t", "df", "p"]]
+        for h in handedness:
+            rows.append([h.axis.upper(), str(h.n_left), mean_sd(h.mean_left_m, h.sd_left_m),
+                         str(h.n_right), mean_sd(h.mean_right_m, h.sd_right_m), fmt(h.t, 2),
+                         fmt(h.df, 1), fmt_p(h.p)])
+        out += [simple_table(rows, [w * 0.6, w * 0.7, w * 1.6, w * 0.7, w * 1.6, w * 0.9,
+                                    w * 0.7, w * 1.2])]
+    out += [Spacer(1, 2), P("Values are mean \u00b1 SD.", "small")]
 
     plots = [b for b in ordered if b.label != "all" or not many_targets]
     plots = [b for b in plots if b.n >= 3] if many_targets else [b for b in ordered if b.n >= 3]

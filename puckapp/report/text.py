@@ -17,6 +17,7 @@ from functools import lru_cache
 from importlib import resources
 from xml.sax.saxutils import escape
 
+from reportlab import rl_config
 from reportlab.graphics.shapes import STATE_DEFAULTS
 from reportlab.pdfbase import pdfmetrics
 from reportlab.pdfbase.cidfonts import UnicodeCIDFont
@@ -44,6 +45,9 @@ def register_fonts() -> frozenset[int]:
         pdfmetrics.registerFont(UnicodeCIDFont(name))
     # Drawings start from ReportLab's default state (Helvetica): start them in the embedded font.
     STATE_DEFAULTS["fontName"] = FONT
+    # Binary (Flate only) streams: ASCII85 on top makes files larger and costs a quarter of the
+    # time of a 500-shot report in ReportLab's pure-Python encoder.
+    rl_config.useA85 = 0
     return frozenset(face.face.charToGlyph)
 
 
