@@ -145,12 +145,12 @@ def headline_lines(points: Sequence[ShotPoint], history: Sequence[ShotPoint], *,
         d_r = c.mean_radial_cm - p.mean_radial_cm
         closer = (f"{fmt(abs(d_r), 1)} cm {'closer' if d_r < 0 else 'farther'}"
                   if fmt(abs(d_r), 1) != "0.0" else "no change")
-        this = ("this session" if len({q.session_date for q in points}) == 1
-                else f"latest session, {nice_date(ch.current_date)},")
+        this = (f"this session ({plural(c.n, 'shot')})" if len({q.session_date for q in points}) == 1
+                else f"the latest session ({nice_date(ch.current_date)}, {plural(c.n, 'shot')})")
         rough = (" Few shots: read the change as a rough guide."
                  if min(p.n, c.n) < SMALL_N else "")
         out.append(("Since last time",
-                    f"{this} ({plural(c.n, 'shot')}) against {nice_date(ch.previous_date)} "
+                    f"{this} against {nice_date(ch.previous_date)} "
                     f"({plural(p.n, 'shot')}): on target {fmt(p.on_target_pct, 0)} % \u2192 "
                     f"{fmt(c.on_target_pct, 0)} % ({fmt(d_on, 0, sign=True)} points); average "
                     f"distance from the centre {fmt(p.mean_radial_cm, 1)} \u2192 "

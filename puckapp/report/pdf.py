@@ -1,7 +1,7 @@
 """The Shot Accuracy Report PDF (after thesis Appendix B), laid out with ReportLab Platypus.
 
-Player report (the default, 1-2 pages): header, a headline in plain words, the target faces, the
-per-condition table, where the misses went, the trend across sessions, definitions.
+Player report (the default, 1-2 pages): header, a headline in plain words, the target faces and
+where the misses went, the per-condition table, the trend across sessions, definitions.
 Staff report (`staff=True`): the same pages, then the shots left out and why, study averages,
 model validation (thesis Tables 3-4, paired t, Welch's t for handedness), Bland-Altman plots and
 Fig. 6 (estimate E joined to the measured M).
@@ -125,6 +125,14 @@ METRIC_ROWS: tuple[tuple[str, str, int], ...] = (
 
 # ----------------------------------------------------------------------------- tables
 
+def _layout(pad: float = 0.0, *extra: tuple) -> TableStyle:
+    """The style of a table used for layout only: the report font, no side padding."""
+    return TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6),
+                       ("LEFTPADDING", (0, 0), (-1, -1), 0), ("RIGHTPADDING", (0, 0), (-1, -1), 0),
+                       ("TOPPADDING", (0, 0), (-1, -1), pad), ("BOTTOMPADDING", (0, 0), (-1, -1), pad),
+                       *extra])
+
+
 def _table_style(header_rows: int, nrows: int) -> TableStyle:
     cmds = [
         ("FONT", (0, 0), (-1, -1), FONT, 8.6),
@@ -134,8 +142,8 @@ def _table_style(header_rows: int, nrows: int) -> TableStyle:
         ("LINEBELOW", (0, header_rows - 1), (-1, header_rows - 1), 0.8, RULE),
         ("BOX", (0, 0), (-1, -1), 0.8, RULE),
         ("INNERGRID", (0, header_rows), (-1, -1), 0.25, colors.HexColor("#d0d6dd")),
-        ("TOPPADDING", (0, 0), (-1, -1), 2.2),
-        ("BOTTOMPADDING", (0, 0), (-1, -1), 2.2),
+        ("TOPPADDING", (0, 0), (-1, -1), 1.7),
+        ("BOTTOMPADDING", (0, 0), (-1, -1), 1.7),
     ]
     for r in range(header_rows, nrows):
         if (r - header_rows) % 2 == 1:
@@ -236,10 +244,8 @@ def _kv_table(rows: list[tuple[str, str | list]], width: float) -> Table:
     key_w = 62.0
     t = Table([[P(k, "key"), v if isinstance(v, list) else P(v, "cell")] for k, v in rows],
               colWidths=[key_w, width - key_w])
-    t.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6), ("VALIGN", (0, 0), (-1, -1), "TOP"),
-                           ("TOPPADDING", (0, 0), (-1, -1), 1.0),
-                           ("BOTTOMPADDING", (0, 0), (-1, -1), 1.0),
-                           ("LEFTPADDING", (0, 0), (-1, -1), 0)]))
+    t.setStyle(_layout(1.0, ("VALIGN", (0, 0), (-1, -1), "TOP"),
+                       ("RIGHTPADDING", (0, 0), (-1, -1), 6)))
     return t
 
 
@@ -276,11 +282,9 @@ def header_section(data: ReportData, width: float) -> list:
     kind = "Staff report" if data.staff else "Player report"
     band = Table([[P(markup(data.title), "title"), P(kind, "kind")]],
                  colWidths=[width * 0.7, width * 0.3])
-    band.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6), ("VALIGN", (0, 0), (-1, -1), "BOTTOM"),
-                              ("LEFTPADDING", (0, 0), (-1, -1), 0),
-                              ("RIGHTPADDING", (0, 0), (-1, -1), 0),
-                              ("LINEBELOW", (0, 0), (-1, 0), 1.4, BAND),
-                              ("BOTTOMPADDING", (0, 0), (-1, -1), 4)]))
+    band.setStyle(_layout(0.0, ("VALIGN", (0, 0), (-1, -1), "BOTTOM"),
+                          ("LINEBELOW", (0, 0), (-1, 0), 1.4, BAND),
+                          ("BOTTOMPADDING", (0, 0), (-1, -1), 4)))
     ident = [f"player {data.player_id}"] if data.player_id is not None else []
     if (data.handedness or "").upper() in ("L", "R"):
         ident.append(f"shoots {hand_text(data.handedness).lower()}")
@@ -309,7 +313,8 @@ def headline_section(data: ReportData, width: float) -> list:
     lines = headline_lines(list(data.points), list(data.resolved_history()), target_text=target_text)
     rows = [[P(markup(k), "hl_key"), P(markup(v), "hl")] for k, v in lines]
     t = Table(rows, colWidths=[104.0, width - 104.0])
-    t.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6), ("BACKGROUND", (0, 0), (-1, -1), HEADLINE_BG),
+    t.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6),
+                           ("BACKGROUND", (0, 0), (-1, -1), HEADLINE_BG),
                            ("BOX", (0, 0), (-1, -1), 0.8, RULE),
                            ("LINEBEFORE", (0, 0), (0, -1), 3.0, BAND),
                            ("VALIGN", (0, 0), (-1, -1), "TOP"),
@@ -344,9 +349,7 @@ def faces_block(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], widt
         rows.append([c[0] for c in chunk] + [""] * (per_row - len(chunk)))
         rows.append([c[1] for c in chunk] + [""] * (per_row - len(chunk)))
     t = Table(rows, colWidths=[cell_w] * per_row)
-    t.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6), ("LEFTPADDING", (0, 0), (-1, -1), 0), ("RIGHTPADDING", (0, 0), (-1, -1), 0),
-                           ("TOPPADDING", (0, 0), (-1, -1), 1), ("BOTTOMPADDING", (0, 0), (-1, -1), 1),
-                           ("VALIGN", (0, 0), (-1, -1), "TOP")]))
+    t.setStyle(_layout(1.0, ("VALIGN", (0, 0), (-1, -1), "TOP")))
     return [t, face_legend(points, targets, width, measured=measured)]
 
 
@@ -383,8 +386,7 @@ def trend_section(data: ReportData, width: float) -> list:
                      trend_chart(trend, "radial", "Average distance from the centre (cm)", cw - 4,
                                  150, current=current, small_n=SMALL_N)]],
                    colWidths=[cw, cw])
-    charts.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6), ("LEFTPADDING", (0, 0), (-1, -1), 0),
-                                ("RIGHTPADDING", (0, 0), (-1, -1), 0)]))
+    charts.setStyle(_layout(3.0))
     notes = ("All of a session's shots together, oldest session on the left; bars are 95 % "
              "intervals (Wilson for the on-target share, Student's t for the distance).")
     small = [t for t in trend if t.n < SMALL_N]
@@ -504,8 +506,10 @@ def validation_section(v: ValidationSummary, width: float, frame_h: float,
         out.append(P("Needs measured shots of both left- and right-handed shooters; the staff "
                      "report of a study with both compares them here.", "small"))
     else:
-        out.append(P(f"{method} (unequal variances, Welch\u2013Satterthwaite degrees of freedom): "
-                     "groups of very different size and spread are the rule here.", "small"))
+        why = ("(unequal variances, Welch\u2013Satterthwaite degrees of freedom): groups of very "
+               "different size and spread are the rule here." if method.startswith("Welch")
+               else "(pooled variance, as in the thesis).")
+        out.append(P(f"{method} {why}", "small"))
         rows = [["Axis", "Left n", "Left D (cm)", "Right n", "Right D (cm)", "t", "df", "p"]]
         for h in handedness:
             rows.append([h.axis.upper(), str(h.n_left), mean_sd(h.mean_left_m, h.sd_left_m),
@@ -514,6 +518,7 @@ def validation_section(v: ValidationSummary, width: float, frame_h: float,
         out += [simple_table(rows, [w * 0.6, w * 0.7, w * 1.6, w * 0.7, w * 1.6, w * 0.9,
                                     w * 0.7, w * 1.2])]
     out += [Spacer(1, 2), P("Values are mean \u00b1 SD.", "small")]
+    out = _keep_subsections(out)
 
     plots = [b for b in ordered if b.label != "all" or not many_targets]
     plots = [b for b in plots if b.n >= 3] if many_targets else [b for b in ordered if b.n >= 3]
@@ -531,9 +536,26 @@ def validation_section(v: ValidationSummary, width: float, frame_h: float,
                                 cw - 6, ch) for b in plots]
     grid = [cells[i:i + 2] + [""] * (2 - len(cells[i:i + 2])) for i in range(0, len(cells), 2)]
     t = Table(grid, colWidths=[cw, cw])
-    t.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6), ("LEFTPADDING", (0, 0), (-1, -1), 0), ("RIGHTPADDING", (0, 0), (-1, -1), 0),
-                           ("TOPPADDING", (0, 0), (-1, -1), 3), ("BOTTOMPADDING", (0, 0), (-1, -1), 3)]))
+    t.setStyle(_layout(3.0))
     out.append(t)
+    return out
+
+
+def _keep_subsections(flowables: list) -> list:
+    """Each h3 heading kept on one page with what follows it, up to the next h3."""
+    out: list = []
+    group: list | None = None
+    for f in flowables:
+        if isinstance(f, Paragraph) and f.style.name == "h3":
+            if group:
+                out.append(KeepTogether(group))
+            group = [f]
+        elif group is not None:
+            group.append(f)
+        else:
+            out.append(f)
+    if group:
+        out.append(KeepTogether(group))
     return out
 
 
@@ -543,12 +565,14 @@ def measured_section(data: ReportData, width: float, frame_h: float) -> list:
                if any(p.target == t.name and p.has_measurement for p in data.points)]
     if not targets:
         return []
-    return [CondPageBreak(frame_h * 0.5), P("Model and measurement on the target face", "h2"),
+    same = " Both faces at the same scale." if len(targets) > 1 else ""
+    head = [P("Model and measurement on the target face", "h2"),
             P("Each shot's model estimate E (filled symbol) joined by a dotted line to the "
               "position M the cameras measured on the same plane (open circle), as in the "
-              "thesis's Fig. 6. Both faces at the same scale.", "small"), Spacer(1, 3),
-            *faces_block(data.points, targets, width, (frame_h - 90) / 2, measured=True,
-                         per_row=1)]
+              f"thesis's Fig. 6.{same}", "small"), Spacer(1, 3)]
+    face_h = (frame_h - 110) / min(len(targets), 2)
+    return [KeepTogether(head + faces_block(data.points, targets, width, face_h, measured=True,
+                                            per_row=1))]
 
 
 def no_shots_section(data: ReportData) -> list:
@@ -631,10 +655,10 @@ def write_report(data: ReportData, out_path: str | Path, *, compress: bool = Tru
     else:
         story += headline_section(data, width)
         story += faces_section(data, width, min(250.0, frame_h * 0.36))
-        story += [KeepTogether([P("By shot type and target", "h2"),
-                                metrics_table(data.points, data.resolved_targets(), width)])]
         story += [KeepTogether([P("Where the misses went", "h2"),
                                 quadrant_table(data.points, data.resolved_targets(), width)])]
+        story += [KeepTogether([P("By shot type and target", "h2"),
+                                metrics_table(data.points, data.resolved_targets(), width)])]
         story += [KeepTogether(trend_section(data, width))]
         story += [KeepTogether(definitions_section())]
         if data.staff:

@@ -109,13 +109,18 @@ def test_proportional_bias_recovered():
     assert ba.slope_p < 1e-6
 
 
-@pytest.mark.parametrize("axis", ["x", "z"])
-def test_handedness_student_t(axis):
-    pts = make_points(3, 80)
+def errors_by_hand(pts, axis):
+    """D = E - M of the left- and of the right-handed shooters' shots, by hand."""
     def d_of(h):
         e, m = arrays([p for p in pts if p.handedness == h], axis)
         return e - m
-    dl, dr = d_of("L"), d_of("R")
+    return d_of("L"), d_of("R")
+
+
+@pytest.mark.parametrize("axis", ["x", "z"])
+def test_handedness_student_t(axis):
+    pts = make_points(3, 80)
+    dl, dr = errors_by_hand(pts, axis)
     nl, nr = len(dl), len(dr)
     sp2 = ((nl - 1) * dl.var(ddof=1) + (nr - 1) * dr.var(ddof=1)) / (nl + nr - 2)
     t = (dl.mean() - dr.mean()) / math.sqrt(sp2 * (1 / nl + 1 / nr))
@@ -130,10 +135,7 @@ def test_handedness_student_t(axis):
 @pytest.mark.parametrize("axis", ["x", "z"])
 def test_handedness_welch_t_is_the_default(axis):
     pts = make_points(3, 80)
-    def d_of(h):
-        e, m = arrays([p for p in pts if p.handedness == h], axis)
-        return e - m
-    dl, dr = d_of("L"), d_of("R")
+    dl, dr = errors_by_hand(pts, axis)
     vl, vr = dl.var(ddof=1) / len(dl), dr.var(ddof=1) / len(dr)
     t = (dl.mean() - dr.mean()) / math.sqrt(vl + vr)
     df = (vl + vr) ** 2 / (vl ** 2 / (len(dl) - 1) + vr ** 2 / (len(dr) - 1))
