@@ -27,7 +27,9 @@ from puckapp.analysis.accuracy import (
 from puckapp.analysis.geometry import minimum_enclosing_circle
 from puckapp.analysis.validation import BlandAltman
 from puckapp.report.model import TargetSpec
-from puckapp.report.text import FONT, FONT_BOLD, fmt, nice_date, register_fonts, text_width
+from puckapp.report.text import (
+    FONT, FONT_BOLD, clean, fmt, nice_date, register_fonts, runs, text_width,
+)
 
 INK = colors.HexColor("#222222")
 MUTED = colors.HexColor("#666666")
@@ -198,6 +200,16 @@ class Axes:
             g.translate(self.left - widest - 6 - font_size * 0.4, self.bottom + self.height / 2)
             g.rotate(90)
             d.add(g)
+
+
+def text_runs(x: float, y: float, text: str, size: float, font: str = FONT,
+              color: colors.Color = INK) -> Group:
+    """A drawing string in its font runs, so that CJK characters use their CID font."""
+    g = Group()
+    for name, run in runs(clean(text), font):
+        g.add(String(x, y, run, fontName=name, fontSize=size, fillColor=color))
+        x += text_width(run, size, name)
+    return g
 
 
 Swatch = Callable[[Drawing, float, float], None]
@@ -583,8 +595,7 @@ def bland_altman_chart(ba: BlandAltman, title: str, width: float, height: float)
     axis = ba.axis.lower()
     ax.draw_frame(d, f"Measured position M{axis} (cm)", f"Error D{axis} = E \u2212 M (cm)",
                   x_target=5, y_target=6)
-    d.add(String(left, height - 13, f"{title} (n = {ba.n})", fontName=FONT_BOLD, fontSize=9,
-                 fillColor=INK))
+    d.add(text_runs(left, height - 13, f"{title} (n = {ba.n})", 9, FONT_BOLD))
     if math.isfinite(ba.bias_m):
         specs = [(ba.bias_m, "bias", colors.HexColor("#1f5fbf"), None, 1.4)]
         if math.isfinite(ba.sd_m):

@@ -37,7 +37,7 @@ from puckapp.report.headline import SMALL_N, headline_lines
 from puckapp.report.model import ReportData, TargetSpec
 from puckapp.report.text import (
     DASH, FONT, FONT_BOLD, date_span, draw_text, ellipsize, fmt, fmt_p, hand_text, kmh, markup,
-    nice_date, plural, register_fonts,
+    nice_date, plural, register_fonts, runs,
 )
 
 HEAD_BG = colors.HexColor("#dfe7f1")
@@ -229,6 +229,9 @@ def simple_table(rows: list[list[str]], col_widths: Sequence[float], header_rows
     body = rows[header_rows:]
     if wrap:
         body = [[P(markup(c), "cell") for c in r] for r in body]
+    else:   # text that needs a CJK font (say, a target's name) goes through a Paragraph
+        body = [[c if all(f == FONT for f, _ in runs(c)) else P(markup(c), "cellc") for c in r]
+                for r in body]
     t = Table(head + body, colWidths=list(col_widths), repeatRows=header_rows)
     style = _table_style(header_rows, len(rows))
     style.add("FONT", (0, header_rows), (-1, -1), FONT, font_size)
