@@ -8,6 +8,7 @@ file is replaced only when it is the same report (same player, sessions and kind
 from __future__ import annotations
 
 import os
+import uuid
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -217,7 +218,7 @@ def write_player_report(store, player, session_id: int | None = None, out: str |
             path.parent.mkdir(parents=True)
         except OSError as exc:
             raise PuckappError(f"{path}: cannot create folder {path.parent}: {exc.strerror or exc}") from None
-    tmp = path.with_name(f".{path.name[:100]}.{os.getpid()}.part")
+    tmp = path.with_name(f".puckapp-report-{os.getpid()}-{uuid.uuid4().hex[:8]}.part")
     try:
         write_report(data, tmp)
         try:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import uuid
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -201,7 +202,7 @@ def write_export(df: pd.DataFrame, out: str | Path, fmt: str) -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise PuckappError(f"{path}: cannot create folder {path.parent}: {exc.strerror or exc}") from None
-    tmp = path.with_name(f".{path.name[:100]}.{os.getpid()}.part")
+    tmp = path.with_name(f".puckapp-export-{os.getpid()}-{uuid.uuid4().hex[:8]}.part")
     try:
         if fmt == "csv":
             df.to_csv(tmp, index=False, encoding="utf-8")
