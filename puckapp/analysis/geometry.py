@@ -7,6 +7,7 @@ deterministic.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,8 +29,8 @@ class Circle:
         return 2.0 * self.r
 
 
-def _contains(c: tuple[float, float, float], p: np.ndarray, scale: float) -> bool:
-    return float(np.hypot(p[0] - c[0], p[1] - c[1])) <= c[2] + _REL_EPS * scale
+def _contains(c: tuple[float, float, float], p, scale: float) -> bool:
+    return math.hypot(p[0] - c[0], p[1] - c[1]) <= c[2] + _REL_EPS * scale
 
 
 def _circle_two(a: np.ndarray, b: np.ndarray) -> tuple[float, float, float]:
@@ -65,8 +66,9 @@ def minimum_enclosing_circle(points: np.ndarray | list, seed: int = 0) -> Circle
     pts = np.unique(pts, axis=0)
     if len(pts) == 1:
         return Circle(float(pts[0, 0]), float(pts[0, 1]), 0.0)
-    pts = pts[np.random.default_rng(seed).permutation(len(pts))]
-    scale = float(np.max(np.abs(pts))) or 1.0
+    arr = pts[np.random.default_rng(seed).permutation(len(pts))]
+    scale = float(np.max(np.abs(arr))) or 1.0
+    pts = arr.tolist()   # plain floats: the loops below run ten times faster than on numpy rows
 
     c = _circle_two(pts[0], pts[1])
     for i in range(2, len(pts)):

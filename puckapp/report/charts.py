@@ -17,8 +17,11 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from reportlab.graphics.shapes import Circle, Drawing, Group, Line, PolyLine, Polygon, Rect, String
+from reportlab.graphics.shapes import (
+    Circle, Drawing, Group, Line, Path, PolyLine, Polygon, Rect, String,
+)
 from reportlab.lib import colors
+from reportlab.pdfgen.canvas import FILL_NON_ZERO
 
 from puckapp.analysis.accuracy import (
     NET_HEIGHT_M, NET_WIDTH_M, SHOT_TYPE_ORDER, ShotPoint, TrendPoint, quadrant_counts,
@@ -96,6 +99,35 @@ def marker(kind: str, x: float, y: float, size: float, fill: colors.Color | None
         style["fillOpacity"] = opacity
     pts = _shape_points(kind, x, y, h)
     return dot(x, y, h, **style) if pts is None else Polygon(pts, **style)
+
+
+def markers_path(kind: str, xy: Sequence[tuple[float, float]], size: float, fill: colors.Color | None,
+                 *, stroke: colors.Color | None = None, stroke_width: float = 0.4,
+                 opacity: float = 1.0) -> Path:
+    """Many markers of one style as one path: one drawing operation instead of one per marker
+    (used from DENSITY_FROM shots on, where overlaps need no alpha build-up of their own)."""
+    h = size / 2.0
+    path = Path(fillColor=fill, strokeColor=stroke, strokeWidth=stroke_width,
+                fillMode=FILL_NON_ZERO)
+    if fill is not None and opacity < 1.0:
+        path.fillOpacity = opacity
+    for x, y in xy:
+        pts = _shape_points(kind, x, y, h) or [v for cx, cy in _OCTAGON for v in (x + h * cx, y + h * cy)]
+        path.moveTo(pts[0], pts[1])
+        for i in range(2, len(pts), 2):
+            path.lineTo(pts[i], pts[i + 1])
+        path.closePath()
+    return path
+
+
+def segments_path(lines: Sequence[tuple[float, float, float, float]], color: colors.Color,
+                  width: float, dash: list[float] | None = None) -> Path:
+    """Many line segments of one style as one path."""
+    path = Path(fillColor=None, strokeColor=color, strokeWidth=width, strokeDashArray=dash)
+    for x0, y0, x1, y1 in lines:
+        path.moveTo(x0, y0)
+        path.lineTo(x1, y1)
+    return path
 
 
 def mean_marker(kind: str, x: float, y: float, col: colors.Color, size: float = 11.0) -> Group:
@@ -374,20 +406,28 @@ def shot_face(points: Sequence[ShotPoint], target: TargetSpec, layout: FaceLayou
     if dense:
         _density(d, ax, pts, lay.scale)
     order = shot_types_of(pts)
+    many = len(pts) > DENSITY_FROM
     msize = 3.2 if dense else 5.5
     opacity = 0.45 if dense else 0.75
+    if measured:   # E joined to M by a dotted line, M an open circle
+        e = [(ax.px(100 * p.x_m), ax.py(100 * p.z_m)) for p in pts]
+        m = [(ax.px(100 * p.measured_x_m), ax.py(100 * p.measured_z_m)) for p in pts]
+        d.add(segments_path([(a[0], a[1], b[0], b[1]) for a, b in zip(e, m)], INK, 0.6, [1.2, 1.6]))
+        if many:
+            d.add(markers_path("circle", m, 5.2, colors.white, stroke=INK, stroke_width=0.8))
+        else:
+            for mx, my in m:
+                d.add(dot(mx, my, 2.6, fillColor=colors.white, strokeColor=INK, strokeWidth=0.8))
     for st in order:
         col, kind = type_style(st, order)
-        for p in (q for q in pts if q.shot_type == st):
-            x, y = ax.px(100 * p.x_m), ax.py(100 * p.z_m)
-            if measured:
-                mx, my = ax.px(100 * p.measured_x_m), ax.py(100 * p.measured_z_m)
-                d.add(Line(x, y, mx, my, strokeColor=INK, strokeWidth=0.6,
-                           strokeDashArray=[1.2, 1.6]))
-                d.add(dot(mx, my, 2.6, fillColor=colors.white, strokeColor=INK,
-                          strokeWidth=0.8))
-            d.add(marker(kind, x, y, msize, col, stroke=None if dense else colors.white,
-                         stroke_width=0.3, opacity=opacity))
+        xy = [(ax.px(100 * p.x_m), ax.py(100 * p.z_m)) for p in pts if p.shot_type == st]
+        if many:
+            d.add(markers_path(kind, xy, msize, col, stroke=None if dense else colors.white,
+                               stroke_width=0.3, opacity=opacity))
+            continue
+        for x, y in xy:
+            d.add(marker(kind, x, y, msize, col, stroke=colors.white, stroke_width=0.3,
+                         opacity=opacity))
     # The target's edge on top of the shots, so it stays visible under any number of them.
     d.add(Circle(ax.px(0), ax.py(0), r_cm * lay.scale, fillColor=None, strokeColor=TARGET_EDGE,
                  strokeWidth=1.2))
@@ -408,8 +448,9 @@ def shot_face(points: Sequence[ShotPoint], target: TargetSpec, layout: FaceLayou
     return d
 
 
-def _density(d: Drawing, ax: Axes, pts: Sequence[ShotPoint], scale: float) -> None:
-    """Shade square cells (about 7 points wide) by how many shots fell in them."""
+def _density(d: Drawing, ax: Axes, pts: Sequence[ShotPoint], scale: float, levels: int = 8) -> None:
+    """Shade square cells (about 7 points wide) by how many shots fell in them, in a few levels
+    (one path per level)."""
     cell = max(2.0, round(7.0 / scale))
     xs = np.array([100 * p.x_m for p in pts])
     zs = np.array([100 * p.z_m for p in pts])
@@ -417,12 +458,25 @@ def _density(d: Drawing, ax: Axes, pts: Sequence[ShotPoint], scale: float) -> No
     iz = np.floor(zs / cell).astype(int)
     cells, counts = np.unique(np.stack([ix, iz], axis=1), axis=0, return_counts=True)
     top = float(counts.max())
+    paths: dict[int, Path] = {}
+    w = cell * scale
     for (cx, cz), c in zip(cells, counts):
         x0, z0 = cx * cell, cz * cell
-        if x0 + cell < ax.x0 or x0 > ax.x1 or z0 + cell < ax.y0 or z0 > ax.y1:
-            continue
-        d.add(Rect(ax.px(x0), ax.py(z0), cell * scale, cell * scale, fillColor=DENSITY,
-                   fillOpacity=0.12 + 0.6 * math.sqrt(c / top), strokeColor=None))
+        if x0 < ax.x0 or x0 + cell > ax.x1 or z0 < ax.y0 or z0 + cell > ax.y1:
+            continue   # cells cut by the frame are left out rather than drawn over it
+        level = min(levels - 1, int(math.sqrt(c / top) * levels))
+        if level not in paths:
+            paths[level] = Path(fillColor=DENSITY, strokeColor=None, fillMode=FILL_NON_ZERO,
+                                fillOpacity=0.12 + 0.6 * (level + 1) / levels)
+        px, py = ax.px(x0), ax.py(z0)
+        path = paths[level]
+        path.moveTo(px, py)
+        path.lineTo(px + w, py)
+        path.lineTo(px + w, py + w)
+        path.lineTo(px, py + w)
+        path.closePath()
+    for level in sorted(paths):
+        d.add(paths[level])
 
 
 def _grouping_circle(d: Drawing, ax: Axes, circle: tuple[float, float, float],
@@ -618,6 +672,10 @@ def bland_altman_chart(ba: BlandAltman, title: str, width: float, height: float)
                        strokeColor=colors.HexColor("#2e8b57"), strokeWidth=1.0,
                        strokeDashArray=[1.5, 2]))
     grey = colors.HexColor("#555555")
-    for x, y in zip(m, dd):
-        d.add(dot(ax.px(x), ax.py(y), 2.2, fillColor=grey, fillOpacity=0.75, strokeColor=None))
+    if len(m) > DENSITY_FROM:
+        d.add(markers_path("circle", [(ax.px(x), ax.py(y)) for x, y in zip(m, dd)], 4.4, grey,
+                           opacity=0.6))
+    else:
+        for x, y in zip(m, dd):
+            d.add(dot(ax.px(x), ax.py(y), 2.2, fillColor=grey, fillOpacity=0.75, strokeColor=None))
     return d
