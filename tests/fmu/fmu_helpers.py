@@ -36,6 +36,19 @@ def run_host(code: str, *args, cwd: Path | None = None, env: dict | None = None,
     return proc
 
 
+def exit_for(fmu: Path) -> str:
+    """Code ending a host script. With pythonfmu's binary the script leaves by os._exit(0) after its
+    last FMI call: in about 1 of 60 runs under load that binary left the heap corrupted and the
+    interpreter's finalisation aborted ("corrupted double-linked list"; fmu/README.md). With
+    puckapp's binary the script ends normally, finalisation included."""
+    import zipfile
+
+    tool = zipfile.ZipFile(fmu).read("modelDescription.xml").decode()
+    if "pythonfmu binary" not in tool:
+        return ""
+    return "\nimport os as _os, sys as _sys\n_sys.stdout.flush(); _sys.stderr.flush()\n_os._exit(0)\n"
+
+
 def c_compiler() -> str | None:
     return shutil.which("cc") or shutil.which("gcc")
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmu_helpers import Driver, c_compiler, reference, run_host
+from fmu_helpers import Driver, c_compiler, exit_for, reference, run_host
 
 FMPY_PRELUDE = """
 import math, sys
@@ -64,7 +64,7 @@ for round in range(2):
     print("nan steps", status(fmu.doStep, math.nan, 1e-3), status(fmu.doStep, 0.0, math.inf))
     fmu.freeInstance()
 print("freed")
-""", any_fmu_path)
+""" + exit_for(any_fmu_path), any_fmu_path)
     assert out.stdout.count("negative steps 2 2") == 2 and out.stdout.count("nan steps 2 2") == 2
     assert "freed" in out.stdout
 
@@ -88,7 +88,7 @@ print("good step", status(fmu.doStep, t, 1e-3), fmu.getReal([vr["y"]])[0] > y)
 fmu.terminate()
 fmu.freeInstance()
 print("freed")
-""", any_fmu_path)
+""" + exit_for(any_fmu_path), any_fmu_path)
     assert "nan steps 2 2" in out.stdout and "unchanged True" in out.stdout
     assert "good step 0 True" in out.stdout and "freed" in out.stdout
 
@@ -103,7 +103,7 @@ print("after NaN", ex.simulate_until(200_000_000), ex.status().current_time)
 print("Y_AT_STOP", obs.last_real_values(puck, [vr["y"]])[0])
 del ex  # terminate and free the instance here, not at interpreter exit
 print("torn down")
-""", any_fmu_path)
+""" + exit_for(any_fmu_path), any_fmu_path)
     assert "to 0.1 s True" in out.stdout and "after NaN False 100000000" in out.stdout
     assert "torn down" in out.stdout
     assert float(out.stdout.split("Y_AT_STOP ")[1].split()[0]) > 2.5  # the state up to the bad input
@@ -127,7 +127,7 @@ for name, value in (("mass", -0.17), ("speed", math.nan), ("rho", 0.0)):
 rows = simulate_fmu(sys.argv[1], stop_time=0.1, start_values={"mass": -1.0})
 print("simulate_fmu stopped at", rows[-1]["time"])
 print("done")
-""", any_fmu_path)
+""" + exit_for(any_fmu_path), any_fmu_path)
     for name in ("mass", "speed", "rho"):
         assert f"{name} steps 2 2" in out.stdout
     assert "simulate_fmu stopped at 0.0" in out.stdout and "done" in out.stdout
@@ -139,7 +139,7 @@ ex.real_initial_value(puck, vr["mass"], -0.17)
 print("simulate", ex.simulate_until(100_000_000), ex.status().current_time)
 del ex
 print("torn down")
-""", any_fmu_path)
+""" + exit_for(any_fmu_path), any_fmu_path)
     assert "simulate False 0" in out.stdout and "torn down" in out.stdout
     assert "invalid parameter" in out.stdout + out.stderr and "mass = -0.17 kg" in out.stdout + out.stderr
 
