@@ -267,7 +267,8 @@ def test_after_the_ice_the_puck_stays_there(driver):
 
 @pytest.mark.parametrize("bad", [{"mass": -0.17}, {"speed": math.nan}, {"rho": 0.0}, {"max_step": -1.0},
                                  {"elevation": 90.0}])
-def test_invalid_parameters_are_logged_as_errors_and_every_step_is_discarded(driver, bad):
+def test_invalid_parameters_are_logged_as_errors_and_every_step_is_discarded(own_fmu_path, driver, bad):
+    """(own_fmu_path: the statuses and the logging without debug logging are puckapp's binary's.)"""
     from fmpy.fmi1 import FMICallException
 
     log = []
@@ -287,7 +288,7 @@ def test_invalid_parameters_are_logged_as_errors_and_every_step_is_discarded(dri
     assert good.outputs()[1] > 0.2
 
 
-def test_a_fixed_parameter_cannot_change_after_initialisation(driver):
+def test_a_fixed_parameter_cannot_change_after_initialisation(own_fmu_path, driver):
     from fmpy.fmi1 import FMICallException
 
     log = []
