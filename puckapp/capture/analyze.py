@@ -203,7 +203,7 @@ def analyze_loaded(capture: Capture, options: AnalysisOptions, params: ModelPara
     rows = phase_rows(release, capture.rate_hz, options.phase)
     release_no = capture.first_frame + release
     phase_no = (capture.first_frame + rows[0], capture.first_frame + rows[1] - 1)
-    reasons = check_coverage(track, release, rows, ms.names)
+    reasons = check_coverage(track, release, rows, ident.labels)  # name markers as the capture labels them
     if reasons:
         return ShotAnalysis(status="excluded", reasons=tuple(reasons), release_frame=release_no,
                             launch=None, impact=None, measured=None, error=None, phase_frames=phase_no,

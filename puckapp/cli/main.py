@@ -22,6 +22,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "puckapp.cli.demo",
     "puckapp.cli.fmu_cmd",
     "puckapp.cli.tui_cmd",
+    "puckapp.cli.shot_cmds",
+    "puckapp.cli.watch_cmd",
 )
 
 
@@ -41,6 +43,9 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="puckapp", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"puckapp {__version__}")
+    parser.add_argument("--data", dest="global_data", metavar="DIR", default=None,
+                        help="data directory for any command (also accepted after the command); "
+                             "alone, opens the terminal UI on it")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)
@@ -50,8 +55,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    if args_list and args_list[0] == "--data" or (args_list and args_list[0].startswith("--data=")):
-        args_list = ["tui", *args_list]  # `puckapp --data DIR` opens the TUI on that store
     if not args_list:
         if "tui" in parser._subparsers._group_actions[0].choices:  # type: ignore[union-attr]
             args_list = ["tui"]
@@ -62,6 +65,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(args_list)
     except SystemExit as exc:  # argparse: --help (0) or a usage error (2), already printed
         return int(exc.code or 0)
+    if args.global_data is not None:
+        if args.command is None:  # `puckapp --data DIR` opens the TUI on that store
+            return main(["tui", "--data", args.global_data])
+        if getattr(args, "data", None) is None:  # `--data` after the command wins
+            args.data = args.global_data
     if not getattr(args, "func", None):
         parser.print_help()
         return 0

@@ -24,6 +24,7 @@ from puckapp.store import (
     add_player,
     create_session,
     delete_player,
+    delete_session,
     edit_player,
     get_session,
     list_players,
@@ -62,6 +63,19 @@ def store_errors(func: Handler) -> Handler:
             where = resolve_data_dir(getattr(args, "data", None))
             raise PuckappError(f"database in {where} failed: {exc}") from None
     return wrapper
+
+
+def confirm(question: str, yes: bool) -> None:
+    """Go on if `yes` (--yes) or the user answers y in a terminal; otherwise PuckappError (exit 2)."""
+    if yes:
+        return
+    if not (sys.stdin.isatty() and sys.stderr.isatty()):
+        raise PuckappError(f"{question.rstrip('?')}: not confirmed (no terminal to ask); add --yes")
+    sys.stderr.write(f"{question} [y/N] ")
+    sys.stderr.flush()
+    answer = sys.stdin.readline().strip().lower()
+    if answer not in ("y", "yes"):
+        raise PuckappError("cancelled: nothing changed")
 
 
 def _print_json(value: Any) -> None:
@@ -140,8 +154,21 @@ def _density_fn() -> Callable[[float, float, float], float] | None:
     return air_density
 
 
+def _session_json(store: Store, s: Session) -> dict[str, Any]:
+    from puckapp.store import effective_density
+
+    rho, default = effective_density(s)
+    return {**s.to_dict(), "air_density_used": rho, "air_density_default": default}
+
+
 @store_errors
 def _session_new(args: argparse.Namespace) -> int:
+    if args.like is not None:
+        return _session_new_like(args)
+    if not args.date:
+        raise PuckappError("give --date YYYY-MM-DD (or --like ID to copy a session's setup, dated today)")
+    if not args.target:
+        raise PuckappError("give at least one --target NAME:DX,DY,DZ (or --like ID to copy a session's targets)")
     targets = [parse_target(t, args.target_diameter, args.target_height) for t in args.target]
     conditions = (args.temperature, args.humidity, args.pressure)
     density_fn = None
@@ -156,11 +183,156 @@ def _session_new(args: argparse.Namespace) -> int:
             humidity_pct=args.humidity, pressure_pa=args.pressure, air_density=args.air_density,
             density_fn=density_fn, reference_marker=args.reference_marker, notes=args.notes or "",
             targets=targets)
+        out = _session_json(store, session)
     if args.json:
-        _print_json({"id": session.id, **session.to_dict()})
+        _print_json({"id": session.id, **out})
     else:
         names = ", ".join(t.name for t in session.targets)
         print(f"created session {session.id} on {session.date} with targets: {names}")
+    return 0
+
+
+def _session_new_like(args: argparse.Namespace) -> int:
+    from datetime import date as _date
+
+    from puckapp.store import new_session_like
+
+    targets = [parse_target(t, args.target_diameter, args.target_height) for t in args.target or []]
+    overrides = {k: v for k, v in (("temperature_c", args.temperature), ("humidity_pct", args.humidity),
+                                   ("pressure_pa", args.pressure), ("air_density", args.air_density))
+                 if v is not None}
+    if args.reference_marker is not None:
+        overrides["reference_marker"] = args.reference_marker or None
+    with open_store_from_args(args) as store:
+        session = new_session_like(store, args.like, date=args.date or _date.today().isoformat(),
+                                   facility=args.facility, notes=args.notes or "", targets=targets or None,
+                                   **overrides)
+        out = _session_json(store, session)
+    if args.json:
+        _print_json({"id": session.id, **out})
+    else:
+        names = ", ".join(t.name for t in session.targets)
+        print(f"created session {session.id} on {session.date} like session {args.like}, targets: {names}")
+    return 0
+
+
+def add_session_edit_options(p: argparse.ArgumentParser) -> None:
+    """The options of `session edit` (kept together so more can be added, e.g. a model profile)."""
+    p.add_argument("--date", metavar="YYYY-MM-DD")
+    p.add_argument("--facility", metavar="TEXT")
+    g = p.add_argument_group("air (one or more of temperature, humidity, pressure: merged with the stored "
+                             "ones and the density recomputed)")
+    g.add_argument("--temperature", type=float, metavar="C", help="air temperature, degC")
+    g.add_argument("--humidity", type=float, metavar="PCT", help="relative humidity, 0-100 %%")
+    g.add_argument("--pressure", type=float, metavar="PA", help="air pressure, Pa (e.g. 101325)")
+    g.add_argument("--air-density", type=float, metavar="KG_M3", help="air density to store instead")
+    g.add_argument("--clear-air", action="store_true",
+                   help="remove the conditions and density (the model then uses 1.29 kg/m^3)")
+    p.add_argument("--reference-marker", metavar="NAME", help="the fixed reference marker ('' clears it)")
+    p.add_argument("--notes", metavar="TEXT")
+    t = p.add_argument_group("targets")
+    t.add_argument("--add-target", action="append", default=[], metavar="NAME:DX,DY,DZ",
+                   help="a new target and its offset c from the reference marker, m (repeatable)")
+    t.add_argument("--edit-target", action="append", default=[], metavar="NAME:DX,DY,DZ|NAME:KEY=V,...",
+                   help="change a target: a new offset, or keys name, dx, dy, dz, diameter, height "
+                        "(m), e.g. near:dy=6.1 or near:name=close (repeatable)")
+    t.add_argument("--remove-target", action="append", default=[], metavar="NAME",
+                   help="remove a target without shots (repeatable)")
+    t.add_argument("--target-diameter", type=float, default=DEFAULT_TARGET_DIAMETER_M, metavar="M",
+                   help=f"diameter of added targets, m (default {DEFAULT_TARGET_DIAMETER_M})")
+    t.add_argument("--target-height", type=float, default=DEFAULT_TARGET_HEIGHT_M, metavar="M",
+                   help=f"centre height of added targets, m (default {DEFAULT_TARGET_HEIGHT_M})")
+
+
+def parse_target_change(text: str):
+    """NAME:DX,DY,DZ or NAME:key=value,... (keys name, dx, dy, dz, diameter, height) as a TargetChange."""
+    from puckapp.store import TargetChange
+
+    name, sep, rest = (text or "").partition(":")
+    if not sep or not name.strip() or not rest.strip():
+        raise PuckappError(f"--edit-target must look like NAME:DX,DY,DZ or NAME:KEY=VALUE,..., got {text!r}")
+    if "=" not in rest:
+        spec = parse_target(text)
+        return TargetChange(name.strip(), offset=tuple(spec.offset))  # type: ignore[arg-type]
+    values: dict[str, str] = {}
+    for item in rest.split(","):
+        key, eq, val = item.partition("=")
+        key = key.strip().lower()
+        if not eq or key not in ("name", "dx", "dy", "dz", "diameter", "height"):
+            raise PuckappError(f"--edit-target {text!r}: unknown entry {item!r} "
+                               "(keys: name, dx, dy, dz, diameter, height)")
+        values[key] = val.strip()
+
+    def num(key: str) -> float | None:
+        if key not in values:
+            return None
+        try:
+            return float(values[key])
+        except ValueError:
+            raise PuckappError(f"--edit-target {text!r}: {key} must be a number (m), got {values[key]!r}") from None
+    offset = None
+    if any(k in values for k in ("dx", "dy", "dz")):
+        offset = (num("dx"), num("dy"), num("dz"))
+    return TargetChange(name.strip(), new_name=values.get("name"), offset=offset,  # type: ignore[arg-type]
+                        diameter_m=num("diameter"), height_m=num("height"))
+
+
+def session_edit_from_args(args: argparse.Namespace, current: Session | None = None):
+    """The SessionEdit the `session edit` options ask for (partial offsets filled from `current`)."""
+    import dataclasses
+
+    from puckapp.store import SessionEdit
+
+    changes = []
+    for text in args.edit_target:
+        ch = parse_target_change(text)
+        if ch.offset is not None and None in ch.offset and current is not None:
+            old = current.target(ch.name).offset
+            ch = dataclasses.replace(ch, offset=tuple(o if n is None else n for n, o in zip(ch.offset, old)))
+        changes.append(ch)
+    return SessionEdit(
+        date=args.date, facility=args.facility, temperature_c=args.temperature, humidity_pct=args.humidity,
+        pressure_pa=args.pressure, air_density=args.air_density, clear_air=args.clear_air,
+        reference_marker=args.reference_marker, notes=args.notes,
+        add_targets=tuple(parse_target(t, args.target_diameter, args.target_height) for t in args.add_target),
+        edit_targets=tuple(changes), remove_targets=tuple(args.remove_target))
+
+
+@store_errors
+def _session_edit(args: argparse.Namespace) -> int:
+    from puckapp.store import SessionEdit, edit_session
+
+    with open_store_from_args(args) as store:
+        current = get_session(store, args.id)
+        edit = session_edit_from_args(args, current)
+        if edit == SessionEdit():
+            raise PuckappError("nothing to change: give --date, --facility, air, --reference-marker, "
+                               "--notes or target options (see --help)")
+        res = edit_session(store, args.id, edit, density_fn=_density_fn())
+        out = _session_json(store, res.session)
+    if args.json:
+        _print_json({"session": out, "changed": list(res.changed), "reanalysed": res.reanalysed})
+        return 0
+    if not res.changed:
+        print(f"session {args.id}: nothing changed (the values given are the stored ones)")
+        return 0
+    print(f"session {args.id}: " + "; ".join(res.changed))
+    print(f"re-analysed {res.reanalysed} shot(s) with the new setup" if res.reanalysed
+          else "no shot's prediction changed")
+    return 0
+
+
+@store_errors
+def _session_delete(args: argparse.Namespace) -> int:
+    with open_store_from_args(args) as store:
+        s = get_session(store, args.id)
+        what = f"session {s.id} ({s.date}" + (f", {s.facility}" if s.facility else "") + ")"
+        confirm(f"Delete {what}" + (f" and its {s.n_shots} shot(s)" if s.n_shots else "") + "?", args.yes)
+        n = delete_session(store, s.id, force=True)
+    if args.json:
+        _print_json({"deleted": args.id, "shots_deleted": n})
+    else:
+        print(f"deleted {what}" + (f" and {n} shot(s)" if n else ""))
     return 0
 
 
@@ -168,17 +340,20 @@ def _session_new(args: argparse.Namespace) -> int:
 def _session_list(args: argparse.Namespace) -> int:
     with open_store_from_args(args, create=False) as store:
         sessions = list_sessions(store)
+        rows = [_session_json(store, s) for s in sessions]
     if args.json:
-        _print_json([s.to_dict() for s in sessions])
+        _print_json(rows)
         return 0
     if not sessions:
         print("no sessions yet (create one with: puckapp session new --date YYYY-MM-DD --target NAME:DX,DY,DZ)")
         return 0
     print(f"{'ID':>4}  DATE        SHOTS  RHO (kg/m^3)  TARGETS  FACILITY")
-    for s in sessions:
-        rho = "-" if s.air_density is None else f"{s.air_density:.4f}"
+    for s, row in zip(sessions, rows):
+        rho = f"{row['air_density_used']:.4f}" + ("*" if row["air_density_default"] else " ")
         targets = ",".join(t.name for t in s.targets) or "-"
         print(f"{s.id:>4}  {s.date}  {s.n_shots:>5}  {rho:>12}  {targets:<7}  {s.facility}")
+    if any(r["air_density_default"] for r in rows):
+        print("* no air conditions stored: the model uses its default density")
     return 0
 
 
@@ -186,7 +361,10 @@ def _describe_session(s: Session) -> str:
     lines = [f"session {s.id}: {s.date}" + (f" at {s.facility}" if s.facility else "")]
     if s.temperature_c is not None:
         lines.append(f"  air: {s.temperature_c:g} degC, {s.humidity_pct:g} % RH, {s.pressure_pa:g} Pa")
-    lines.append(f"  air density: {_fmt(s.air_density, '.4f', 'kg/m^3')}")
+    from puckapp.store import effective_density
+
+    rho, default = effective_density(s)
+    lines.append(f"  air density: {rho:.4f} kg/m^3" + (" (the default: no air conditions stored)" if default else ""))
     lines.append(f"  reference marker: {s.reference_marker or '-'}")
     lines.append("  targets (offset c from the reference marker, cm):" if s.targets else "  targets: none")
     for t in s.targets:
@@ -203,8 +381,9 @@ def _describe_session(s: Session) -> str:
 def _session_show(args: argparse.Namespace) -> int:
     with open_store_from_args(args, create=False) as store:
         session = get_session(store, args.id)
+        out = _session_json(store, session)
     if args.json:
-        _print_json(session.to_dict())
+        _print_json(out)
     else:
         print(_describe_session(session))
     return 0
@@ -251,13 +430,16 @@ def register(subparsers: Any) -> None:
     p.add_argument("name", metavar="NAME")
     p.add_argument("--force", action="store_true", help="also delete the player's shots")
 
-    session = subparsers.add_parser("session", help="create, list or show sessions",
+    session = subparsers.add_parser("session", help="create, list, show, edit or delete sessions",
                                     description="Manage sessions and their target setups.")
     ssub = session.add_subparsers(dest="session_command", metavar="ACTION")
     session.set_defaults(func=lambda args: (session.print_help(), 0)[1])
 
     p = _leaf(ssub, "new", "create a session with its targets", _session_new)
-    p.add_argument("--date", required=True, metavar="YYYY-MM-DD")
+    p.add_argument("--like", type=int, metavar="ID",
+                   help="copy facility, air, reference marker and targets of session ID (date: today); "
+                        "options given override them")
+    p.add_argument("--date", metavar="YYYY-MM-DD")
     p.add_argument("--facility", metavar="TEXT")
     p.add_argument("--temperature", type=float, metavar="C", help="air temperature, degC")
     p.add_argument("--humidity", type=float, metavar="PCT", help="relative humidity, 0-100 %%")
@@ -265,7 +447,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--air-density", type=float, metavar="KG_M3",
                    help="air density to store (default: computed from the three conditions)")
     p.add_argument("--reference-marker", metavar="NAME", help="name of the fixed reference marker")
-    p.add_argument("--target", action="append", required=True, metavar="NAME:DX,DY,DZ",
+    p.add_argument("--target", action="append", metavar="NAME:DX,DY,DZ",
                    help="a target and its offset c from the reference marker, m (repeatable)")
     p.add_argument("--target-diameter", type=float, default=DEFAULT_TARGET_DIAMETER_M, metavar="M",
                    help=f"target diameter, m (default {DEFAULT_TARGET_DIAMETER_M})")
@@ -277,3 +459,15 @@ def register(subparsers: Any) -> None:
 
     p = _leaf(ssub, "show", "show one session with its targets", _session_show)
     p.add_argument("id", type=int, metavar="ID")
+
+    p = _leaf(ssub, "edit", "change a session's date, facility, air, reference marker or targets",
+              _session_edit)
+    p.description = ("Change a session in one step (recorded in the audit log). A change that moves "
+                     "predictions (air density, reference marker, a target's offset) re-analyses the "
+                     "affected shots from their stored captures and says how many.")
+    p.add_argument("id", type=int, metavar="ID")
+    add_session_edit_options(p)
+
+    p = _leaf(ssub, "delete", "delete a session, its targets and its shots (asks, or --yes)", _session_delete)
+    p.add_argument("id", type=int, metavar="ID")
+    p.add_argument("--yes", action="store_true", help="do not ask")

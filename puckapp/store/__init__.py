@@ -18,8 +18,24 @@ from puckapp.store.models import (
     TargetSpec,
     parse_target,
 )
+from puckapp.store.audit import AuditEntry, list_audit
+from puckapp.store.batches import Batch, last_batch
+from puckapp.store.corrections import (
+    SessionEdit,
+    SessionEditResult,
+    TargetChange,
+    delete_shots,
+    edit_session,
+    effective_density,
+    exclude_shots,
+    include_shots,
+    move_shots,
+    new_session_like,
+    undo_import,
+)
 from puckapp.store.players import add_player, delete_player, edit_player, find_player, get_player, list_players
 from puckapp.store.schema import LATEST_VERSION
+from puckapp.store.settings import all_settings, get_setting, set_setting, set_settings
 from puckapp.store.sessions import (
     add_target,
     create_session,
@@ -40,6 +56,9 @@ from puckapp.store.shots import (
 )
 
 __all__ = [
+    "AuditEntry", "Batch", "SessionEdit", "SessionEditResult", "TargetChange", "delete_shots", "edit_session",
+    "effective_density", "exclude_shots", "include_shots", "last_batch", "list_audit", "move_shots",
+    "new_session_like", "undo_import", "get_setting", "set_setting", "set_settings", "all_settings",
     "DB_FILENAME", "DEFAULT_TARGET_DIAMETER_M", "DEFAULT_TARGET_HEIGHT_M", "ENV_DATA", "LATEST_VERSION",
     "Player", "Session", "Shot", "Store", "Target", "TargetSpec",
     "add_player", "add_shot", "add_target", "capture_path_for", "cleanup_captures", "create_session",

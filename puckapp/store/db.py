@@ -138,6 +138,17 @@ class Store:
         self.close()
 
 
+def next_id(conn: sqlite3.Connection, table: str) -> int:
+    """A fresh id for a new row of `table` ('shots' or 'sessions'), never one used before (inside
+    the caller's write transaction)."""
+    row = conn.execute("SELECT value FROM id_high_water WHERE name = ?", (table,)).fetchone()
+    top = conn.execute(f"SELECT coalesce(max(id), 0) FROM {table}").fetchone()[0]
+    new = max(int(row[0]) if row else 0, int(top)) + 1
+    conn.execute("INSERT INTO id_high_water (name, value) VALUES (?, ?) ON CONFLICT(name) DO UPDATE "
+                 "SET value = excluded.value", (table, new))
+    return new
+
+
 def _is_writable_dir(path: Path) -> bool:
     """True if a file can actually be created in `path` (catches read-only mounts and ACLs too)."""
     try:

@@ -151,8 +151,14 @@ def analysis_record(res) -> dict:
 def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: int, player: str,
                     shot_type: str, target: str, fmt: str = "auto",
                     model_options: ModelOptions = ModelOptions(),
-                    progress: Callable[[int, int, ImportOutcome], None] | None = None) -> list[ImportOutcome]:
-    """Analyse and store each capture; one file's failure never stops or spoils the others."""
+                    progress: Callable[[int, int, ImportOutcome], None] | None = None,
+                    batch_id: int | None = None, source: str = "import",
+                    replaces: int | None = None) -> list[ImportOutcome]:
+    """Analyse and store each capture; one file's failure never stops or spoils the others.
+
+    The stored shots form one import batch (a new one unless `batch_id` is given), so the whole
+    import can be undone. `replaces` (one file only): the shot this capture supersedes (watch mode).
+    """
     from puckapp.capture.analyze import AnalysisOptions, analyze_capture
 
     session = get_session(store, session_id)
@@ -163,6 +169,11 @@ def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: in
                               target_diameter_m=tgt.diameter_m, target_height_m=tgt.height_m, fmt=fmt)
     stored_options = model_options.to_json(params.rho)
     files = capture_files(paths)
+    if replaces is not None and len(files) != 1:
+        raise PuckappError("only one capture can replace a shot")
+    if batch_id is None:
+        from puckapp.store.batches import new_batch
+        batch_id = new_batch(store, source)
     outcomes: list[ImportOutcome] = []
     for i, path in enumerate(files):
         try:
@@ -170,7 +181,8 @@ def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: in
             record = analysis_record(res)
             shot_id = add_shot(store, player=player, session_id=session.id, shot_type=shot_type,
                                target=tgt.name, capture_path=path, analysis=record,
-                               model_options=stored_options, original_name=Path(path).name)
+                               model_options=stored_options, original_name=Path(path).name,
+                               batch_id=batch_id, replaces=replaces)
             if res.status == "ok":
                 imp = record["prediction"]
                 msg = (f"x {imp['x_cm']:+.1f} cm, z {imp['z_cm']:+.1f} cm, radial {imp['radial_cm']:.1f} cm"

@@ -127,6 +127,29 @@ class Shot:
     extra: dict[str, Any] = field(default_factory=dict, hash=False)
     created_at: str = ""
     updated_at: str = ""
+    # The staff's own exclusion (issue 9), kept apart from the automatic `exclusions`: the reason
+    # typed by staff, or None. A shot excluded by staff has status "excluded" whatever the analysis
+    # said; including it again restores the automatic status. Reports count it "excluded by staff".
+    manual_exclusion: str | None = None
+    manual_excluded_at: str | None = None
+    batch_id: int | None = None  # the import batch that stored it (undo of the last import)
+
+    @property
+    def excluded_by_staff(self) -> bool:
+        return self.manual_exclusion is not None
+
+    @property
+    def automatic_status(self) -> str:
+        """What the analysis alone says: "excluded" with automatic reasons, else the stored status."""
+        if self.exclusions:
+            return "excluded"
+        return "ok" if self.status == "excluded" and self.excluded_by_staff else self.status
+
+    @property
+    def reasons(self) -> tuple[str, ...]:
+        """Every reason the shot is not counted, the staff's first ("excluded by staff: ...")."""
+        staff = (f"excluded by staff: {self.manual_exclusion}",) if self.excluded_by_staff else ()
+        return staff + tuple(self.exclusions)
 
     def to_dict(self) -> dict[str, Any]:
         return {"id": self.id, "player_id": self.player_id, "player": self.player,
@@ -136,7 +159,10 @@ class Shot:
                 "format": self.format, "launch": self.launch, "prediction": self.prediction,
                 "measured": self.measured, "status": self.status, "exclusions": list(self.exclusions),
                 "model_options": self.model_options, "extra": self.extra,
-                "created_at": self.created_at, "updated_at": self.updated_at}
+                "created_at": self.created_at, "updated_at": self.updated_at,
+                "manual_exclusion": self.manual_exclusion, "excluded_by_staff": self.excluded_by_staff,
+                "manual_excluded_at": self.manual_excluded_at, "automatic_status": self.automatic_status,
+                "batch_id": self.batch_id}
 
 
 # ---------------------------------------------------------------- validation (shared by API and CLI)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sqlite3
+import unicodedata
 
 from puckapp.errors import PuckappError
 from puckapp.store.db import Store, utc_now
@@ -17,9 +18,18 @@ def _row(row: sqlite3.Row | tuple) -> Player:
     return Player(id=row[0], name=row[1], hand=row[2], notes=row[3], created_at=row[4], n_shots=row[5])
 
 
+def name_sort_key(name: str) -> tuple[str, str, str]:
+    """Sort key of a name: NFC, casefolded, accents set aside first, so "Élodie" sorts with E."""
+    nfc = unicodedata.normalize("NFC", name)
+    folded = nfc.casefold()
+    base = "".join(c for c in unicodedata.normalize("NFD", folded) if not unicodedata.combining(c))
+    return base, folded, nfc
+
+
 def list_players(store: Store) -> list[Player]:
-    """All players ordered by name (case-insensitive), each with its shot count."""
-    return [_row(r) for r in store.conn.execute(_SELECT + " ORDER BY p.name COLLATE NOCASE, p.id")]
+    """All players ordered by name (Unicode-aware: name_sort_key), each with its shot count."""
+    players = [_row(r) for r in store.conn.execute(_SELECT + " ORDER BY p.id")]
+    return sorted(players, key=lambda p: (name_sort_key(p.name), p.id))
 
 
 def find_player(store: Store, name: str) -> Player | None:
@@ -88,5 +98,8 @@ def delete_player(store: Store, player: str | int | Player, *, force: bool = Fal
                                "delete with force (--force) to remove them too")
         files = _delete_shot_rows(conn, "player_id = ?", (current.id,))
         conn.execute("DELETE FROM players WHERE id = ?", (current.id,))
+        from puckapp.store import audit
+        audit.record(conn, "player.delete", "player", [current.id],
+                     f"deleted player {current.name} and {len(files)} shot(s)", {"name": current.name})
     _unlink_captures(store, files)
     return len(files)

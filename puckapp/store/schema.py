@@ -81,8 +81,43 @@ V2: tuple[str, ...] = (
     "CREATE INDEX shots_by_player ON shots(player_id)",
 )
 
+# v3 (issue 9, staff corrections): import batches (undo the last import), the staff's own exclusion
+# kept apart from the automatic reasons, an audit log of every change, and remembered UI settings.
+V3: tuple[str, ...] = (
+    """CREATE TABLE import_batches (
+        id INTEGER PRIMARY KEY,
+        source TEXT NOT NULL,
+        started_at TEXT NOT NULL,
+        undone_at TEXT
+    )""",
+    "ALTER TABLE shots ADD COLUMN batch_id INTEGER REFERENCES import_batches(id)",
+    "ALTER TABLE shots ADD COLUMN manual_exclusion TEXT",
+    "ALTER TABLE shots ADD COLUMN manual_excluded_at TEXT",
+    "CREATE INDEX shots_by_batch ON shots(batch_id)",
+    """CREATE TABLE audit_log (
+        id INTEGER PRIMARY KEY,
+        at TEXT NOT NULL,
+        action TEXT NOT NULL,
+        entity TEXT NOT NULL,
+        entity_ids_json TEXT NOT NULL DEFAULT '[]',
+        summary TEXT NOT NULL,
+        details_json TEXT NOT NULL DEFAULT '{}'
+    )""",
+    """CREATE TABLE settings (
+        key TEXT PRIMARY KEY,
+        value_json TEXT NOT NULL,
+        updated_at TEXT NOT NULL
+    )""",
+    # The highest shot / session id ever given out: ids are never reused after a deletion, so the
+    # audit log's "shot 12" always means the same shot.
+    "CREATE TABLE id_high_water (name TEXT PRIMARY KEY, value INTEGER NOT NULL)",
+    "INSERT INTO id_high_water SELECT 'shots', coalesce(max(id), 0) FROM shots",
+    "INSERT INTO id_high_water SELECT 'sessions', coalesce(max(id), 0) FROM sessions",
+)
+
 MIGRATIONS: tuple[Migration, ...] = (
     lambda conn: _run(conn, V1),
     lambda conn: _run(conn, V2),
+    lambda conn: _run(conn, V3),
 )
 LATEST_VERSION = len(MIGRATIONS)

@@ -5,7 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from puckapp.errors import PuckappError
-from puckapp.store.db import Store, utc_now
+from puckapp.store import audit
+from puckapp.store.db import Store, next_id, utc_now
 from puckapp.store.models import (
     Session,
     Target,
@@ -78,11 +79,12 @@ def create_session(store: Store, *, date: str, facility: str = "",
                    temperature_c: float | None = None, humidity_pct: float | None = None,
                    pressure_pa: float | None = None, air_density: float | None = None,
                    density_fn: DensityFn | None = None, reference_marker: str | None = None,
-                   notes: str = "", targets: Sequence[TargetSpec] = ()) -> Session:
+                   notes: str = "", targets: Sequence[TargetSpec] = (), like: int | None = None) -> Session:
     """Create a session with its targets in one transaction.
 
     Conditions are all-or-none (degC, %, Pa). If they are given and `air_density` is not, it is
-    density_fn(T, RH, P) when a function is passed, else stored as NULL.
+    density_fn(T, RH, P) when a function is passed, else stored as NULL. `like`: the session whose
+    setup was copied (recorded in the audit log).
     """
     day = check_date(date)
     t, rh, p = check_conditions(temperature_c, humidity_pct, pressure_pa)
@@ -97,21 +99,28 @@ def create_session(store: Store, *, date: str, facility: str = "",
     if dupes:
         raise PuckappError("target names must be unique in a session; repeated: " + ", ".join(dupes))
     with store.transaction() as conn:
-        cur = conn.execute(
-            "INSERT INTO sessions (date, facility, temperature_c, humidity_pct, pressure_pa, air_density,"
-            " reference_marker, notes, created_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            (day, (facility or "").strip(), t, rh, p, rho, marker, notes or "", utc_now()))
-        sid = int(cur.lastrowid)  # type: ignore[arg-type]
+        sid = next_id(conn, "sessions")
+        conn.execute(
+            "INSERT INTO sessions (id, date, facility, temperature_c, humidity_pct, pressure_pa, air_density,"
+            " reference_marker, notes, created_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (sid, day, (facility or "").strip(), t, rh, p, rho, marker, notes or "", utc_now()))
         for spec in specs:
             _insert_target(store, sid, spec)
-    return get_session(store, sid)
+        created = get_session(store, sid)
+        audit.record(conn, "session.new", "session", [sid],
+                     f"created session {sid} on {day}" + (f" like session {like}" if like is not None else "")
+                     + " with targets " + ", ".join(t.name for t in created.targets),
+                     {"after": created.to_dict(), "like": like})
+    return created
 
 
 def add_target(store: Store, session_id: int, spec: TargetSpec) -> Target:
     """Add one more target to an existing session (names unique per session, ignoring case)."""
-    with store.transaction():
+    with store.transaction() as conn:
         session = get_session(store, session_id)
         _insert_target(store, session.id, spec)
+        audit.record(conn, "session.edit", "session", [session.id],
+                     f"edited session {session.id}: target {spec.name.strip()} added", {"added": spec.name})
     return get_target(store, session.id, spec.name)
 
 
@@ -129,5 +138,9 @@ def delete_session(store: Store, session_id: int, *, force: bool = False) -> int
                                "delete with force to remove them too")
         files = _delete_shot_rows(conn, "session_id = ?", (session.id,))
         conn.execute("DELETE FROM sessions WHERE id = ?", (session.id,))
+        audit.record(conn, "session.delete", "session", [session.id],
+                     f"deleted session {session.id} ({session.date}" + (f", {session.facility}" if session.facility
+                                                                          else "") + f") and its {len(files)} shot(s)",
+                     {"before": session.to_dict(), "shots_deleted": len(files)})
     _unlink_captures(store, files)
     return len(files)

@@ -21,7 +21,8 @@ from pathlib import Path
 from typing import Any
 
 from puckapp.errors import PuckappError
-from puckapp.store.db import CAPTURES_DIRNAME, Store, from_json, to_json, utc_now
+from puckapp.store import audit
+from puckapp.store.db import CAPTURES_DIRNAME, Store, from_json, next_id, to_json, utc_now
 from puckapp.store.models import Player, Shot, check_shot_type, check_status
 from puckapp.store.players import get_player
 from puckapp.store.sessions import get_session
@@ -43,7 +44,8 @@ def _hook(stage: str) -> None:
 _SELECT = """SELECT s.id, s.player_id, p.name, s.session_id, s.target_id, t.name, s.shot_type,
                     s.capture_sha256, s.capture_file, s.original_name, s.format, s.launch_json,
                     s.prediction_json, s.measured_json, s.status, s.exclusions_json,
-                    s.model_options_json, s.extra_json, s.created_at, s.updated_at
+                    s.model_options_json, s.extra_json, s.created_at, s.updated_at,
+                    s.manual_exclusion, s.manual_excluded_at, s.batch_id
              FROM shots s JOIN players p ON p.id = s.player_id JOIN targets t ON t.id = s.target_id"""
 
 
@@ -53,7 +55,8 @@ def _row(r: tuple) -> Shot:
                 format=r[10], launch=from_json(r[11], {}), prediction=from_json(r[12]),
                 measured=from_json(r[13]), status=r[14], exclusions=tuple(from_json(r[15], [])),
                 model_options=from_json(r[16], {}), extra=from_json(r[17], {}),
-                created_at=r[18], updated_at=r[19] or r[18])
+                created_at=r[18], updated_at=r[19] or r[18],
+                manual_exclusion=r[20], manual_excluded_at=r[21], batch_id=r[22])
 
 
 def _dict_json(value: Any, what: str, *, nullable: bool) -> str | None:
@@ -139,8 +142,13 @@ def _remove_stale_temps(store: Store, older_than_s: float = STALE_TEMP_AFTER_S) 
 
 def add_shot(store: Store, *, player: str | int | Player, session_id: int, shot_type: str,
              target: str, capture_path: str | os.PathLike[str], analysis: Mapping[str, Any],
-             model_options: Mapping[str, Any], original_name: str | None = None) -> int:
+             model_options: Mapping[str, Any], original_name: str | None = None,
+             batch_id: int | None = None, replaces: int | None = None) -> int:
     """Copy a capture into the data dir and store it with its analysis, all or nothing; returns the shot id.
+
+    `batch_id` ties the shot to an import batch (see store.corrections.new_batch: undo of the last
+    import). `replaces` deletes that shot in the same transaction (watch mode: the file it came
+    from was still being written, and this is the complete capture). The import is audited.
 
     `analysis` keys: format (e.g. 'c3d'; default the file extension), launch (dict), prediction
     (dict: x_m, z_m, radial, time, hit_ice ... or None), measured (dict or None), status
@@ -192,21 +200,38 @@ def add_shot(store: Store, *, player: str | int | Player, session_id: int, shot_
             if dup is not None:
                 raise PuckappError(f"{src}: capture already imported as shot {dup}")
             now = utc_now()
-            cur = conn.execute(
-                "INSERT INTO shots (player_id, session_id, target_id, shot_type, capture_sha256,"
+            old_files: list[str] = []
+            if replaces is not None:
+                old = get_shot(store, replaces)
+                old_files = _delete_shot_rows(conn, "id = ?", (old.id,))
+            shot_id = next_id(conn, "shots")
+            conn.execute(
+                "INSERT INTO shots (id, player_id, session_id, target_id, shot_type, capture_sha256,"
                 " capture_file, original_name, format, launch_json, prediction_json, measured_json,"
-                " status, exclusions_json, model_options_json, extra_json, created_at, updated_at)"
-                " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                (who.id, tgt.session_id, tgt.id, kind, sha, rel, original_name or src.name,
+                " status, exclusions_json, model_options_json, extra_json, created_at, updated_at,"
+                " batch_id)"
+                " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (shot_id, who.id, tgt.session_id, tgt.id, kind, sha, rel, original_name or src.name,
                  cols["format"], cols["launch_json"], cols["prediction_json"], cols["measured_json"],
-                 cols["status"], cols["exclusions_json"], options_json, extra_json, now, now))
-            shot_id = int(cur.lastrowid)  # type: ignore[arg-type]
+                 cols["status"], cols["exclusions_json"], options_json, extra_json, now, now, batch_id))
+            name = original_name or src.name
+            where = f"{who.name}, {kind}, target {tgt.name}, session {tgt.session_id}"
+            details = {"file": name, "player": who.name, "shot_type": kind, "target": tgt.name,
+                       "session_id": tgt.session_id, "status": cols["status"], "batch_id": batch_id}
+            if replaces is not None:
+                audit.record(conn, "shot.replace", "shot", [replaces, shot_id],
+                             f"shot {replaces} replaced by shot {shot_id} ({name} was still being "
+                             f"written when it was first imported): {where}", {**details, "replaced": replaces})
+            else:
+                audit.record(conn, "shot.import", "shot", [shot_id],
+                             f"imported {name} as shot {shot_id}: {where}", details)
             _hook("inserted")
             created_final = not final.exists()
             os.replace(tmp, final)
             _fsync_dir(captures)
             _hook("renamed")
             conn.commit()
+            _unlink_captures(store, [f for f in old_files if f != rel])
         except BaseException as exc:
             # Still holding the write lock: nobody else can have committed a row for this file.
             if created_final:
@@ -265,6 +290,8 @@ def update_shot_results(store: Store, shot_id: int, analysis: Mapping[str, Any],
     cols = _result_columns(analysis)
     with store.transaction() as conn:
         shot = get_shot(store, shot_id)
+        if shot.excluded_by_staff and "status" in cols:
+            cols["status"] = "excluded"  # the staff's exclusion outlives a re-run of the model
         extra = cols.pop("extra", None)
         if extra is not None:
             cols["extra_json"] = to_json({**shot.extra, **extra}, "analysis")
@@ -277,7 +304,8 @@ def update_shot_results(store: Store, shot_id: int, analysis: Mapping[str, Any],
 
 
 def set_shot_status(store: Store, shot_id: int, status: str, reasons: Iterable[str] = ()) -> Shot:
-    """Mark a shot ok / excluded / error with reasons (e.g. a manual exclusion from the TUI)."""
+    """Set the automatic status and reasons (analysis results); a staff exclusion is
+    store.corrections.exclude_shots, kept apart from these."""
     return update_shot_results(store, shot_id, {"status": status, "exclusions": list(reasons)})
 
 
@@ -308,6 +336,8 @@ def delete_shot(store: Store, shot_id: int) -> None:
     with store.transaction() as conn:
         shot = get_shot(store, shot_id)
         files = _delete_shot_rows(conn, "id = ?", (shot.id,))
+        audit.record(conn, "shot.delete", "shot", [shot.id], f"deleted shot {shot.id} ({shot.original_name})",
+                     {"player": shot.player, "session_id": shot.session_id, "file": shot.original_name})
     _unlink_captures(store, files)
 
 

@@ -1,0 +1,62 @@
+"""The audit log: one row per change to the stored data (what changed, when), written in the same
+transaction as the change itself, so the log and the data can never disagree.
+
+Actions are dotted names: shot.import, shot.move, shot.exclude, shot.include, shot.delete,
+shot.replace, import.undo, session.new, session.edit, session.delete. `details` holds the values
+before and after, as JSON.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from puckapp.store.db import Store, from_json, to_json, utc_now
+
+
+@dataclass(frozen=True)
+class AuditEntry:
+    """One recorded change: when, which action on which entity (ids), a readable line, the details."""
+
+    id: int
+    at: str
+    action: str
+    entity: str
+    entity_ids: tuple[int, ...]
+    summary: str
+    details: dict[str, Any] = field(default_factory=dict, hash=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"id": self.id, "at": self.at, "action": self.action, "entity": self.entity,
+                "entity_ids": list(self.entity_ids), "summary": self.summary, "details": self.details}
+
+
+def record(conn: sqlite3.Connection, action: str, entity: str, ids: Iterable[int], summary: str,
+           details: Mapping[str, Any] | None = None) -> None:
+    """Append an entry; must run inside the write transaction of the change it describes."""
+    if not conn.in_transaction:
+        raise RuntimeError("audit.record must run inside the change's transaction")
+    conn.execute("INSERT INTO audit_log (at, action, entity, entity_ids_json, summary, details_json)"
+                 " VALUES (?, ?, ?, ?, ?, ?)",
+                 (utc_now(), action, entity, to_json([int(i) for i in ids], "audit ids"), summary,
+                  to_json(dict(details or {}), "audit details")))
+
+
+def list_audit(store: Store, *, entity: str | None = None, entity_id: int | None = None,
+               limit: int | None = None) -> list[AuditEntry]:
+    """Entries newest first, optionally only those about one entity kind (and one id of it)."""
+    where, params = [], []
+    if entity is not None:
+        where.append("entity = ?")
+        params.append(entity)
+    if entity_id is not None:
+        where.append("EXISTS (SELECT 1 FROM json_each(entity_ids_json) WHERE value = ?)")
+        params.append(int(entity_id))
+    sql = ("SELECT id, at, action, entity, entity_ids_json, summary, details_json FROM audit_log"
+           + (" WHERE " + " AND ".join(where) if where else "") + " ORDER BY id DESC")
+    if limit is not None:
+        sql += f" LIMIT {max(int(limit), 0)}"
+    return [AuditEntry(r[0], r[1], r[2], r[3], tuple(from_json(r[4], [])), r[5], from_json(r[6], {}))
+            for r in store.conn.execute(sql, params)]
