@@ -10,11 +10,13 @@ from typing import Any
 
 from textual.app import App
 from textual.binding import Binding
+from textual.reactive import reactive
 from textual.worker import Worker
 
 from puckapp.errors import PuckappError
 from puckapp.tui.commands import PuckCommands
-from puckapp.tui.components.modals import HelpModal
+from puckapp.tui.components.fields import is_editing
+from puckapp.tui.components.modals import ConfirmModal, HelpModal
 from puckapp.tui.core import Core
 from puckapp.tui.screens.importing import ImportScreen
 from puckapp.tui.screens.players import PlayersScreen
@@ -34,27 +36,99 @@ class PuckApp(App):
     DEFAULT_MODE = "players"
     COMMANDS = App.COMMANDS | {PuckCommands}
     HORIZONTAL_BREAKPOINTS = [(0, "-narrow"), (110, "-wide")]
+    # Keys that type a character (digits, q, ?) are "key_" actions: they never fire while a text
+    # input, a select or a list has focus, nor on a form screen (see check_action).
     BINDINGS = [
-        Binding("1", "switch_mode('players')", "Players", show=False),
-        Binding("2", "switch_mode('sessions')", "Sessions", show=False),
-        Binding("3", "switch_mode('import')", "Import", show=False),
-        Binding("4", "switch_mode('watch')", "Watch", show=False),
-        Binding("5", "switch_mode('shots')", "Shots", show=False),
-        Binding("6", "switch_mode('reports')", "Reports", show=False),
-        Binding("question_mark,f1", "help", "Help"),
-        Binding("q", "quit", "Quit", show=False),
+        Binding("1", "key_mode('players')", "Players", show=False),
+        Binding("2", "key_mode('sessions')", "Sessions", show=False),
+        Binding("3", "key_mode('import')", "Import", show=False),
+        Binding("4", "key_mode('watch')", "Watch", show=False),
+        Binding("5", "key_mode('shots')", "Shots", show=False),
+        Binding("6", "key_mode('reports')", "Reports", show=False),
+        Binding("question_mark", "key_help", "Help"),
+        Binding("f1", "help", "Help", show=False),
+        Binding("q", "key_quit", "Quit", show=False),
     ]
 
+    # Watch mode, for the indicator in every screen's header: "off", "on" or "paused", and the
+    # assignment new files go to ("Alex Tremblay, wrist, near").
+    watch_state: reactive[str] = reactive("off")
+    watch_label: reactive[str] = reactive("")
+
     def __init__(self, core: Core, *, today: str | None = None, start_dir: Path | None = None,
-                 report_dir: Path | None = None, watch_poll_s: float = 0.25) -> None:
+                 report_dir: Path | None = None, watch_poll_s: float = 0.25,
+                 watch_settle_s: float | None = None) -> None:
         super().__init__()
         self.core = core
         self.today = today or date.today().isoformat()
+        from puckapp.store.settings import all_settings
+
+        self.settings: dict[str, Any] = core.run(all_settings)
         self.start_dir = Path(start_dir or Path.cwd())
-        self.report_dir = Path(report_dir or Path.cwd() / "reports")  # as the CLI: ./reports
+        self.start_dir_given = start_dir is not None
+        remembered = self.settings.get("reports_folder")
+        # --reports wins, then the folder used last time, then ./reports (as the CLI)
+        self.report_dir = Path(report_dir or remembered or Path.cwd() / "reports")
         self.watch_poll_s = watch_poll_s
+        self.watch_settle_s = watch_settle_s  # None: the remembered one, else 1 s
         self.stop_events: set[threading.Event] = set()
         self.sub_title = str(core.data_dir)
+
+    def folder_for(self, key: str) -> Path:
+        """The folder to start a picker in: the one given on start, else the remembered one
+        (`import_folder`, `watch_folder`) if it still exists, else the current folder."""
+        if not self.start_dir_given:
+            remembered = self.settings.get(key)
+            if remembered and Path(remembered).expanduser().is_dir():
+                return Path(remembered).expanduser()
+        return self.start_dir
+
+    # ------------------------------------------------------------------ remembered settings
+    def remember(self, **values: Any) -> None:
+        """Remember choices in the data directory (last session, player, folders...), in a worker."""
+        changed = {k: v for k, v in values.items() if self.settings.get(k) != v}
+        if not changed:
+            return
+        self.settings.update(changed)
+        for k, v in changed.items():
+            if v is None:
+                self.settings.pop(k, None)
+        from puckapp.store.settings import set_settings
+
+        self.background(lambda: self.core.run(set_settings, changed), what="remember choices",
+                        group="settings")
+
+    # ------------------------------------------------------------------ keys
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action.startswith("key_"):
+            if getattr(self.screen, "FORM", False) or is_editing(self.focused):
+                return False
+        return True
+
+    async def action_key_mode(self, mode: str) -> None:
+        await self.switch_mode(mode)
+
+    def action_key_help(self) -> None:
+        self.action_help()
+
+    async def action_key_quit(self) -> None:
+        await self.action_quit()
+
+    async def action_quit(self) -> None:
+        """Quit; while watching a folder, ask first (files landing after that are not imported)."""
+        if self.watch_state == "off":
+            self.exit()
+            return
+
+        def answer(yes: bool | None) -> None:
+            if yes:
+                for stop in list(self.stop_events):
+                    stop.set()
+                self.exit()
+        what = "Watching" if self.watch_state == "on" else "Watch mode is paused"
+        self.push_screen(ConfirmModal(f"{what} ({self.watch_label}). Quit and stop watching? Captures that "
+                                      "land after this are not imported until you watch again.",
+                                      yes="Quit"), answer)
 
     # ------------------------------------------------------------------ running core work in threads
     def background(self, job: Callable[[], Any], done: Callable[[Any], None] | None = None, *,
@@ -109,7 +183,9 @@ class PuckApp(App):
 
     def action_help(self) -> None:
         if not isinstance(self.screen, HelpModal):
-            self.push_screen(HelpModal())
+            from puckapp.tui.help import help_text
+
+            self.push_screen(HelpModal(help_text()))
 
     async def goto(self, mode: str, action: str | None = None) -> None:
         """Show a main screen and optionally run one of its actions (command palette)."""
@@ -119,6 +195,6 @@ class PuckApp(App):
         if action:
             await self.screen.run_action(action)
 
-    def on_unmount(self) -> None:
+    def on_unmount(self) -> None:  # noqa: D401 - the app is closing: stop every watch thread
         for stop in list(self.stop_events):
             stop.set()

@@ -10,6 +10,7 @@ short calls. No textual import here: this module is plain Python, called from wo
 from __future__ import annotations
 
 import math
+import re
 import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -116,3 +117,30 @@ def shot_flight(shot: Any, rho: float | None = None):
     centre = (getattr(shot, "prediction", None) or {}).get("target_centre_m")
     stop = Stop(plane_y=float(centre[1])) if centre else Stop()
     return simulate(ls, params, stop, trajectory=True, sample_dt=0.004)
+
+
+_TAIL = re.compile(r"(\d+)?(\.[A-Za-z0-9]{1,5})?$")
+
+
+def middle_truncate(name: str, width: int) -> str:
+    """`name` in at most `width` cells, cut in the middle so the end (take number and extension,
+    e.g. "…near_07.c3d") stays readable: the part that tells files apart."""
+    if width <= 0:
+        return ""
+    if len(name) <= width:
+        return name
+    if width == 1:
+        return "…"
+    m = _TAIL.search(name)
+    tail = m.group(0) if m else ""
+    keep_end = max(len(tail) + 1, (width - 1) // 2)
+    keep_end = min(keep_end, width - 1)
+    keep_start = width - 1 - keep_end
+    return name[:keep_start] + "…" + name[len(name) - keep_end:]
+
+
+def end_truncate(text: str, width: int) -> str:
+    """`text` in at most `width` cells, cut at the end with an ellipsis."""
+    if width <= 0:
+        return ""
+    return text if len(text) <= width else text[: max(width - 1, 0)] + "…"

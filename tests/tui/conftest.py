@@ -119,4 +119,5 @@ def make_app(core, tmp_path: Path | None = None, **kw):
     kw.setdefault("start_dir", Path("captures"))
     kw.setdefault("report_dir", (tmp_path / "reports") if tmp_path else Path("reports"))
     kw.setdefault("watch_poll_s", 0.05)
+    kw.setdefault("watch_settle_s", 0.3)  # short, so watch tests run quickly; readiness is still by settle time
     return PuckApp(core, **kw)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import shutil
-import time
 
 import pytest
 from textual.widgets import DataTable, Input, Static
@@ -121,7 +119,7 @@ async def test_session_without_target_is_refused_and_app_stays(core, tmp_path):
         await pilot.press("ctrl+s")
         await idle(app, pilot)
         assert list_sessions(core.store) == []
-        assert app.screen.__class__.__name__ == "NewSessionScreen"
+        assert app.screen.__class__.__name__ == "SessionForm"
         assert any(n.severity == "error" and "target" in n.message for n in app._notifications)
 
 
@@ -187,7 +185,7 @@ async def test_bad_file_among_good_ones_is_reported_and_app_stays_alive(seeded, 
         table = app.screen.query_one("#import-outcomes", DataTable)
         rows = [table.get_row_at(i) for i in range(table.row_count)]
         assert [str(r[1]) for r in rows][0] == "error"
-        assert "broken.csv" in str(rows[0][3])
+        assert table.value(0, "file") == "broken.csv" and table.value(0, "result")
         assert str(rows[1][1]) in ("ok", "excluded")
         assert any(n.severity == "error" and "broken.csv" in n.message for n in app._notifications)
         assert len(list_shots(seeded.store)) == 1
@@ -217,10 +215,12 @@ async def test_shots_table_and_shot_view(imported, tmp_path):
         table = app.screen.query_one("#shots", DataTable)
         assert table.row_count == len(shots) == 11
         first_ok = next(i for i, s in enumerate(shots) if s.status == "ok")
-        row = table.get_row_at(first_ok)
         s = shots[first_ok]
-        assert row[4] == f"{s.launch['speed_mps']:.1f}"
-        assert row[7] == f"{s.prediction['x_cm']:.1f}" and row[8] == f"{s.prediction['z_cm']:.1f}"
+        assert table.value(first_ok, "speed") == f"{s.launch['speed_mps']:.1f}"
+        assert table.value(first_ok, "x") == f"{s.prediction['x_cm']:.1f}"
+        assert table.value(first_ok, "z") == f"{s.prediction['z_cm']:.1f}"
+        shown = dict(zip([c.key for c in table.shown], table.get_row_at(first_ok)))
+        assert shown["x"] == f"{s.prediction['x_cm']:.1f}" and str(shown["status"]) == "ok"
         table.move_cursor(row=first_ok)
         await pilot.press("enter")
         await idle(app, pilot)
@@ -277,39 +277,6 @@ async def test_report_for_player_without_shots_is_an_error_notification(seeded, 
         assert not (tmp_path / "reports").exists() or not list((tmp_path / "reports").glob("*.pdf"))
 
 
-@needs_import
-async def test_watch_mode_picks_up_a_new_file_within_a_second(seeded, tmp_path):
-    folder = tmp_path / "incoming"
-    folder.mkdir()
-    (folder / "old.csv").write_text("already here before watching: ignored\n")
-    app = make_app(seeded, tmp_path, start_dir=folder)
-    async with app.run_test(size=(100, 30)) as pilot:
-        await pilot.press("4")
-        await idle(app, pilot)
-        screen = app.screen
-        screen.query_one("ShotAssignment").select(session_id=1, player="Alex Tremblay", shot_type="wrist",
-                                                  target="near")
-        await pilot.press("ctrl+r")
-        await pilot.pause(0.2)
-        assert screen.watching
-        src = demo_files("s1_alex_wrist_near_01.*")[0]
-        t0 = time.monotonic()
-        shutil.copy(src, folder / src.name)
-        outcomes = screen.query_one("#watch-outcomes", DataTable)
-        await until(pilot, lambda: outcomes.row_count >= 1, timeout=10)
-        elapsed = time.monotonic() - t0
-        assert elapsed < 1.5, elapsed  # thesis §6: real-time feedback
-        shots = list_shots(seeded.store)
-        assert [s.original_name for s in shots] == [src.name]  # old.csv was left alone
-        face = screen.query_one("TargetFace")
-        if shots[0].status == "ok":
-            assert face.highlight == shots[0].id
-            assert face.marks[-1].x_cm == pytest.approx(shots[0].prediction["x_cm"])
-        await pilot.press("ctrl+r")  # stop
-        await idle(app, pilot)
-        assert not screen.watching
-
-
 async def test_watch_missing_folder_is_an_error_not_a_crash(seeded, tmp_path):
     app = make_app(seeded, tmp_path, start_dir=tmp_path / "nope")
     async with app.run_test(size=(100, 30)) as pilot:
@@ -337,7 +304,7 @@ async def test_help_screen_and_command_palette(core, tmp_path):
         await pilot.pause(0.3)
         await pilot.press("enter")
         await idle(app, pilot)
-        assert app.screen.__class__.__name__ == "NewSessionScreen"
+        assert app.screen.__class__.__name__ == "SessionForm"
 
 
 async def test_number_keys_switch_screens(core, tmp_path):

@@ -1,4 +1,8 @@
-"""Who shot what: session, player, shot type and target selects (Import and Watch screens)."""
+"""Who shot what: session, player, shot type and target selects (Import and Watch screens).
+
+The choices start from what was used last (remembered in the data directory), else the newest
+session; every change is remembered again.
+"""
 
 from __future__ import annotations
 
@@ -25,6 +29,18 @@ class Assignment:
         return [n for n, v in (("session", self.session_id), ("player", self.player),
                                ("shot type", self.shot_type), ("target", self.target)) if v is None]
 
+    def label(self) -> str:
+        return ", ".join(str(v) if v is not None else f"no {n}" for n, v in
+                         (("player", self.player), ("shot type", self.shot_type), ("target", self.target)))
+
+    def complete(self):
+        """The store.watch.Assignment, or None while something is missing."""
+        from puckapp.store.watch import Assignment as Complete
+
+        if self.missing:
+            return None
+        return Complete(int(self.session_id), str(self.player), str(self.shot_type), str(self.target))  # type: ignore[arg-type]
+
 
 class ShotAssignment(Vertical):
     """Four selects; the target choices follow the session. Posts Changed on any change."""
@@ -40,9 +56,11 @@ class ShotAssignment(Vertical):
             super().__init__()
             self.assignment = assignment
 
-    def __init__(self, *, id: str | None = None) -> None:
+    def __init__(self, *, id: str | None = None, remember: bool = True) -> None:
         super().__init__(id=id)
         self.sessions: dict[int, Session] = {}
+        self.remember = remember  # False: a dialog (reassigning a shot) that must not change the defaults
+        self._started = not remember
 
     def compose(self) -> ComposeResult:
         with Horizontal():
@@ -60,33 +78,50 @@ class ShotAssignment(Vertical):
                 yield Label("Target")
                 yield Select([], prompt="choose a target", id="a-target", compact=True)
 
+    def _remembered(self) -> dict:
+        return getattr(self.app, "settings", {}) or {}
+
     def set_choices(self, sessions: Sequence[Session], players: Sequence[Player]) -> None:
-        """Refill the session and player lists, keeping the current choice where it still exists."""
+        """Refill the session and player lists, keeping the current choice where it still exists;
+        the first time, start from the remembered choices (else the newest session)."""
         self.sessions = {s.id: s for s in sessions}
         s_sel = self.query_one("#a-session", Select)
         p_sel = self.query_one("#a-player", Select)
+        t_sel = self.query_one("#a-type", Select)
         keep_s, keep_p = s_sel.value, p_sel.value
-        s_sel.set_options([(f"{s.id}: {s.date} {s.facility}".strip(), s.id) for s in sessions])
-        p_sel.set_options([(f"{p.name} ({p.hand})", p.name) for p in players])
-        if keep_s in self.sessions:
-            s_sel.value = keep_s
-        elif len(sessions) == 1:
-            s_sel.value = sessions[0].id
-        if keep_p in {p.name for p in players}:
-            p_sel.value = keep_p
-        self._fill_targets()
+        keep_t = self.query_one("#a-target", Select).value
+        if not self._started:
+            mem = self._remembered()
+            keep_s, keep_p = mem.get("last_session", keep_s), mem.get("last_player", keep_p)
+            keep_t = mem.get("last_target", keep_t)
+            if mem.get("last_shot_type") in ("wrist", "slap") and t_sel.value is Select.NULL:
+                with self.prevent(Select.Changed):
+                    t_sel.value = mem["last_shot_type"]
+            self._started = True
+        with self.prevent(Select.Changed):
+            s_sel.set_options([(f"{s.id}: {s.date} {s.facility}".strip(), s.id) for s in sessions])
+            p_sel.set_options([(f"{p.name} ({p.hand})", p.name) for p in players])
+            if keep_s in self.sessions:
+                s_sel.value = keep_s
+            elif sessions:
+                s_sel.value = sessions[0].id  # the newest session (list_sessions: newest first)
+            if keep_p in {p.name for p in players}:
+                p_sel.value = keep_p
+        self._fill_targets(keep_t)
+        self.post_message(self.Changed(self.value()))
 
-    def _fill_targets(self) -> None:
+    def _fill_targets(self, keep=None) -> None:
         t_sel = self.query_one("#a-target", Select)
-        keep = t_sel.value
+        keep = t_sel.value if keep is None else keep
         sid = self.query_one("#a-session", Select).value
         session = self.sessions.get(sid) if isinstance(sid, int) else None
         names = [t.name for t in session.targets] if session else []
-        t_sel.set_options([(n, n) for n in names])
-        if keep in names:
-            t_sel.value = keep
-        elif len(names) == 1:
-            t_sel.value = names[0]
+        with self.prevent(Select.Changed):
+            t_sel.set_options([(n, n) for n in names])
+            if keep in names:
+                t_sel.value = keep
+            elif len(names) == 1:
+                t_sel.value = names[0]
 
     def value(self) -> Assignment:
         def get(sel_id: str):
@@ -106,8 +141,17 @@ class ShotAssignment(Vertical):
         if target is not None:
             self.query_one("#a-target", Select).value = target
 
+    def set_disabled(self, disabled: bool) -> None:
+        for sel in self.query(Select):
+            sel.disabled = disabled
+
     def on_select_changed(self, event: Select.Changed) -> None:
         event.stop()
         if event.select.id == "a-session":
             self._fill_targets()
-        self.post_message(self.Changed(self.value()))
+        a = self.value()
+        remember = getattr(self.app, "remember", None) if self.remember else None
+        if callable(remember):
+            remember(last_session=a.session_id, last_player=a.player, last_shot_type=a.shot_type,
+                     last_target=a.target)
+        self.post_message(self.Changed(a))

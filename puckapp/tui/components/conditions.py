@@ -10,6 +10,7 @@ from textual.message import Message
 from textual.widgets import Input, Label, Static
 
 from puckapp.errors import PuckappError
+from puckapp.tui.components.fields import TextField
 
 
 @dataclass(frozen=True)
@@ -45,14 +46,25 @@ class AirConditions(Vertical):
         with Horizontal():
             with Vertical():
                 yield Label("Temperature °C")
-                yield Input(placeholder="e.g. 15", id="temperature", compact=True)
+                yield TextField(placeholder="e.g. 15", id="temperature")
             with Vertical():
                 yield Label("Humidity %")
-                yield Input(placeholder="e.g. 40", id="humidity", compact=True)
+                yield TextField(placeholder="e.g. 40", id="humidity")
             with Vertical():
                 yield Label("Pressure Pa")
-                yield Input(placeholder="e.g. 101325", id="pressure", compact=True)
-        yield Static("air density: give all three, or leave all empty", id="rho")
+                yield TextField(placeholder="e.g. 101325", id="pressure")
+        yield Static(self.EMPTY, id="rho")
+
+    EMPTY = "air density: give all three, or leave all empty (the model then uses 1.29 kg/m³)"
+    stored_density: float | None = None  # a density stored without conditions (session edit)
+
+    def set_values(self, temperature_c: float | None, humidity_pct: float | None, pressure_pa: float | None,
+                   air_density: float | None = None) -> None:
+        """Fill the fields (editing a session); a density stored without conditions is shown."""
+        for key, v in (("temperature", temperature_c), ("humidity", humidity_pct), ("pressure", pressure_pa)):
+            self.query_one(f"#{key}", Input).value = "" if v is None else f"{v:g}"
+        self.stored_density = air_density if temperature_c is None else None
+        self._show(self.read())
 
     def read(self) -> Conditions:
         """The values as typed, the density they give, or the problem with them."""
@@ -75,14 +87,22 @@ class AirConditions(Vertical):
             return Conditions(t, rh, p, None, str(exc) + hint)
         return Conditions(t, rh, p, rho, None)
 
+    def _show(self, cond: Conditions) -> None:
+        from rich.markup import escape
+
+        rho = self.query_one("#rho", Static)
+        if cond.error:
+            rho.update(f"[red]air density: {escape(cond.error)}[/]")
+        elif cond.air_density is None and self.stored_density is not None:
+            rho.update(f"air density: {self.stored_density:.4f} kg/m³ as stored (no conditions); "
+                       "give all three to recompute it")
+        elif cond.air_density is None:
+            rho.update(self.EMPTY)
+        else:
+            rho.update(f"[green]air density: {cond.air_density:.4f} kg/m³[/]")
+
     def on_input_changed(self, event: Input.Changed) -> None:
         event.stop()
         cond = self.read()
-        rho = self.query_one("#rho", Static)
-        if cond.error:
-            rho.update(f"[red]air density: {cond.error}[/]")
-        elif cond.air_density is None:
-            rho.update("air density: give all three, or leave all empty (default 1.29 kg/m³)")
-        else:
-            rho.update(f"[green]air density: {cond.air_density:.4f} kg/m³[/]")
+        self._show(cond)
         self.post_message(self.Changed(cond))

@@ -1,7 +1,11 @@
-"""The row of screen names at the top of every main screen (clickable, keys 1-6)."""
+"""The header of every screen: the row of screen names (clickable, keys 1-6) or a sub-screen's title,
+and the watch-mode indicator ("watching: player, shot type, target") while a folder is watched."""
 
 from __future__ import annotations
 
+from rich.markup import escape
+from textual.app import ComposeResult
+from textual.containers import Horizontal
 from textual.widgets import Static
 
 SCREENS: tuple[tuple[str, str], ...] = (
@@ -10,20 +14,70 @@ SCREENS: tuple[tuple[str, str], ...] = (
 )
 
 
-class NavBar(Static):
-    """Shows `1 Players  2 Sessions ...` with the current screen highlighted."""
+class WatchBadge(Static):
+    """Shows what watch mode is doing, from the app's watch_state / watch_label; hidden when off."""
 
     DEFAULT_CSS = """
-    NavBar { height: 1; background: $panel; color: $text-muted; padding: 0 1; }
+    WatchBadge { width: auto; height: 1; padding: 0 1; display: none; text-style: bold; }
+    WatchBadge.-on { display: block; background: $success; color: $text; }
+    WatchBadge.-paused { display: block; background: $warning; color: $text; }
+    WatchBadge.-waiting { display: block; background: $warning; color: $text; }
+    """
+
+    def on_mount(self) -> None:
+        self.watch(self.app, "watch_state", self._changed, init=False)
+        self.watch(self.app, "watch_label", self._changed, init=False)
+        self._changed()
+
+    def _changed(self, *_: object) -> None:
+        state = getattr(self.app, "watch_state", "off")
+        label = escape(getattr(self.app, "watch_label", ""))
+        self.set_class(state == "on", "-on")
+        self.set_class(state == "paused", "-paused")
+        self.set_class(state == "waiting", "-waiting")
+        text = {"on": f"● watching: {label}", "paused": f"❚❚ watch paused: {label}",
+                "waiting": f"● watching, files wait: {label}"}.get(state, "")
+        self.update(text)
+
+
+class NavBar(Horizontal):
+    """`1 Players  2 Sessions ...` with the current screen highlighted, and the watch indicator."""
+
+    DEFAULT_CSS = """
+    NavBar { height: auto; background: $panel; }
+    NavBar #nav-links { width: 1fr; height: 1; color: $text-muted; padding: 0 1; }
     """
 
     def __init__(self, current: str) -> None:
+        super().__init__(classes="nav")
+        self.current = current
+
+    def compose(self) -> ComposeResult:
         parts = []
         for i, (mode, label) in enumerate(SCREENS, 1):
             text = f" {i} {label} "
-            if mode == current:
+            if mode == self.current:
                 parts.append(f"[b reverse]{text}[/]")
             else:
                 parts.append(f"[@click=app.switch_mode('{mode}')]{text}[/]")
         parts.append("  [dim]? help  ctrl+p commands  q quit[/]")
-        super().__init__(" ".join(parts), markup=True)
+        yield Static(" ".join(parts), id="nav-links", markup=True)
+        yield WatchBadge()
+
+
+class TitleBar(Horizontal):
+    """A sub-screen's title (a form, the shot view) with the watch indicator beside it."""
+
+    DEFAULT_CSS = """
+    TitleBar { height: auto; background: $boost; }
+    TitleBar .screen-title { width: 1fr; background: $boost; }
+    """
+
+    def __init__(self, title: str, *, id: str | None = None) -> None:
+        super().__init__(classes="nav")
+        self.title_text = title
+        self.title_id = id
+
+    def compose(self) -> ComposeResult:
+        yield Static(self.title_text, classes="screen-title", id=self.title_id)
+        yield WatchBadge()

@@ -1,4 +1,5 @@
-"""Import: choose capture files, say who shot what, run the import in a worker with a progress bar."""
+"""Import: choose capture files, say who shot what, run the import in a worker with a progress bar;
+undo the last import."""
 
 from __future__ import annotations
 
@@ -9,9 +10,10 @@ from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Button, Footer, ProgressBar, Static
 
-from puckapp.store import list_players, list_sessions
+from puckapp.store import last_batch, list_players, list_sessions, undo_import
 from puckapp.tui.components.assignment import ShotAssignment
 from puckapp.tui.components.files import FilePicker
+from puckapp.tui.components.modals import ConfirmModal
 from puckapp.tui.components.nav import NavBar
 from puckapp.tui.components.outcomes import OutcomeTable
 from puckapp.tui.screens.base import MainScreen
@@ -22,23 +24,45 @@ def load_choices(core):
     return core.run(list_sessions), core.run(list_players)
 
 
-def import_one(store, path: Path, assignment) -> "object":
+def import_one(store, path: Path, assignment, batch_id: int | None = None, source: str = "tui") -> "object":
     """import_captures on one file; any failure becomes an error outcome (never raises)."""
     from puckapp.store.importer import ImportOutcome, import_captures
 
     try:
         out = import_captures(store, [path], session_id=assignment.session_id, player=assignment.player,
-                              shot_type=assignment.shot_type, target=assignment.target)
+                              shot_type=assignment.shot_type, target=assignment.target, batch_id=batch_id,
+                              source=source)
         return out[0] if out else ImportOutcome(str(path), "error", None, "not a capture file")
     except Exception as exc:  # noqa: BLE001 - a bad file must never end the import
         msg = str(exc) if type(exc).__name__ == "PuckappError" else f"{type(exc).__name__}: {exc}"
         return ImportOutcome(str(path), "error", None, msg)
 
 
+def ask_undo(screen, done=None) -> None:
+    """Show the last import and, once confirmed, delete its shots (Import and Shots screens)."""
+    app = screen.papp
+
+    def got(batch) -> None:
+        if batch is None:
+            app.notify("No import to undo", severity="warning")
+            return
+        ids = ", ".join(map(str, batch.shot_ids))
+
+        def answer(yes: bool | None) -> None:
+            if yes:
+                app.background(lambda: app.core.run(undo_import, batch.id),
+                               lambda b: (app.notify(f"Undid import {b.id}: deleted shot(s) {ids}", markup=False),
+                                          done() if done else None), what="undo import")
+        app.push_screen(ConfirmModal(f"Undo the last import ({batch.source}, {batch.started_at}): delete its "
+                                     f"{len(batch.shot_ids)} shot(s) {ids}?", yes="Undo import"), answer)
+    app.background(lambda: app.core.run(last_batch), got, what="undo import")
+
+
 class ImportScreen(MainScreen):
     MODE = "import"
     AUTO_FOCUS = "#tree"
-    BINDINGS = [Binding("ctrl+r", "run_import", "Run import"), Binding("r", "reload", "Reload", show=False)]
+    BINDINGS = [Binding("ctrl+r", "run_import", "Run import"), Binding("ctrl+z", "undo", "Undo last import"),
+                Binding("r", "reload", "Reload", show=False)]
 
     def __init__(self) -> None:
         super().__init__()
@@ -48,14 +72,14 @@ class ImportScreen(MainScreen):
         yield NavBar(self.MODE)
         yield Static("Import captures", classes="screen-title")
         with Horizontal(id="import-body"):
-            yield FilePicker(self.papp.start_dir, id="picker")
+            yield FilePicker(self.papp.folder_for("import_folder"), id="picker")
             with Vertical(id="import-side"):
                 yield ShotAssignment(id="import-assign")
                 with Horizontal(classes="buttons"):
                     yield Button("Import (ctrl+r)", variant="primary", id="run-import", compact=True)
-                yield ProgressBar(total=1, show_eta=False, id="import-progress")
+                    yield ProgressBar(total=1, show_eta=False, id="import-progress")
                 yield Static("Choose files, then session, player, shot type and target.", id="import-status")
-                yield OutcomeTable(id="import-outcomes")
+        yield OutcomeTable(id="import-outcomes")
         yield Footer()
 
     def reload(self) -> None:
@@ -79,6 +103,9 @@ class ImportScreen(MainScreen):
         if event.button.id == "run-import":
             self.action_run_import()
 
+    def action_undo(self) -> None:
+        ask_undo(self)
+
     def action_run_import(self) -> None:
         if self.running:
             self.app.notify("An import is already running", severity="warning")
@@ -95,13 +122,17 @@ class ImportScreen(MainScreen):
         bar = self.query_one("#import-progress", ProgressBar)
         bar.update(total=len(paths), progress=0)
         self.query_one("#import-status", Static).update(f"Importing {len(paths)} file(s)…")
+        self.papp.remember(import_folder=str(Path(paths[0]).expanduser().resolve().parent))
         app = self.papp
 
         def job():
+            from puckapp.store.batches import new_batch
+
             counts = {"ok": 0, "excluded": 0, "error": 0}
             with app.core.fresh() as store:
+                batch = new_batch(store, "tui")  # one import, one undo
                 for path in paths:
-                    outcome = import_one(store, path, assignment)
+                    outcome = import_one(store, path, assignment, batch)
                     counts[outcome.status] = counts.get(outcome.status, 0) + 1
                     app.call_from_thread(self._one_done, outcome)
             return counts
@@ -115,7 +146,8 @@ class ImportScreen(MainScreen):
 
     def _all_done(self, counts: dict) -> None:
         self.running = False
-        text = f"Done: {counts['ok']} ok, {counts['excluded']} excluded, {counts['error']} error(s)."
+        text = (f"Done: {counts['ok']} ok, {counts['excluded']} excluded, {counts['error']} error(s). "
+                "ctrl+z undoes this import.")
         self.query_one("#import-status", Static).update(text)
         self.app.notify(text, markup=False, severity="warning" if counts["error"] else "information")
         self.query_one(FilePicker).action_clear()

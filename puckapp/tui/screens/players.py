@@ -4,14 +4,22 @@ from __future__ import annotations
 
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.widgets import DataTable, Footer, Static
+from textual.widgets import Footer, Static
 
 from puckapp.store import Player, add_player, delete_player, edit_player, list_players
+from puckapp.tui.components.fit_table import Col, FitTable
 from puckapp.tui.components.modals import ConfirmModal, PlayerInput, PlayerModal
 from puckapp.tui.components.nav import NavBar
 from puckapp.tui.screens.base import MainScreen
 
 HAND = {"L": "left", "R": "right"}
+
+
+class PlayersTable(FitTable):
+    """Players sorted by name (Unicode-aware); a name is never wrapped, at most cut with an ellipsis."""
+
+    COLUMNS = (Col("id", "id", 4), Col("name", "name", 14, flex=2, want=40), Col("hand", "shoots", 6),
+               Col("shots", "shots", 5), Col("notes", "notes", 8, flex=3))
 
 
 class PlayersScreen(MainScreen):
@@ -28,9 +36,7 @@ class PlayersScreen(MainScreen):
     def compose(self) -> ComposeResult:
         yield NavBar(self.MODE)
         yield Static("Players", classes="screen-title")
-        table = DataTable(id="players", cursor_type="row", zebra_stripes=True)
-        table.add_columns("id", "name", "shoots", "shots", "notes")
-        yield table
+        yield PlayersTable(id="players")
         yield Static("", id="players-empty", classes="hint")
         yield Footer()
 
@@ -42,29 +48,26 @@ class PlayersScreen(MainScreen):
 
     def _fill(self, players: list[Player]) -> None:
         self.players = players
-        table = self.query_one("#players", DataTable)
-        row = table.cursor_row
-        table.clear()
-        for p in players:
-            table.add_row(str(p.id), p.name, HAND.get(p.hand, p.hand), str(p.n_shots), p.notes, key=str(p.id))
-        if players:
-            table.move_cursor(row=min(row, len(players) - 1))
+        table = self.query_one("#players", PlayersTable)
+        table.set_rows([(str(p.id), (str(p.id), p.name, HAND.get(p.hand, p.hand), str(p.n_shots), p.notes))
+                        for p in players])
         self.query_one("#players-empty", Static).update(
             "" if players else "No players yet: press [b]a[/] to add one.")
 
     def selected(self) -> Player | None:
-        table = self.query_one("#players", DataTable)
+        table = self.query_one("#players", PlayersTable)
         if not self.players or table.row_count == 0:
             return None
         return self.players[min(table.cursor_row, len(self.players) - 1)]
 
     def action_add(self) -> None:
-        def done(result: PlayerInput | None) -> None:
-            if result is None:
-                return
-            self.papp.background(lambda: self.papp.core.run(add_player, result.name, result.hand, result.notes),
-                                 lambda p: self._saved(f"Added {p.name} ({p.hand})"), what="add player")
-        self.app.push_screen(PlayerModal("Add a player"), done)
+        core = self.papp.core
+
+        def done(p: Player | None) -> None:
+            if p is not None:
+                self._saved(f"Added {p.name} ({p.hand})")
+        self.app.push_screen(PlayerModal("Add a player", save=lambda v: core.run(add_player, v.name, v.hand,
+                                                                                 v.notes)), done)
 
     def action_edit(self) -> None:
         p = self.selected()
@@ -72,13 +75,15 @@ class PlayersScreen(MainScreen):
             self.app.notify("No player selected", severity="warning")
             return
 
-        def done(result: PlayerInput | None) -> None:
-            if result is None:
-                return
-            self.papp.background(
-                lambda: self.papp.core.run(edit_player, p.id, name=result.name, hand=result.hand, notes=result.notes),
-                lambda q: self._saved(f"Saved {q.name} ({q.hand})"), what="edit player")
-        self.app.push_screen(PlayerModal(f"Edit {p.name}", p.name, p.hand, p.notes), done)
+        core = self.papp.core
+
+        def save(v: PlayerInput) -> Player:
+            return core.run(edit_player, p.id, name=v.name, hand=v.hand, notes=v.notes)
+
+        def done(q: Player | None) -> None:
+            if q is not None:
+                self._saved(f"Saved {q.name} ({q.hand})")
+        self.app.push_screen(PlayerModal(f"Edit {p.name}", p.name, p.hand, p.notes, save=save), done)
 
     def action_delete(self) -> None:
         p = self.selected()

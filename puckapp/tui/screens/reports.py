@@ -44,6 +44,7 @@ def _write(store, player: str, session_id: int | None, folder: Path):
 
 class ReportsScreen(MainScreen):
     MODE = "reports"
+    AUTO_FOCUS = "#r-metrics"  # not a select: g and r work at once (keys typed in a field stay text)
     BINDINGS = [Binding("g", "generate", "Generate PDF"), Binding("r", "reload", "Reload")]
 
     def compose(self) -> ComposeResult:
@@ -136,6 +137,7 @@ class ReportsScreen(MainScreen):
             self.app.notify("Choose a player first", severity="warning")
             return
         folder = Path(self.query_one("#r-folder", Input).value.strip() or self.papp.report_dir).expanduser()
+        self.papp.remember(reports_folder=str(folder.resolve()))  # issue 9: remembered in the data dir
         self.query_one("#r-status", Static).update("Writing the PDF…")
         app = self.papp
 

@@ -1,55 +1,69 @@
-"""Sessions: the list with each session's target setup, and the new-session form."""
+"""Sessions: the list with each session's setup and target sketch; new, edit, copy, delete; enter
+opens the session's shots."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
+from rich.markup import escape
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Horizontal, Vertical, VerticalScroll
-from textual.widgets import Button, DataTable, Footer, Input, Label, OptionList, Static
-from textual.widgets.option_list import Option
+from textual.containers import Horizontal
+from textual.widgets import DataTable, Footer, Static
 
-from puckapp.store import Session, create_session, list_sessions
-from puckapp.tui.components.conditions import AirConditions
+from puckapp.store import Session, delete_session, effective_density, list_sessions
+from puckapp.tui.components.modals import ConfirmModal
 from puckapp.tui.components.nav import NavBar
-from puckapp.tui.components.target_editor import TargetEditor
-from puckapp.tui.components.target_sketch import SketchTarget, TargetSketch
-from puckapp.tui.core import fmt
+from puckapp.tui.components.target_sketch import TargetSketch
 from puckapp.tui.screens.base import MainScreen
+from puckapp.tui.screens.session_form import SessionForm, sketch_targets
+
+NewSessionScreen = SessionForm  # the name older code and the command palette used
+
+
+def density_text(s: Session) -> str:
+    """The air density the model uses for this session, saying when it is the default."""
+    rho, default = effective_density(s)
+    return f"{rho:.4f} kg/m³" + (" (default: no air conditions)" if default else "")
 
 
 def describe(s: Session) -> str:
-    lines = [f"[b]Session {s.id}[/] {s.date}" + (f" at {s.facility}" if s.facility else "")]
-    if s.temperature_c is not None:
-        lines.append(f"air {s.temperature_c:g} °C, {s.humidity_pct:g} % RH, {s.pressure_pa:g} Pa")
-    lines.append(f"air density {fmt(s.air_density, '.4f')} kg/m³ · reference marker {s.reference_marker or '–'}"
-                 f" · {s.n_shots} shot(s)")
+    head = f"[b]Session {s.id}[/] {s.date}" + (f" at {escape(s.facility)}" if s.facility else "")
+    lines = [head + f" · {s.n_shots} shot(s) · reference marker {escape(s.reference_marker or '–')}"]
+    air = (f"air {s.temperature_c:g} °C, {s.humidity_pct:g} % RH, {s.pressure_pa:g} Pa → "
+           if s.temperature_c is not None else "")
+    lines.append(f"{air}air density {density_text(s)}")
     for t in s.targets:
         c = ", ".join(f"{v:+.2f}" for v in t.offset)
-        lines.append(f"  {t.name}: c = ({c}) m, ⌀ {100 * t.diameter_m:.1f} cm, height {100 * t.height_m:.0f} cm")
+        lines.append(f"  {escape(t.name)}: c = ({c}) m, ⌀ {100 * t.diameter_m:.1f} cm, height {100 * t.height_m:.0f} cm")
     return "\n".join(lines)
 
 
-def sketch_targets(targets) -> list[SketchTarget]:
-    return [SketchTarget(t.name, tuple(t.offset), t.diameter_m) for t in targets]
+def default_session(sessions: list[Session], remembered) -> Session | None:
+    """The remembered session if it still exists, else the newest (sessions come newest first)."""
+    for s in sessions:
+        if s.id == remembered:
+            return s
+    return sessions[0] if sessions else None
 
 
 class SessionsScreen(MainScreen):
     MODE = "sessions"
-    BINDINGS = [Binding("n", "new", "New session"), Binding("r", "reload", "Reload")]
+    AUTO_FOCUS = "#sessions"
+    BINDINGS = [Binding("enter", "open", "Open its shots"), Binding("n", "new", "New session"),
+                Binding("c", "copy", "New like this"), Binding("e", "edit", "Edit"),
+                Binding("d", "delete", "Delete"), Binding("r", "reload", "Reload")]
 
     def __init__(self) -> None:
         super().__init__()
         self.sessions: list[Session] = []
+        self._filled = False
 
     def compose(self) -> ComposeResult:
         yield NavBar(self.MODE)
-        yield Static("Sessions", classes="screen-title")
+        yield Static("Sessions   [dim]enter opens its shots[/]", classes="screen-title")
         table = DataTable(id="sessions", cursor_type="row", zebra_stripes=True)
         table.add_columns("id", "date", "facility", "ρ kg/m³", "targets", "shots")
         yield table
-        with Vertical(id="session-detail"):
+        with Horizontal(id="session-detail"):
             yield Static("No sessions yet: press [b]n[/] to create one.", id="session-info")
             yield TargetSketch(id="session-sketch")
         yield Footer()
@@ -64,13 +78,19 @@ class SessionsScreen(MainScreen):
         self.sessions = sessions
         table = self.query_one("#sessions", DataTable)
         row = table.cursor_row
+        if not self._filled:  # first time: the remembered session, else the newest
+            first = default_session(sessions, self.papp.settings.get("last_session"))
+            row = sessions.index(first) if first is not None else 0
+            self._filled = True
         table.clear()
         for s in sessions:
-            table.add_row(str(s.id), s.date, s.facility, fmt(s.air_density, ".4f"),
+            rho, default = effective_density(s)
+            table.add_row(str(s.id), s.date, s.facility, f"{rho:.4f}" + ("*" if default else ""),
                           ", ".join(t.name for t in s.targets), str(s.n_shots), key=str(s.id))
         if sessions:
-            table.move_cursor(row=min(row, len(sessions) - 1))
-            self._show(sessions[min(max(row, 0), len(sessions) - 1)])
+            row = min(max(row, 0), len(sessions) - 1)
+            table.move_cursor(row=row)
+            self._show(sessions[row])
         else:
             self.query_one("#session-info", Static).update("No sessions yet: press [b]n[/] to create one.")
             self.query_one(TargetSketch).show([])
@@ -86,149 +106,93 @@ class SessionsScreen(MainScreen):
         def place(ref) -> None:
             if ref is not None:
                 self.query_one(TargetSketch).show(sketch_targets(s.targets), ref)
-        self.papp.background(job, place, what="reference marker")
+        self.papp.background(job, place, what="reference marker", group="session-ref", exclusive=True)
 
     def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
         if 0 <= event.cursor_row < len(self.sessions):
             self._show(self.sessions[event.cursor_row])
 
+    def selected(self) -> Session | None:
+        table = self.query_one("#sessions", DataTable)
+        if not self.sessions or table.row_count == 0:
+            return None
+        return self.sessions[min(table.cursor_row, len(self.sessions) - 1)]
+
+    def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
+        self.action_open()
+
+    async def action_open(self) -> None:
+        s = self.selected()
+        if s is None:
+            return
+        self.papp.remember(last_session=s.id)
+        await self.papp.switch_mode("shots")
+        screen = self.papp.screen
+        if hasattr(screen, "show_session"):
+            screen.show_session(s.id)
+
+    def _created(self, session: Session | None) -> None:
+        if session is None:
+            return
+        self.app.notify(f"Created session {session.id} with targets "
+                        + ", ".join(t.name for t in session.targets), markup=False)
+        self.papp.remember(last_session=session.id)  # the new session is the default from now on
+        self._filled = False
+        self.reload()
+
     def action_new(self) -> None:
-        def done(session: Session | None) -> None:
-            if session is not None:
-                self.app.notify(f"Created session {session.id} with targets "
-                                + ", ".join(t.name for t in session.targets), markup=False)
+        self.app.push_screen(SessionForm(self.papp.today), self._created)
+
+    def action_copy(self) -> None:
+        s = self.selected()
+        if s is None:
+            self.app.notify("No session to copy: press n for a new one", severity="warning")
+            return
+        self.app.push_screen(SessionForm(self.papp.today, like=s), self._created)
+
+    def action_edit(self) -> None:
+        s = self.selected()
+        if s is None:
+            self.app.notify("No session selected", severity="warning")
+            return
+
+        def job():
+            from puckapp.store.importer import session_reference_position
+
+            def counts(store):
+                return dict(store.conn.execute("SELECT target_id, count(*) FROM shots WHERE session_id = ? "
+                                               "GROUP BY target_id", (s.id,)).fetchall())
+            return self.papp.core.run(counts), self.papp.core.run(session_reference_position, s.id)
+
+        def open_form(result) -> None:
+            shots_at, ref = result
+
+            def saved(res) -> None:
+                if res is None:
+                    return
+                if not res.changed:
+                    self.app.notify(f"Session {s.id}: nothing changed", markup=False)
+                else:
+                    self.app.notify(f"Saved session {s.id}: " + "; ".join(res.changed)
+                                    + (f". Re-analysed {res.reanalysed} shot(s) with the new setup."
+                                       if res.reanalysed else ". No shot's prediction changed."),
+                                    markup=False, timeout=10)
                 self.reload()
-        self.app.push_screen(NewSessionScreen(self.papp.today), done)
+            self.app.push_screen(SessionForm(self.papp.today, session=s, shots_at=shots_at, reference_m=ref),
+                                 saved)
+        self.papp.background(job, open_form, what="edit session")
 
-
-class NewSessionScreen(MainScreen):
-    """Date, facility, air conditions (density live), reference marker from a sample, targets."""
-
-    BINDINGS = [Binding("ctrl+s", "save", "Save"), Binding("escape", "cancel", "Cancel"),
-                Binding("ctrl+l", "load_markers", "Load sample markers")]
-
-    def __init__(self, today: str) -> None:
-        super().__init__()
-        self.today = today
-        self.reference_m: tuple[float, float, float] | None = None
-        self._marker_info: dict = {}
-
-    def compose(self) -> ComposeResult:
-        yield Static("New session   [dim]ctrl+s save · esc cancel · tab next field[/]", classes="screen-title")
-        with VerticalScroll(id="session-form"):
-            with Horizontal(classes="row"):
-                with Vertical(classes="field"):
-                    yield Label("Date YYYY-MM-DD")
-                    yield Input(self.today, id="s-date", compact=True)
-                with Vertical(classes="field wide"):
-                    yield Label("Facility")
-                    yield Input(placeholder="e.g. off-ice lab", id="s-facility", compact=True)
-            yield AirConditions(id="s-air")
-            yield Static("[b]Reference marker[/] — the still marker the targets are measured from (Appendix C)",
-                         classes="form-heading")
-            with Horizontal(classes="row"):
-                with Vertical(classes="field wide"):
-                    yield Label("Sample capture (to list its markers, stillest first)")
-                    yield Input(placeholder="path of a capture file, then enter or ctrl+l", id="s-sample", compact=True)
-                with Vertical(classes="field"):
-                    yield Label("Reference marker name")
-                    yield Input(placeholder="e.g. REF", id="s-ref", compact=True)
-            yield OptionList(id="s-markers", classes="hidden")
-            yield Static("[b]Targets[/] — offset c from the reference marker to each target centre, metres "
-                         "(+x right, +y toward the target, +z up); ctrl+t adds the row", classes="form-heading")
-            yield TargetEditor(id="s-targets")
-            yield TargetSketch(id="s-sketch")
-            yield Label("Notes")
-            yield Input(placeholder="optional", id="s-notes", compact=True)
-            with Horizontal(classes="buttons"):
-                yield Button("Save session (ctrl+s)", variant="primary", id="s-save", compact=True)
-                yield Button("Cancel (esc)", id="s-cancel", compact=True)
-        yield Footer()
-
-    def on_mount(self) -> None:
-        self.query_one("#s-date", Input).focus()
-        self._sketch()
-
-    def _sketch(self) -> None:
-        editor = self.query_one(TargetEditor)
-        targets = list(editor.targets)
-        draft = editor.draft()
-        if draft is not None:
-            targets.append(draft)
-        self.query_one("#s-sketch", TargetSketch).show(sketch_targets(targets), self.reference_m)
-
-    def on_target_editor_changed(self, event: TargetEditor.Changed) -> None:
-        self._sketch()
-
-    def on_input_submitted(self, event: Input.Submitted) -> None:
-        if event.input.id == "s-sample":
-            self.action_load_markers()
-
-    def action_load_markers(self) -> None:
-        path = self.query_one("#s-sample", Input).value.strip()
-        if not path:
-            self.app.notify("Type the path of a sample capture first", severity="warning")
+    def action_delete(self) -> None:
+        s = self.selected()
+        if s is None:
+            self.app.notify("No session selected", severity="warning")
             return
+        extra = f" and its {s.n_shots} shot(s)" if s.n_shots else ""
 
-        def job():
-            from puckapp.store.importer import peek_markers
-            return peek_markers(Path(path).expanduser())
-        self.papp.background(job, self._markers, what="sample capture")
-
-    def _markers(self, markers) -> None:
-        self._marker_info = {m.label: m for m in markers}
-        ol = self.query_one("#s-markers", OptionList)
-        ol.clear_options()
-        for m in markers:
-            ol.add_option(Option(f"{m.label:<16} moves {fmt(m.motion_mm, '8.1f')} mm   seen {m.visible_pct:5.1f} %",
-                                 id=m.label))
-        ol.remove_class("hidden")
-        if markers:
-            ol.highlighted = 0
-            ol.focus()
-            self.app.notify(f"{len(markers)} markers; the stillest is first — enter picks it", markup=False)
-
-    def on_option_list_option_selected(self, event: OptionList.OptionSelected) -> None:
-        if event.option_list.id == "s-markers" and event.option.id:
-            self.query_one("#s-ref", Input).value = event.option.id
-            info = self._marker_info.get(event.option.id)
-            if info is not None and info.position_m is not None:
-                self.reference_m = info.position_m
-                self._sketch()
-            event.option_list.add_class("hidden")  # chosen: make room for the targets and the sketch
-            self.query_one("#t-name", Input).focus()
-
-    def on_button_pressed(self, event: Button.Pressed) -> None:
-        if event.button.id == "s-save":
-            self.action_save()
-        elif event.button.id == "s-cancel":
-            self.action_cancel()
-
-    def action_cancel(self) -> None:
-        self.dismiss(None)
-
-    def action_save(self) -> None:
-        from puckapp.physics import air_density
-
-        editor = self.query_one(TargetEditor)
-        targets = list(editor.targets)
-        draft = editor.draft()
-        if draft is not None:  # a complete row not yet added counts too
-            targets.append(draft)
-        if not targets:
-            self.app.notify("Add at least one target (name and offset c), then save", severity="error")
-            self.query_one("#t-name", Input).focus()
-            return
-        cond = self.query_one(AirConditions).read()
-        if cond.error:
-            self.app.notify(f"Air conditions: {cond.error}", severity="error", markup=False)
-            return
-        value = {k: self.query_one(f"#{k}", Input).value.strip() for k in ("s-date", "s-facility", "s-ref", "s-notes")}
-
-        def job():
-            return self.papp.core.run(
-                create_session, date=value["s-date"], facility=value["s-facility"],
-                temperature_c=cond.temperature_c, humidity_pct=cond.humidity_pct, pressure_pa=cond.pressure_pa,
-                density_fn=air_density if cond.temperature_c is not None else None,
-                reference_marker=value["s-ref"] or None, notes=value["s-notes"], targets=targets)
-        self.papp.background(job, self.dismiss, what="new session")
+        def done(yes: bool | None) -> None:
+            if yes:
+                self.papp.background(lambda: self.papp.core.run(delete_session, s.id, force=True),
+                                     lambda n: (self.app.notify(f"Deleted session {s.id}{extra}", markup=False),
+                                                self.reload()), what="delete session")
+        self.app.push_screen(ConfirmModal(f"Delete session {s.id} ({s.date}){extra}? This cannot be undone."),
+                             done)

@@ -1,7 +1,10 @@
-"""Shots: one session's table, and the view of one shot (trajectory side/top, target face)."""
+"""Shots: one session's table (filter by player, shot type, target, status; sort by any column; the
+reason a shot is not counted; file names in full where the width allows), and the view of one shot
+(trajectory side/top, target face) where it can be reassigned, excluded / included and deleted."""
 
 from __future__ import annotations
 
+from rich.markup import escape
 from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding
@@ -9,48 +12,113 @@ from textual.containers import Horizontal
 from textual.widgets import DataTable, Footer, Label, Select, Static
 
 from puckapp.store import Session, Shot, get_session, get_shot, list_sessions, list_shots
-from puckapp.tui.components.nav import NavBar
+from puckapp.store.players import name_sort_key
+from puckapp.tui.components.fit_table import Col, FitTable
+from puckapp.tui.components.nav import NavBar, TitleBar
 from puckapp.tui.components.outcomes import STATUS_STYLE
 from puckapp.tui.components.target_face import Mark, TargetFace
 from puckapp.tui.components.trajectory import TrajectoryView
 from puckapp.tui.core import fmt, impact_cm, radial_cm, shot_flight
 from puckapp.tui.screens.base import MainScreen
+from puckapp.tui.screens.importing import ask_undo
+from puckapp.tui.screens.sessions import default_session
+from puckapp.tui.screens.shot_actions import ask_delete, ask_exclude, ask_move, include
 
-COLUMNS = ("id", "player", "shot", "status", "m/s", "rev/s", "AoA°", "x cm", "z cm", "r cm")
+ALL = "__all__"
+STAFF = "staff"  # status filter: excluded by staff
+WIDE = 130  # from this table width on, launch columns are shown too
 
 
-def shot_row(s: Shot) -> tuple:
+def status_of(s: Shot) -> Text:
+    return Text(s.status, style=STATUS_STYLE.get(s.status, ""))
+
+
+def shot_values(s: Shot) -> dict:
     launch = s.launch or {}
     xz = impact_cm(s)
-    status = Text(s.status, style=STATUS_STYLE.get(s.status, ""))
-    return (str(s.id), s.player, f"{s.shot_type}/{s.target}", status, fmt(launch.get("speed_mps")),
-            fmt(launch.get("spin_rps")), fmt(launch.get("aoa_deg")), fmt(xz[0] if xz else None),
-            fmt(xz[1] if xz else None), fmt(radial_cm(s)))
+    return {"id": str(s.id), "player": s.player, "type": s.shot_type, "target": s.target, "status": status_of(s),
+            "speed": fmt(launch.get("speed_mps")), "spin": fmt(launch.get("spin_rps")),
+            "aoa": fmt(launch.get("aoa_deg")), "x": fmt(xz[0] if xz else None), "z": fmt(xz[1] if xz else None),
+            "r": fmt(radial_cm(s)), "file": s.original_name, "reason": "; ".join(s.reasons)}
+
+
+def _num(v) -> float:
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return float("inf")
+
+
+SORT_KEYS = {
+    "id": lambda s: s.id, "player": lambda s: name_sort_key(s.player), "type": lambda s: s.shot_type,
+    "target": lambda s: s.target.casefold(), "status": lambda s: (s.excluded_by_staff, s.status),
+    "speed": lambda s: _num((s.launch or {}).get("speed_mps")), "spin": lambda s: _num((s.launch or {}).get("spin_rps")),
+    "aoa": lambda s: _num((s.launch or {}).get("aoa_deg")), "x": lambda s: _num((impact_cm(s) or (None,))[0]),
+    "z": lambda s: _num((impact_cm(s) or (None, None))[1]), "r": lambda s: _num(radial_cm(s)),
+    "file": lambda s: s.original_name.casefold(), "reason": lambda s: "; ".join(s.reasons),
+}
+SORT_CYCLE = ("id", "player", "r", "status", "speed", "file")
+
+
+class ShotsTable(FitTable):
+    """The shots of a session; narrow widths drop the launch columns, wide ones give the room left
+    to the file name and the reason."""
+
+    COLUMNS = (Col("id", "id", 4), Col("player", "player", 10, flex=1, want=24), Col("type", "type", 5),
+               Col("target", "target", 6, flex=1, want=10), Col("status", "status", 8, cut="none"),
+               Col("speed", "m/s", 4), Col("spin", "rev/s", 5), Col("aoa", "AoA°", 4),
+               Col("x", "x cm", 6), Col("z", "z cm", 6), Col("r", "r cm", 5),
+               Col("file", "file", 10, flex=2, cut="middle", want=48), Col("reason", "reason", 8, flex=4))
+    sort_key = "id"
+    sort_reverse = False
+
+    def columns_for(self, width: int) -> tuple[Col, ...]:
+        if width >= WIDE:
+            return self.cols
+        return tuple(c for c in self.cols if c.key not in ("speed", "spin", "aoa"))
+
+    def label_for(self, col: Col) -> str:
+        if col.key == self.sort_key:
+            return col.label + (" ▼" if self.sort_reverse else " ▲")
+        return col.label
 
 
 class ShotsScreen(MainScreen):
     MODE = "shots"
     AUTO_FOCUS = "#shots"
-    BINDINGS = [Binding("enter", "open", "Open shot", show=True, priority=False), Binding("r", "reload", "Reload")]
+    BINDINGS = [Binding("enter", "open", "Open shot", show=True, priority=False),
+                Binding("s", "sort", "Sort by next column"), Binding("m", "move", "Reassign"),
+                Binding("x", "exclude", "Exclude"), Binding("i", "include", "Include"),
+                Binding("d", "delete", "Delete"), Binding("ctrl+z", "undo", "Undo last import", show=False),
+                Binding("r", "reload", "Reload")]
 
     def __init__(self) -> None:
         super().__init__()
+        self.all_shots: list[Shot] = []
         self.shots: list[Shot] = []
         self.session_id: int | None = None
+        self._want_session: int | None = None
 
     def compose(self) -> ComposeResult:
         yield NavBar(self.MODE)
         with Horizontal(classes="toolbar"):
-            yield Label("Shots of session ", classes="toolbar-label")
+            yield Label("Session", classes="toolbar-label")
             yield Select([], prompt="choose a session", id="shots-session", compact=True)
-        table = DataTable(id="shots", cursor_type="row", zebra_stripes=True)
-        table.add_columns(*COLUMNS)
-        yield table
+        with Horizontal(classes="toolbar", id="shots-filters"):
+            yield Select([("all players", ALL)], value=ALL, allow_blank=False, id="f-player", compact=True)
+            yield Select([("all types", ALL), ("wrist", "wrist"), ("slap", "slap")], value=ALL, allow_blank=False,
+                         id="f-type", compact=True)
+            yield Select([("all targets", ALL)], value=ALL, allow_blank=False, id="f-target", compact=True)
+            yield Select([("any status", ALL), ("ok", "ok"), ("excluded", "excluded"),
+                          ("excluded by staff", STAFF), ("error", "error")], value=ALL, allow_blank=False,
+                         id="f-status", compact=True)
+        yield ShotsTable(id="shots")
         yield Static("", id="shots-summary", classes="hint")
-        yield Static("speed m/s · spin rev/s · angle of attack ° · impact x (right +), z (up +) and radial r, "
-                     "cm from the target centre", classes="hint")
+        yield Static("impact x (right +), z (up +), radial r: cm from the target centre · click a header or s "
+                     "sorts · status staff: excluded by staff", classes="hint", id="shots-legend")
         yield Footer()
 
+    # ------------------------------------------------------------------ loading
     def reload(self) -> None:
         self.papp.background(lambda: self.papp.core.run(list_sessions), self._sessions, what="shots")
 
@@ -59,61 +127,154 @@ class ShotsScreen(MainScreen):
 
     def _sessions(self, sessions: list[Session]) -> None:
         sel = self.query_one("#shots-session", Select)
-        keep = sel.value
-        sel.set_options([(f"{s.id}: {s.date} {s.facility} ({s.n_shots} shots)".strip(), s.id) for s in sessions])
         ids = [s.id for s in sessions]
-        if keep in ids:
-            sel.value = keep
-        elif ids:
-            sel.value = ids[-1]  # the newest session
+        keep = self._want_session if self._want_session is not None else sel.value
+        if keep not in ids:
+            first = default_session(sessions, self.papp.settings.get("last_session"))
+            keep = first.id if first is not None else None
+        self._want_session = None
+        with self.prevent(Select.Changed):
+            sel.set_options([(f"{s.id}: {s.date} {s.facility} ({s.n_shots} shots)".strip(), s.id) for s in sessions])
+            if keep is not None:
+                sel.value = keep
         if not ids:
             self.query_one("#shots-summary", Static).update("No sessions yet: create one on Sessions (2).")
         self.load_shots()
 
     def show_session(self, session_id: int) -> None:
-        self.query_one("#shots-session", Select).value = session_id
+        """Show this session's shots (enter on the Sessions screen)."""
+        self._want_session = session_id
+        sel = self.query_one("#shots-session", Select)
+        try:
+            sel.value = session_id
+        except Exception:  # noqa: BLE001 - options not loaded yet: _sessions picks it up
+            pass
+        self.reload()
 
     def on_select_changed(self, event: Select.Changed) -> None:
-        self.load_shots()
+        if event.select.id == "shots-session":
+            if isinstance(event.value, int):
+                self.papp.remember(last_session=event.value)
+            self.load_shots()
+        else:
+            self._apply()
 
     def load_shots(self) -> None:
         sid = self.query_one("#shots-session", Select).value
         if not isinstance(sid, int):
             return
         self.session_id = sid
-        self.papp.background(lambda: self.papp.core.run(list_shots, sid), self._fill, what="shots",
+        self.papp.background(lambda: self.papp.core.run(list_shots, sid), self._loaded, what="shots",
                              group="shots-load", exclusive=True)
 
-    def _fill(self, shots: list[Shot]) -> None:
-        self.shots = shots
-        table = self.query_one("#shots", DataTable)
-        row = table.cursor_row
-        table.clear()
-        for s in shots:
-            table.add_row(*shot_row(s), key=str(s.id))
-        if shots:
-            table.move_cursor(row=min(max(row, 0), len(shots) - 1))
-        n_ok = sum(s.status == "ok" for s in shots)
-        self.query_one("#shots-summary", Static).update(
-            f"{len(shots)} shot(s), {n_ok} ok · enter opens a shot" if shots
-            else "No shots in this session yet: import captures (3) or watch a folder (4).")
+    def _loaded(self, shots: list[Shot]) -> None:
+        self.all_shots = shots
+        players = sorted({s.player for s in shots}, key=name_sort_key)
+        targets = sorted({s.target for s in shots}, key=str.casefold)
+        for sel_id, label, names in (("#f-player", "all players", players), ("#f-target", "all targets", targets)):
+            sel = self.query_one(sel_id, Select)
+            keep = sel.value
+            with self.prevent(Select.Changed):
+                sel.set_options([(label, ALL)] + [(n, n) for n in names])
+                sel.value = keep if keep in names else ALL
+        self._apply()
+
+    # ------------------------------------------------------------------ filter and sort
+    def _filters(self) -> dict[str, str]:
+        return {k: self.query_one(f"#f-{k}", Select).value for k in ("player", "type", "target", "status")}
+
+    def _apply(self) -> None:
+        f = self._filters()
+
+        def keep(s: Shot) -> bool:
+            if f["player"] != ALL and s.player != f["player"]:
+                return False
+            if f["type"] != ALL and s.shot_type != f["type"]:
+                return False
+            if f["target"] != ALL and s.target != f["target"]:
+                return False
+            if f["status"] == STAFF:
+                return s.excluded_by_staff
+            return f["status"] == ALL or s.status == f["status"]
+        table = self.query_one("#shots", ShotsTable)
+        shown = [s for s in self.all_shots if keep(s)]
+        shown.sort(key=SORT_KEYS[table.sort_key], reverse=table.sort_reverse)
+        self.shots = shown
+        table.set_rows([(str(s.id), shot_values(s)) for s in shown])
+        self._summary()
+
+    def _summary(self, current: Shot | None = None) -> None:
+        n_ok = sum(s.status == "ok" for s in self.shots)
+        total = len(self.all_shots)
+        if not total:
+            text = "No shots in this session yet: import captures (3) or watch a folder (4)."
+        else:
+            text = (f"{len(self.shots)} of {total} shot(s), {n_ok} ok"
+                    + (f" · shot {current.id}: {escape(current.original_name)}"
+                       + (f" — {escape('; '.join(current.reasons))}" if current.reasons else " — ok")
+                       if current is not None else "")
+                    + " · enter opens, m reassign, x exclude, i include, d delete")
+        self.query_one("#shots-summary", Static).update(text)
+
+    def sort_by(self, key: str) -> None:
+        table = self.query_one("#shots", ShotsTable)
+        if table.sort_key == key:
+            table.sort_reverse = not table.sort_reverse
+        else:
+            table.sort_key, table.sort_reverse = key, False
+        self._apply()
+
+    def action_sort(self) -> None:
+        table = self.query_one("#shots", ShotsTable)
+        i = SORT_CYCLE.index(table.sort_key) if table.sort_key in SORT_CYCLE else -1
+        table.sort_key, table.sort_reverse = SORT_CYCLE[(i + 1) % len(SORT_CYCLE)], False
+        self._apply()
+
+    def on_data_table_header_selected(self, event: DataTable.HeaderSelected) -> None:
+        key = event.column_key.value
+        if key in SORT_KEYS:
+            self.sort_by(key)
 
     def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
         if 0 <= event.cursor_row < len(self.shots):
-            s = self.shots[event.cursor_row]
-            why = ("excluded: " + "; ".join(s.exclusions)) if s.exclusions else f"{s.status}"
-            self.query_one("#shots-summary", Static).update(
-                f"{len(self.shots)} shot(s) · shot {s.id} ({s.original_name}) {why} · enter opens it")
+            self._summary(self.shots[event.cursor_row])
 
     def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
         self.action_open()
 
-    def action_open(self) -> None:
-        table = self.query_one("#shots", DataTable)
+    # ------------------------------------------------------------------ actions on the highlighted shot
+    def current(self) -> Shot | None:
+        table = self.query_one("#shots", ShotsTable)
         if not self.shots or table.row_count == 0:
+            return None
+        return self.shots[min(table.cursor_row, len(self.shots) - 1)]
+
+    def action_open(self) -> None:
+        shot = self.current()
+        if shot is not None:
+            self.app.push_screen(ShotScreen(shot.id))
+
+    def _with_current(self, fn) -> None:
+        shot = self.current()
+        if shot is None:
+            self.app.notify("No shot selected", severity="warning")
             return
-        shot = self.shots[min(table.cursor_row, len(self.shots) - 1)]
-        self.app.push_screen(ShotScreen(shot.id))
+        fn(self, shot, self.reload)
+
+    def action_move(self) -> None:
+        self._with_current(ask_move)
+
+    def action_exclude(self) -> None:
+        self._with_current(ask_exclude)
+
+    def action_include(self) -> None:
+        self._with_current(include)
+
+    def action_delete(self) -> None:
+        self._with_current(ask_delete)
+
+    def action_undo(self) -> None:
+        ask_undo(self, self.reload)
 
 
 def load_shot_view(core, shot_id: int):
@@ -122,21 +283,26 @@ def load_shot_view(core, shot_id: int):
     session = core.run(get_session, shot.session_id)
     others = [s for s in core.run(list_shots, shot.session_id)
               if s.target == shot.target and s.player == shot.player and s.status == "ok"]
-    flight = shot_flight(shot, session.air_density) if shot.status == "ok" else None
+    flight = shot_flight(shot, session.air_density) if shot.prediction else None
     return shot, session, others, flight
 
 
 class ShotScreen(MainScreen):
-    """One shot: numbers, trajectory (side and top), and the target face with the player's other shots."""
+    """One shot: numbers, trajectory (side and top), and the target face with the player's other
+    shots; m reassigns, x excludes, i includes, d deletes."""
 
-    BINDINGS = [Binding("escape,backspace", "back", "Back")]
+    BINDINGS = [Binding("escape,backspace", "back", "Back"), Binding("m", "move", "Reassign"),
+                Binding("x", "exclude", "Exclude"), Binding("i", "include", "Include"),
+                Binding("d", "delete", "Delete")]
 
     def __init__(self, shot_id: int) -> None:
         super().__init__()
         self.shot_id = shot_id
+        self.shot: Shot | None = None
 
     def compose(self) -> ComposeResult:
-        yield Static(f"Shot {self.shot_id}   [dim]esc back[/]", classes="screen-title", id="shot-title")
+        yield TitleBar(f"Shot {self.shot_id}   [dim]esc back · m reassign · x exclude · i include · d delete[/]",
+                       id="shot-title")
         yield Static("loading…", id="shot-info")
         with Horizontal(id="shot-body"):
             yield TrajectoryView(id="shot-trajectory")
@@ -144,22 +310,40 @@ class ShotScreen(MainScreen):
         yield Footer()
 
     def on_mount(self) -> None:
-        self.papp.background(lambda: load_shot_view(self.papp.core, self.shot_id), self._show, what="shot")
+        self.reload()
 
     def reload(self) -> None:
-        pass
+        self.papp.background(lambda: load_shot_view(self.papp.core, self.shot_id), self._show, what="shot")
 
     def action_back(self) -> None:
         self.dismiss(None)
 
+    def _act(self, fn) -> None:
+        if self.shot is not None:
+            fn(self, self.shot, self.reload)
+
+    def action_move(self) -> None:
+        self._act(ask_move)
+
+    def action_exclude(self) -> None:
+        self._act(ask_exclude)
+
+    def action_include(self) -> None:
+        self._act(include)
+
+    def action_delete(self) -> None:
+        if self.shot is not None:
+            ask_delete(self, self.shot, lambda: self.dismiss(None))
+
     def _show(self, result) -> None:
         shot, session, others, flight = result
+        self.shot = shot
         launch = shot.launch or {}
         target = next((t for t in session.targets if t.name == shot.target), None)
         xz = impact_cm(shot)
         pred = shot.prediction or {}
-        lines = [f"[b]{shot.player}[/] · {shot.shot_type} · target {shot.target} · session {session.id} "
-                 f"({session.date}) · {shot.original_name}",
+        lines = [f"[b]{escape(shot.player)}[/] · {shot.shot_type} · target {escape(shot.target)} · session "
+                 f"{session.id} ({session.date}) · {escape(shot.original_name)}",
                  f"launch {fmt(launch.get('speed_mps'))} m/s, spin {fmt(launch.get('spin_rps'))} rev/s, "
                  f"AoA {fmt(launch.get('aoa_deg'))}°, elevation {fmt(launch.get('elevation_deg'))}°, "
                  f"azimuth {fmt(launch.get('azimuth_deg'))}°"]
@@ -169,7 +353,13 @@ class ShotScreen(MainScreen):
                          + (" [red](hit the ice first)[/]" if pred.get("hit_ice") else ""))
         style = STATUS_STYLE.get(shot.status, "")
         status = f"[{style}]{shot.status}[/]" if style else shot.status
-        lines.append(f"status {status}" + (": " + "; ".join(shot.exclusions) if shot.exclusions else ""))
+        if shot.excluded_by_staff:
+            lines.append(f"status {status}: [b]excluded by staff[/]: {escape(shot.manual_exclusion or '')}"
+                         " (i includes it again)")
+        if shot.exclusions:
+            lines.append(f"status {status}: " + escape("; ".join(shot.exclusions)))
+        elif not shot.excluded_by_staff:
+            lines.append(f"status {status}")
         if shot.measured and shot.measured.get("x_cm") is not None:
             m = shot.measured
             lines.append(f"measured x {m['x_cm']:+.1f} cm, z {m['z_cm']:+.1f} cm")
@@ -179,9 +369,11 @@ class ShotScreen(MainScreen):
         if flight is not None and flight.trajectory is not None:
             traj.show(flight.trajectory.obs.position, centre, target.diameter_m / 2 if target else None)
         else:
-            traj.show(None, message="no trajectory: " + ("the shot was not analysed" if shot.status != "ok"
+            traj.show(None, message="no trajectory: " + ("the shot was not analysed" if not shot.prediction
                                                          else "no launch state stored"))
         marks = [Mark(*impact_cm(s), s.id, s.shot_type) for s in others if impact_cm(s) is not None]
+        if xz is not None and all(m.shot_id != shot.id for m in marks):
+            marks.append(Mark(xz[0], xz[1], shot.id, shot.shot_type))
         face = self.query_one(TargetFace)
         face.show(marks, diameter_m=target.diameter_m if target else None, height_m=target.height_m if target else None,
                   highlight=shot.id, caption=f"shot {shot.id} highlighted, {shot.player}'s others at {shot.target}")

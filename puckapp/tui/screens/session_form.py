@@ -1,0 +1,243 @@
+"""The session form: a new session (empty, or copying another's setup) or an edit of a stored one.
+
+Date, facility, air conditions (density live), reference marker (picked from a sample capture's
+markers), targets, notes, and the live target sketch (side by side when wide; pinned at the bottom
+when narrow, ctrl+k hides it). Escape asks before it throws away a changed form; an error on save
+leaves the form open with everything typed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rich.markup import escape
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical, VerticalScroll
+from textual.widgets import Button, Footer, Input, Label, OptionList, Static
+from textual.widgets.option_list import Option
+
+from puckapp.store import Session, SessionEdit, TargetChange, create_session, edit_session
+from puckapp.tui.components.conditions import AirConditions
+from puckapp.tui.components.fields import TextField
+from puckapp.tui.components.modals import GuardedForm
+from puckapp.tui.components.nav import TitleBar
+from puckapp.tui.components.target_editor import TargetEditor, TargetEntry
+from puckapp.tui.components.target_sketch import SketchTarget, TargetSketch
+from puckapp.tui.core import fmt
+from puckapp.tui.screens.base import MainScreen
+
+
+def sketch_targets(targets) -> list[SketchTarget]:
+    return [SketchTarget(t.name, tuple(t.offset), t.diameter_m) for t in targets]
+
+
+class SessionForm(GuardedForm, MainScreen):
+    """mode "new" (optionally `like` a session: its setup, today's date) or "edit" (`session`)."""
+
+    FORM = True
+    BINDINGS = [Binding("ctrl+s", "save", "Save"), Binding("escape", "cancel", "Cancel"),
+                Binding("ctrl+l", "load_markers", "Load sample markers"),
+                Binding("ctrl+k", "toggle_sketch", "Show/hide sketch")]
+
+    def __init__(self, today: str, *, session: Session | None = None, like: Session | None = None,
+                 shots_at: dict[int, int] | None = None, reference_m=None) -> None:
+        super().__init__()
+        self.today = today
+        self.session = session  # editing this one
+        self.like = like
+        self.shots_at = shots_at or {}
+        self.reference_m: tuple[float, float, float] | None = reference_m
+        self._marker_info: dict = {}
+
+    @property
+    def editing(self) -> bool:
+        return self.session is not None
+
+    def _title(self) -> str:
+        keys = "[dim]ctrl+s save · esc cancel · tab next field · ctrl+k sketch[/]"
+        if self.session is not None:
+            return f"Edit session {self.session.id} ({self.session.date})   {keys}"
+        if self.like is not None:
+            return f"New session like session {self.like.id} ({self.like.date})   {keys}"
+        return f"New session   {keys}"
+
+    def compose(self) -> ComposeResult:
+        src = self.session or self.like
+        yield TitleBar(self._title(), id="form-title")
+        with Horizontal(id="form-body"):
+            with VerticalScroll(id="session-form"):
+                with Horizontal(classes="row"):
+                    with Vertical(classes="field"):
+                        yield Label("Date YYYY-MM-DD")
+                        yield TextField(self.session.date if self.session else self.today, id="s-date",
+                                        placeholder="e.g. 2026-11-14")
+                    with Vertical(classes="field wide"):
+                        yield Label("Facility")
+                        yield TextField(src.facility if src else "", placeholder="e.g. off-ice lab",
+                                        id="s-facility")
+                yield AirConditions(id="s-air")
+                yield Static("[b]Reference marker[/] — the still marker the targets are measured from "
+                             "(Appendix C)", classes="form-heading")
+                with Horizontal(classes="row"):
+                    with Vertical(classes="field wide"):
+                        yield Label("Sample capture (lists its markers, stillest first)")
+                        yield TextField(placeholder="e.g. captures/trial01.c3d, then enter", id="s-sample")
+                    with Vertical(classes="field"):
+                        yield Label("Reference marker name")
+                        yield TextField((src.reference_marker or "") if src else "", placeholder="e.g. REF",
+                                        id="s-ref")
+                yield OptionList(id="s-markers", classes="hidden")
+                yield Static("[b]Targets[/] — offset c from the reference marker to each target centre, "
+                             "metres (+x right, +y toward the target, +z up); ctrl+t adds the row, enter "
+                             "on a target changes it", classes="form-heading")
+                entries = []
+                if src is not None:
+                    for t in src.targets:
+                        from puckapp.store import TargetSpec
+
+                        spec = TargetSpec(t.name, tuple(t.offset), t.diameter_m, t.height_m)
+                        entries.append(TargetEntry(spec, t.id, t.name, self.shots_at.get(t.id, 0))
+                                       if self.session is not None else TargetEntry(spec))
+                yield TargetEditor(id="s-targets", entries=entries)
+                yield Label("Notes")
+                yield TextField(self.session.notes if self.session else "", placeholder="optional, e.g. U18 camp",
+                                id="s-notes")
+                with Horizontal(classes="buttons"):
+                    yield Button("Save session (ctrl+s)", variant="primary", id="s-save", compact=True)
+                    yield Button("Cancel (esc)", id="s-cancel", compact=True)
+            yield TargetSketch(id="s-sketch")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        src = self.session or self.like
+        if src is not None:
+            self.query_one(AirConditions).set_values(src.temperature_c, src.humidity_pct, src.pressure_pa,
+                                                     src.air_density)
+        self.query_one("#s-date", Input).focus()
+        self._sketch()
+        self.call_after_refresh(self.mark_clean)
+
+    def extra_state(self) -> tuple:
+        return tuple((e.target_id, e.spec) for e in self.query_one(TargetEditor).entries)
+
+    def _sketch(self) -> None:
+        editor = self.query_one(TargetEditor)
+        targets = [e.spec for e in editor.all_targets()]
+        self.query_one("#s-sketch", TargetSketch).show(sketch_targets(targets), self.reference_m)
+
+    def on_target_editor_changed(self, event: TargetEditor.Changed) -> None:
+        self._sketch()
+
+    def action_toggle_sketch(self) -> None:
+        self.query_one("#s-sketch").toggle_class("collapsed")
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        if event.input.id == "s-sample":
+            self.action_load_markers()
+
+    def action_load_markers(self) -> None:
+        path = self.query_one("#s-sample", Input).value.strip()
+        if not path:
+            self.app.notify("Type the path of a sample capture first", severity="warning")
+            return
+
+        def job():
+            from puckapp.store.importer import peek_markers
+            return peek_markers(Path(path).expanduser())
+        self.papp.background(job, self._markers, what="sample capture")
+
+    def _markers(self, markers) -> None:
+        self._marker_info = {m.label: m for m in markers}
+        ol = self.query_one("#s-markers", OptionList)
+        ol.clear_options()
+        for m in markers:
+            ol.add_option(Option(f"{escape(m.label):<16} moves {fmt(m.motion_mm, '8.1f')} mm   seen "
+                                 f"{m.visible_pct:5.1f} %", id=m.label))
+        ol.remove_class("hidden")
+        if markers:
+            ol.highlighted = 0
+            ol.focus()
+            self.app.notify(f"{len(markers)} markers; the stillest is first — enter picks it", markup=False)
+
+    def on_option_list_option_selected(self, event: OptionList.OptionSelected) -> None:
+        if event.option_list.id == "s-markers" and event.option.id:
+            self.query_one("#s-ref", Input).value = event.option.id
+            info = self._marker_info.get(event.option.id)
+            if info is not None and info.position_m is not None:
+                self.reference_m = info.position_m
+                self._sketch()
+            event.option_list.add_class("hidden")  # chosen: make room for the targets and the sketch
+            self.query_one("#t-name", Input).focus()
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        if event.button.id == "s-save":
+            self.action_save()
+        elif event.button.id == "s-cancel":
+            self.action_cancel()
+
+    def action_save(self) -> None:
+        editor = self.query_one(TargetEditor)
+        entries = editor.all_targets()  # a complete row not yet added counts too
+        if not entries:
+            self.app.notify("Add at least one target (name and offset c), then save", severity="error")
+            self.query_one("#t-name", Input).focus()
+            return
+        cond = self.query_one(AirConditions).read()
+        if cond.error:
+            self.app.notify(f"Air conditions: {cond.error}", severity="error", markup=False)
+            return
+        value = {k: self.query_one(f"#{k}", Input).value.strip() for k in ("s-date", "s-facility", "s-ref", "s-notes")}
+        app = self.papp
+        if self.session is None:
+            from puckapp.physics import air_density
+
+            like = self.like.id if self.like is not None else None
+
+            def job():
+                return app.core.run(
+                    create_session, date=value["s-date"], facility=value["s-facility"],
+                    temperature_c=cond.temperature_c, humidity_pct=cond.humidity_pct, pressure_pa=cond.pressure_pa,
+                    air_density=(self.like.air_density if self.like is not None and cond.temperature_c is None
+                                 else None),
+                    density_fn=air_density if cond.temperature_c is not None else None,
+                    reference_marker=value["s-ref"] or None, notes=value["s-notes"],
+                    targets=[e.spec for e in entries], like=like)
+            app.background(job, self.dismiss, what="new session")
+            return
+        edit = self._edit(value, cond, entries)
+
+        def edit_job():
+            with app.core.fresh() as store:
+                return edit_session(store, self.session.id, edit)
+        app.background(edit_job, self.dismiss, what=f"edit session {self.session.id}")
+
+    def _edit(self, value: dict, cond, entries: list[TargetEntry]) -> SessionEdit:
+        s = self.session
+        assert s is not None
+        air: dict = {}
+        typed = (cond.temperature_c, cond.humidity_pct, cond.pressure_pa)
+        if typed != (s.temperature_c, s.humidity_pct, s.pressure_pa):
+            if all(v is None for v in typed):
+                air = {"clear_air": True} if s.temperature_c is not None else {}
+            else:
+                air = {"temperature_c": typed[0], "humidity_pct": typed[1], "pressure_pa": typed[2]}
+        kept = {e.target_id for e in entries if e.target_id is not None}
+        changes, added = [], []
+        by_id = {t.id: t for t in s.targets}
+        for e in entries:
+            if e.target_id is None:
+                added.append(e.spec)
+                continue
+            t = by_id[e.target_id]
+            if (e.spec.name, tuple(e.spec.offset), e.spec.diameter_m, e.spec.height_m) != (
+                    t.name, tuple(t.offset), t.diameter_m, t.height_m):
+                changes.append(TargetChange(t.name, new_name=e.spec.name, offset=tuple(e.spec.offset),
+                                            diameter_m=e.spec.diameter_m, height_m=e.spec.height_m))
+        removed = tuple(t.name for t in s.targets if t.id not in kept)
+        return SessionEdit(date=value["s-date"] if value["s-date"] != s.date else None,
+                           facility=value["s-facility"] if value["s-facility"] != s.facility else None,
+                           reference_marker=(value["s-ref"] if value["s-ref"] != (s.reference_marker or "")
+                                             else None),
+                           notes=value["s-notes"] if value["s-notes"] != s.notes else None,
+                           add_targets=tuple(added), edit_targets=tuple(changes), remove_targets=removed, **air)
