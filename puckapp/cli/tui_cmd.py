@@ -16,6 +16,11 @@ def _tui(args: argparse.Namespace) -> int:
 
     explicit = bool(args.data) or bool(os.environ.get(ENV_DATA, "").strip())
     core = Core.open(resolve_data_dir(args.data), create_parents=not explicit)  # PuckappError -> exit 2
+    # Load the numerics before the UI starts: importing them later (the first density in a form,
+    # the first import) stalls the event loop for a second or more, and keys typed meanwhile in a
+    # terminal come out garbled.
+    import puckapp.capture.analyze  # noqa: F401
+    import puckapp.physics  # noqa: F401
     try:
         PuckApp(core, report_dir=Path(args.reports).expanduser() if args.reports else None).run()
     finally:

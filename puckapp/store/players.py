@@ -81,6 +81,10 @@ def edit_player(store: Store, player: str | int | Player, *, name: str | None = 
             raise PuckappError(f"a player named '{clash.name}' already exists")
         conn.execute("UPDATE players SET name = ?, hand = ?, notes = ? WHERE id = ?",
                      (new_name, new_hand, new_notes, current.id))
+        from puckapp.store import audit
+        audit.record(conn, "player.edit", "player", [current.id],
+                     f"edited player {current.name}" + (f" → {new_name}" if new_name != current.name else ""),
+                     {"before": current.to_dict(), "after": {"name": new_name, "hand": new_hand, "notes": new_notes}})
     return get_player(store, current.id)
 
 

@@ -183,9 +183,9 @@ class PuckApp(App):
 
     def action_help(self) -> None:
         if not isinstance(self.screen, HelpModal):
-            from puckapp.tui.help import help_text
+            from puckapp.tui.help import UNITS, help_rows
 
-            self.push_screen(HelpModal(help_text()))
+            self.push_screen(HelpModal(help_rows(), UNITS))
 
     async def goto(self, mode: str, action: str | None = None) -> None:
         """Show a main screen and optionally run one of its actions (command palette)."""

@@ -41,6 +41,7 @@ def sections():
     from puckapp.tui.screens.reports import ReportsScreen
     from puckapp.tui.screens.session_form import SessionForm
     from puckapp.tui.screens.sessions import SessionsScreen
+    from puckapp.tui.screens.shot_actions import MoveModal
     from puckapp.tui.screens.shots import ShotScreen, ShotsScreen
     from puckapp.tui.screens.watching import WatchScreen
 
@@ -48,7 +49,7 @@ def sections():
             ("Session form", SessionForm), ("Session form, target row", TargetEditor),
             ("Import", ImportScreen), ("Import, files", FilePicker), ("Watch", WatchScreen),
             ("Shots", ShotsScreen), ("Shot view", ShotScreen), ("Reports", ReportsScreen),
-            ("Player dialog", PlayerModal), ("Dialogs", ChoiceModal), ("Questions", ConfirmModal),
+            ("Player dialog", PlayerModal), ("Reassign dialog", MoveModal), ("Dialogs", ChoiceModal), ("Questions", ConfirmModal),
             ("Help", HelpModal)]
 
 

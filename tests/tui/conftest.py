@@ -42,11 +42,12 @@ needs_import = pytest.mark.skipif(not (_have_import() and DEMO.is_dir()),
 
 
 async def idle(app, pilot, timeout: float = 20.0) -> None:
-    """Wait until the app's own workers are done (DirectoryTree's `_loader` never finishes)."""
+    """Wait until the app's own workers are done (DirectoryTree's `_loader` never finishes, nor
+    does watch mode's loop while watching)."""
     loop = asyncio.get_running_loop()
     end = loop.time() + timeout
     while loop.time() < end:
-        busy = [w for w in app.workers if w.group != "_loader"
+        busy = [w for w in app.workers if w.group not in ("_loader", "watch")
                 and w.state in (WorkerState.PENDING, WorkerState.RUNNING)]
         if not busy:
             break

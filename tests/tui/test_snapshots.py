@@ -1,4 +1,5 @@
-"""Snapshots of the main screens at 100x30 with fixed data (fixed dates, relative paths, no toasts).
+"""Snapshots of the screens at 80x24 and 200x50 with fixed data (fixed dates, relative paths, no
+toasts). The focused field shows in them (accent background, bold).
 
 Update after a deliberate UI change with: python -m pytest tests/tui/test_snapshots.py --snapshot-update
 """
@@ -6,14 +7,16 @@ Update after a deliberate UI change with: python -m pytest tests/tui/test_snapsh
 from __future__ import annotations
 
 import os
+import shutil
+from pathlib import Path
 
 import pytest
 from textual.widgets import Input
 
 from puckapp.store import add_player
-from tests.tui.conftest import idle, make_app, needs_import
+from tests.tui.conftest import demo_files, idle, make_app, needs_import, until
 
-SIZE = (100, 30)
+SIZES = [pytest.param((80, 24), id="80x24"), pytest.param((200, 50), id="200x50")]
 
 
 @pytest.fixture(autouse=True)
@@ -36,16 +39,20 @@ def _goto(*keys, then=None):
     return run_before
 
 
-def test_players_screen(snap_compare, seeded):
+@pytest.mark.parametrize("size", SIZES)
+def test_players_screen(snap_compare, seeded, size):
     add_player(seeded.store, "Sam Okafor", "R", "goalie coach's pick")
-    assert snap_compare(make_app(seeded), terminal_size=SIZE, run_before=_goto())
+    add_player(seeded.store, "Élodie Marchand-Villeneuve", "L", "sorts with E")
+    assert snap_compare(make_app(seeded), terminal_size=size, run_before=_goto())
 
 
-def test_sessions_screen_with_target_sketch(snap_compare, seeded):
-    assert snap_compare(make_app(seeded), terminal_size=SIZE, run_before=_goto("2"))
+@pytest.mark.parametrize("size", SIZES)
+def test_sessions_screen_with_target_sketch(snap_compare, seeded, size):
+    assert snap_compare(make_app(seeded), terminal_size=size, run_before=_goto("2"))
 
 
-def test_new_session_form(snap_compare, core):
+@pytest.mark.parametrize("size", SIZES)
+def test_new_session_form(snap_compare, core, size):
     async def fill(pilot):
         s = pilot.app.screen
         for wid, value in (("#s-facility", "Lab A"), ("#temperature", "15"), ("#humidity", "40"),
@@ -60,42 +67,62 @@ def test_new_session_form(snap_compare, core):
         s.query_one("#t-name", Input).value = "far"
         s.query_one("#t-dx", Input).value = "2"
         s.query_one("#t-dy", Input).value = "13.5"
-        s.query_one("#t-dz", Input).value = "0.76"
+        s.query_one("#t-dz", Input).value = ""
         await pilot.pause()
-        s.query_one("#s-notes", Input).focus()
-    assert snap_compare(make_app(core), terminal_size=SIZE, run_before=_goto("2", "n", then=fill))
+        s.query_one("#t-dz", Input).focus()  # the focused field, an empty one with its dim example
+    assert snap_compare(make_app(core), terminal_size=size, run_before=_goto("2", "n", then=fill))
 
 
 @needs_import
-def test_import_screen_after_import(snap_compare, seeded, captures_dir):
+@pytest.mark.parametrize("size", SIZES)
+def test_import_screen_after_import(snap_compare, seeded, captures_dir, size):
     async def run(pilot):
         s = pilot.app.screen
         s.query_one("FilePicker").add(captures_dir.relative_to(os.getcwd()))
         s.query_one("ShotAssignment").select(session_id=1, player="Alex Tremblay", shot_type="wrist", target="near")
         await pilot.press("ctrl+r")
-    assert snap_compare(make_app(seeded), terminal_size=SIZE, run_before=_goto("3", then=run))
-
-
-def test_watch_screen(snap_compare, seeded, captures_dir):
-    assert snap_compare(make_app(seeded), terminal_size=SIZE, run_before=_goto("4"))
+    assert snap_compare(make_app(seeded), terminal_size=size, run_before=_goto("3", then=run))
 
 
 @needs_import
-def test_shots_screen(snap_compare, imported):
-    assert snap_compare(make_app(imported), terminal_size=SIZE, run_before=_goto("5"))
+@pytest.mark.parametrize("size", SIZES)
+def test_watch_screen_while_watching(snap_compare, seeded, tmp_path, size):
+    folder = Path("incoming")
+    folder.mkdir()
+
+    async def run(pilot):
+        app = pilot.app
+        app.screen.query_one("ShotAssignment").select(session_id=1, player="Alex Tremblay", shot_type="wrist",
+                                                      target="near")
+        await pilot.pause()
+        await pilot.press("ctrl+r")
+        await until(pilot, lambda: app.screen.watching, timeout=20)
+        src = demo_files("s1_alex_wrist_near_01.*")[0]
+        shutil.copy(src, folder / "take_0001_s1_alex_wrist_near_01.c3d")
+        await until(pilot, lambda: app.screen.query_one("#watch-outcomes").row_count == 1, timeout=30)
+        app.screen.query_one("#watch-toggle").focus()
+    assert snap_compare(make_app(seeded, start_dir=folder), terminal_size=size, run_before=_goto("4", then=run))
 
 
 @needs_import
-def test_shot_view(snap_compare, imported):
-    assert snap_compare(make_app(imported), terminal_size=SIZE, run_before=_goto("5", "enter"))
+@pytest.mark.parametrize("size", SIZES)
+def test_shots_screen(snap_compare, imported, size):
+    assert snap_compare(make_app(imported), terminal_size=size, run_before=_goto("5"))
+
+
+@needs_import
+@pytest.mark.parametrize("size", SIZES)
+def test_shot_view(snap_compare, imported, size):
+    assert snap_compare(make_app(imported), terminal_size=size, run_before=_goto("5", "enter"))
 
 
 @needs_import
 def test_reports_screen_metrics(snap_compare, imported):
     async def pick(pilot):
         pilot.app.screen.select(player="Alex Tremblay", session_id=1)
-    assert snap_compare(make_app(imported), terminal_size=SIZE, run_before=_goto("6", then=pick))
+    assert snap_compare(make_app(imported), terminal_size=(100, 30), run_before=_goto("6", then=pick))
 
 
-def test_help_screen(snap_compare, core):
-    assert snap_compare(make_app(core), terminal_size=SIZE, run_before=_goto("question_mark"))
+@pytest.mark.parametrize("size", SIZES)
+def test_help_screen(snap_compare, core, size):
+    assert snap_compare(make_app(core), terminal_size=size, run_before=_goto("question_mark"))

@@ -55,7 +55,7 @@ class AirConditions(Vertical):
                 yield TextField(placeholder="e.g. 101325", id="pressure")
         yield Static(self.EMPTY, id="rho")
 
-    EMPTY = "air density: give all three, or leave all empty (the model then uses 1.29 kg/m³)"
+    EMPTY = "air density: give all three, or none (then the model uses 1.29 kg/m³)"
     stored_density: float | None = None  # a density stored without conditions (session edit)
 
     def set_values(self, temperature_c: float | None, humidity_pct: float | None, pressure_pa: float | None,

@@ -42,9 +42,23 @@ def _cell(value: Any, width: int, cut: str) -> Any:
     return text
 
 
-def share(cols: Sequence[Col], total: int, gap: int = 2) -> dict[str, int]:
-    """Column widths for a table `total` cells wide (DataTable pads each cell by 1 on each side)."""
+def _len(value: Any) -> int:
+    if isinstance(value, Text):
+        return value.cell_len
+    return len("" if value is None else str(value))
+
+
+def share(cols: Sequence[Col], total: int, gap: int = 2, longest: dict[str, int] | None = None) -> dict[str, int]:
+    """Column widths for a table `total` cells wide (DataTable pads each cell by 1 on each side).
+
+    Flexible columns grow by their weights up to `want` and up to their longest content
+    (`longest`), so room nobody needs goes to the columns that still have text to show.
+    """
+    longest = longest or {}
     widths = {c.key: c.width for c in cols}
+    cols = [c if c.key not in longest else Col(c.key, c.label, c.width, c.flex, c.cut,
+                                               max(c.width, min(c.want or 10**6, longest[c.key])))
+            for c in cols]
     flex = [c for c in cols if c.flex > 0]
     spare = total - sum(widths.values()) - gap * len(cols) - 1
     while spare > 0 and flex:
@@ -92,7 +106,7 @@ class FitTable(DataTable):
         self._width = width
         row = self.cursor_row
         self.shown = self.columns_for(width)
-        widths = share(self.shown, width - 2)  # room for the vertical scrollbar
+        widths = self._widths()
         self.clear(columns=True)
         for c in self.shown:
             self.add_column(self.label_for(c), width=widths[c.key], key=c.key)
@@ -122,7 +136,19 @@ class FitTable(DataTable):
     def append(self, key: str | None, values: Any) -> None:
         values = values if isinstance(values, dict) else tuple(values)
         self.raw.append((key, values))
-        self._add(key, values, share(self.shown, (self._width or self.size.width or 80) - 2))
+        widths = self._widths()
+        if any(widths[c.key] != self.columns[c.key].width for c in self.shown if c.key in self.columns):
+            self._layout(self._width or self.size.width or 80)  # the new row needs room: share again
+            return
+        self._add(key, values, widths)
+
+    def _widths(self) -> dict[str, int]:
+        longest: dict[str, int] = {}
+        for c in self.shown:
+            if c.flex:
+                longest[c.key] = max([len(c.label)] + [_len(self._values(v).get(c.key)) for _, v in self.raw])
+        # room for the focus bar and the vertical scrollbar
+        return share(self.shown, (self._width or self.size.width or 80) - 3, longest=longest)
 
     def value(self, row: int, key: str) -> Any:
         """The raw (uncut) value of a cell."""

@@ -12,7 +12,7 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.screen import ModalScreen
-from textual.widgets import Button, Input, Label, Markdown, Select, Static
+from textual.widgets import Button, Input, Label, Select, Static
 
 from puckapp.tui.components.fields import TextField
 
@@ -99,7 +99,7 @@ class SavingDialog:
         save = self.save_fn
         self.query_one(f"#{self.error_id}", Static).update("saving…")  # type: ignore[attr-defined]
         self._save_worker = self.run_worker(lambda: save(value), thread=True,  # type: ignore[attr-defined]
-                                                name="save", group="dialog-save")
+                                                name="save", group="dialog-save", exit_on_error=False)
 
     def on_worker_state_changed(self, event) -> None:
         from textual.worker import WorkerState
@@ -194,14 +194,36 @@ class HelpModal(ModalScreen[None]):
                 Binding("home", "scroll('home')", "Top", show=False),
                 Binding("end", "scroll('end')", "Bottom", show=False)]
 
-    def __init__(self, text: str) -> None:
+    def __init__(self, rows: Sequence[tuple[str, str, str]], notes: str = "") -> None:
         super().__init__()
-        self.text = text
+        self.rows = list(rows)
+        self.notes = notes
+
+    def table(self):
+        """One line per binding, grouped by where it works (a Rich table: compact, no rules)."""
+        from rich.table import Table
+        from rich.text import Text
+
+        t = Table(box=None, show_header=True, header_style="bold", expand=True, padding=(0, 1))
+        t.add_column("Key", no_wrap=True, style="bold yellow")
+        t.add_column("What", ratio=1)
+        where = None
+        for key, place, what in self.rows:
+            if place != where:
+                where = place
+                t.add_row(Text(place, style="bold cyan"), "")
+            t.add_row(key.replace("`", ""), what)
+        return t
 
     def compose(self) -> ComposeResult:
+        from rich.markdown import Markdown as RichMarkdown
+
         with Vertical(classes="dialog help"):
+            yield Static("[b]puckapp — keys[/]", classes="dialog-title")
             with VerticalScroll(id="help-scroll"):
-                yield Markdown(self.text, id="help-text")
+                yield Static(self.table(), id="help-text")
+                if self.notes:
+                    yield Static(RichMarkdown(self.notes), id="help-notes")
             yield Static("↑ ↓ PgUp PgDn Home End scroll · esc closes", classes="hint")
 
     def on_mount(self) -> None:

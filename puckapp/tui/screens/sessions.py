@@ -118,8 +118,8 @@ class SessionsScreen(MainScreen):
             return None
         return self.sessions[min(table.cursor_row, len(self.sessions) - 1)]
 
-    def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
-        self.action_open()
+    async def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
+        await self.action_open()
 
     async def action_open(self) -> None:
         s = self.selected()

@@ -26,7 +26,7 @@ from puckapp.tui.screens.shot_actions import ask_delete, ask_exclude, ask_move, 
 
 ALL = "__all__"
 STAFF = "staff"  # status filter: excluded by staff
-WIDE = 130  # from this table width on, launch columns are shown too
+WIDE = 150  # from this table width on, launch columns are shown too
 
 
 def status_of(s: Shot) -> Text:
@@ -36,7 +36,8 @@ def status_of(s: Shot) -> Text:
 def shot_values(s: Shot) -> dict:
     launch = s.launch or {}
     xz = impact_cm(s)
-    return {"id": str(s.id), "player": s.player, "type": s.shot_type, "target": s.target, "status": status_of(s),
+    return {"id": str(s.id), "player": s.player, "shot": f"{s.shot_type}/{s.target}", "type": s.shot_type,
+            "target": s.target, "status": status_of(s),
             "speed": fmt(launch.get("speed_mps")), "spin": fmt(launch.get("spin_rps")),
             "aoa": fmt(launch.get("aoa_deg")), "x": fmt(xz[0] if xz else None), "z": fmt(xz[1] if xz else None),
             "r": fmt(radial_cm(s)), "file": s.original_name, "reason": "; ".join(s.reasons)}
@@ -51,6 +52,7 @@ def _num(v) -> float:
 
 SORT_KEYS = {
     "id": lambda s: s.id, "player": lambda s: name_sort_key(s.player), "type": lambda s: s.shot_type,
+    "shot": lambda s: (s.shot_type, s.target.casefold()),
     "target": lambda s: s.target.casefold(), "status": lambda s: (s.excluded_by_staff, s.status),
     "speed": lambda s: _num((s.launch or {}).get("speed_mps")), "spin": lambda s: _num((s.launch or {}).get("spin_rps")),
     "aoa": lambda s: _num((s.launch or {}).get("aoa_deg")), "x": lambda s: _num((impact_cm(s) or (None,))[0]),
@@ -61,21 +63,26 @@ SORT_CYCLE = ("id", "player", "r", "status", "speed", "file")
 
 
 class ShotsTable(FitTable):
-    """The shots of a session; narrow widths drop the launch columns, wide ones give the room left
-    to the file name and the reason."""
+    """The shots of a session. Narrow: shot type and target in one column, no launch columns; wide:
+    everything, and the room left goes to the file name and the reason."""
 
-    COLUMNS = (Col("id", "id", 4), Col("player", "player", 10, flex=1, want=24), Col("type", "type", 5),
-               Col("target", "target", 6, flex=1, want=10), Col("status", "status", 8, cut="none"),
+    COLUMNS = (Col("id", "id", 4), Col("player", "player", 10, flex=2, want=24), Col("shot", "shot", 10),
+               Col("type", "type", 5), Col("target", "target", 6, flex=1, want=10),
+               Col("status", "status", 8, cut="none"),
                Col("speed", "m/s", 4), Col("spin", "rev/s", 5), Col("aoa", "AoA°", 4),
-               Col("x", "x cm", 6), Col("z", "z cm", 6), Col("r", "r cm", 5),
-               Col("file", "file", 10, flex=2, cut="middle", want=48), Col("reason", "reason", 8, flex=4))
+               Col("x", "x cm", 6), Col("z", "z cm", 5), Col("r", "r cm", 5),
+               Col("file", "file", 12, flex=2, cut="middle", want=48), Col("reason", "reason", 8, flex=4))
     sort_key = "id"
     sort_reverse = False
 
     def columns_for(self, width: int) -> tuple[Col, ...]:
         if width >= WIDE:
-            return self.cols
-        return tuple(c for c in self.cols if c.key not in ("speed", "spin", "aoa"))
+            drop = {"shot"}
+        elif width >= 100:
+            drop = {"shot", "speed", "spin", "aoa"}
+        else:  # 80 columns: the radial distance alone (x and z are in the shot view), readable names
+            drop = {"type", "target", "speed", "spin", "aoa", "x", "z"}
+        return tuple(c for c in self.cols if c.key not in drop)
 
     def label_for(self, col: Col) -> str:
         if col.key == self.sort_key:
@@ -114,8 +121,8 @@ class ShotsScreen(MainScreen):
                          id="f-status", compact=True)
         yield ShotsTable(id="shots")
         yield Static("", id="shots-summary", classes="hint")
-        yield Static("impact x (right +), z (up +), radial r: cm from the target centre · click a header or s "
-                     "sorts · status staff: excluded by staff", classes="hint", id="shots-legend")
+        yield Static("r, x, z: cm from the target centre (x right +, z up +) · s sorts",
+                     classes="hint", id="shots-legend")
         yield Footer()
 
     # ------------------------------------------------------------------ loading
@@ -213,7 +220,7 @@ class ShotsScreen(MainScreen):
                     + (f" · shot {current.id}: {escape(current.original_name)}"
                        + (f" — {escape('; '.join(current.reasons))}" if current.reasons else " — ok")
                        if current is not None else "")
-                    + " · enter opens, m reassign, x exclude, i include, d delete")
+                    )
         self.query_one("#shots-summary", Static).update(text)
 
     def sort_by(self, key: str) -> None:

@@ -280,7 +280,7 @@ class WatchScreen(MainScreen):
         if xz is None or target is None:
             last.update(f"[yellow]{name}: {escape(outcome.message)}[/]")
             return
-        key = (shot.session_id, shot.target)
+        key = (shot.session_id, shot.target, shot.player)  # the face shows the current player's shots
         if key != self.mark_key:
             self.marks, self.mark_key = [], key
         self.marks.append(Mark(xz[0], xz[1], shot.id, shot.shot_type))
