@@ -224,7 +224,9 @@ def test_missing_marker_in_phase_is_insufficient_data():
     sc = synthesize_shot(seed=6, gaps=((2, 8, 6),))
     a = analyze_loaded(sc.capture, options_for(sc), BALLISTIC)
     assert a.status == "excluded" and a.reason_codes == ("insufficient_data",)
-    assert "apex" in a.reasons[0] and a.launch is None
+    # the marker is named as the capture labels it, not by its role in the marker set ("apex")
+    named = a.reasons[0].split("marker(s) ", 1)[1].split(" missing", 1)[0]
+    assert named in sc.capture.labels and named != "ref" and "apex" not in a.reasons[0] and a.launch is None
     # The same gap, short enough to fill, is recovered
     sc2 = synthesize_shot(seed=6, gaps=((2, 8, 3),))
     assert analyze_loaded(sc2.capture, options_for(sc2), BALLISTIC).status == "ok"

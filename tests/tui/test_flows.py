@@ -8,7 +8,7 @@ from textual.widgets import DataTable, Input, Static
 
 from puckapp.physics import air_density
 from puckapp.store import get_player, list_players, list_sessions, list_shots
-from tests.tui.conftest import demo_files, idle, make_app, needs_import, until
+from tests.tui.conftest import demo_files, idle, make_app, needs_import
 
 
 def _text(widget) -> str:

@@ -17,7 +17,7 @@ from puckapp.store import (
     list_sessions,
     list_shots,
 )
-from tests.tui.conftest import demo_files, idle, make_app, needs_import, until
+from tests.tui.conftest import idle, make_app, needs_import, until
 
 
 def _text(widget) -> str:

@@ -10,7 +10,7 @@ from textual.binding import Binding
 from textual.containers import Vertical
 from textual.message import Message
 from rich.text import Text
-from textual.widgets import DataTable, DirectoryTree, Input, Label
+from textual.widgets import DirectoryTree, Input, Label
 
 from puckapp.tui.components.fields import TextField
 from puckapp.tui.components.fit_table import Col, FitTable
@@ -55,7 +55,7 @@ class CaptureTree(DirectoryTree):
 class ChosenTable(FitTable):
     """The files chosen for import: name (cut in the middle if need be) and folder."""
 
-    COLUMNS = (Col("name", "chosen", 12, flex=2, cut="middle", want=60), Col("folder", "folder", 8, flex=1))
+    COLUMNS = (Col("name", "chosen", 12, flex=1, cut="middle", want=60), Col("folder", "folder", 8, flex=2))
 
 
 class FilePicker(Vertical):

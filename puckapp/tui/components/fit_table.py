@@ -22,7 +22,7 @@ class Col:
     key: str
     label: str
     width: int
-    flex: int = 0  # share of the width left over; 0 = fixed
+    flex: int = 0  # 0 = fixed; 1, 2, ...: takes the room left in this order (see share)
     cut: str = "end"  # "end", "middle" (file names) or "none"
     want: int = 0  # flex columns stop growing here (0: no limit)
 
@@ -51,29 +51,21 @@ def _len(value: Any) -> int:
 def share(cols: Sequence[Col], total: int, gap: int = 2, longest: dict[str, int] | None = None) -> dict[str, int]:
     """Column widths for a table `total` cells wide (DataTable pads each cell by 1 on each side).
 
-    Flexible columns grow by their weights up to `want` and up to their longest content
-    (`longest`), so room nobody needs goes to the columns that still have text to show.
+    Flexible columns get the room left in order of their `flex` rank (1 first: e.g. the player's
+    name before the file name before the reason), each up to `want` and its longest content
+    (`longest`); what is left after that goes to the last flexible column.
     """
     longest = longest or {}
     widths = {c.key: c.width for c in cols}
-    cols = [c if c.key not in longest else Col(c.key, c.label, c.width, c.flex, c.cut,
-                                               max(c.width, min(c.want or 10**6, longest[c.key])))
-            for c in cols]
-    flex = [c for c in cols if c.flex > 0]
     spare = total - sum(widths.values()) - gap * len(cols) - 1
-    while spare > 0 and flex:
-        open_ = [c for c in flex if not c.want or widths[c.key] < c.want]
-        if not open_:
+    flex = sorted((c for c in cols if c.flex > 0), key=lambda c: c.flex)
+    for c in flex:
+        if spare <= 0:
             break
-        weight = sum(c.flex for c in open_)
-        given = 0
-        for c in open_:
-            add = max(1, spare * c.flex // weight)
-            if c.want:
-                add = min(add, c.want - widths[c.key])
-            widths[c.key] += add
-            given += add
-        spare -= given
+        cap = min(c.want or 10**6, longest.get(c.key, 10**6))
+        add = max(0, min(spare, cap - widths[c.key]))
+        widths[c.key] += add
+        spare -= add
     return widths
 
 

@@ -33,8 +33,8 @@ class OutcomeTable(FitTable):
     DEFAULT_CSS = """
     OutcomeTable { height: 1fr; min-height: 4; }
     """
-    COLUMNS = (Col("file", "file", 14, flex=2, cut="middle", want=48), Col("status", "status", 8, cut="none"),
-               Col("shot", "shot", 4), Col("result", "result", 12, flex=3))
+    COLUMNS = (Col("file", "file", 14, flex=1, cut="middle", want=48), Col("status", "status", 8, cut="none"),
+               Col("shot", "shot", 4), Col("result", "result", 12, flex=2))
 
     def add_outcome(self, outcome: Any) -> None:
         self.append(None, (Path(outcome.file).name, status_text(str(outcome.status)),

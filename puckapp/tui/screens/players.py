@@ -18,8 +18,8 @@ HAND = {"L": "left", "R": "right"}
 class PlayersTable(FitTable):
     """Players sorted by name (Unicode-aware); a name is never wrapped, at most cut with an ellipsis."""
 
-    COLUMNS = (Col("id", "id", 4), Col("name", "name", 14, flex=2, want=40), Col("hand", "shoots", 6),
-               Col("shots", "shots", 5), Col("notes", "notes", 8, flex=3))
+    COLUMNS = (Col("id", "id", 4), Col("name", "name", 14, flex=1, want=40), Col("hand", "shoots", 6),
+               Col("shots", "shots", 5), Col("notes", "notes", 8, flex=2))
 
 
 class PlayersScreen(MainScreen):

@@ -66,12 +66,12 @@ class ShotsTable(FitTable):
     """The shots of a session. Narrow: shot type and target in one column, no launch columns; wide:
     everything, and the room left goes to the file name and the reason."""
 
-    COLUMNS = (Col("id", "id", 4), Col("player", "player", 10, flex=2, want=24), Col("shot", "shot", 10),
-               Col("type", "type", 5), Col("target", "target", 6, flex=1, want=10),
+    COLUMNS = (Col("id", "id", 4), Col("player", "player", 10, flex=1, want=24), Col("shot", "shot", 10),
+               Col("type", "type", 5), Col("target", "target", 6, flex=2, want=10),
                Col("status", "status", 8, cut="none"),
                Col("speed", "m/s", 4), Col("spin", "rev/s", 5), Col("aoa", "AoA°", 4),
                Col("x", "x cm", 6), Col("z", "z cm", 5), Col("r", "r cm", 5),
-               Col("file", "file", 12, flex=2, cut="middle", want=48), Col("reason", "reason", 8, flex=4))
+               Col("file", "file", 12, flex=3, cut="middle", want=48), Col("reason", "reason", 8, flex=4))
     sort_key = "id"
     sort_reverse = False
 

@@ -48,6 +48,7 @@ class WatchScreen(MainScreen):
         self.mark_key: tuple | None = None  # (session, target) the marks on the face belong to
         self.declined: dict[str, tuple[int, int]] = {}  # backlog files staff chose to leave: name -> (size, mtime)
         self.folder: Path | None = None
+        self.pause_requested = False  # the watch thread is stopping for a pause, not a stop
 
     def compose(self) -> ComposeResult:
         papp = self.papp
@@ -231,7 +232,7 @@ class WatchScreen(MainScreen):
         if self.stop_event is not None:
             self.papp.stop_events.discard(self.stop_event)
         self.stop_event = None
-        paused = getattr(self, "pause_requested", False)
+        paused = self.pause_requested
         self.state = "paused" if paused else "off"
         self.papp.watch_state = self.state
         pause = self.query_one("#watch-pause", Button)
