@@ -138,17 +138,11 @@ def _include(args: argparse.Namespace) -> int:
 
 @store_errors
 def _delete(args: argparse.Namespace) -> int:
-    from puckapp.store import delete_shots, get_shot
+    from puckapp.store import delete_shots
+    from puckapp.store.corrections import get_shots
 
     with open_store_from_args(args) as store:
-        missing = []
-        for i in args.ids:
-            try:
-                get_shot(store, i)
-            except PuckappError:
-                missing.append(i)
-        if missing:
-            raise PuckappError(("no shot " if len(missing) == 1 else "no shots ") + ", ".join(map(str, missing)))
+        get_shots(store, args.ids)  # every id exists, before asking
         confirm(f"Delete shot(s) {', '.join(map(str, args.ids))} and their stored captures?", args.yes)
         shots = delete_shots(store, args.ids)
     if args.json:

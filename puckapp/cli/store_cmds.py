@@ -184,11 +184,16 @@ def _session_new(args: argparse.Namespace) -> int:
             density_fn=density_fn, reference_marker=args.reference_marker, notes=args.notes or "",
             targets=targets)
         out = _session_json(store, session)
+    return _created(args, session, out)
+
+
+def _created(args: argparse.Namespace, session: Session, out: dict[str, Any]) -> int:
     if args.json:
         _print_json({"id": session.id, **out})
     else:
+        like = f" like session {args.like}" if args.like is not None else ""
         names = ", ".join(t.name for t in session.targets)
-        print(f"created session {session.id} on {session.date} with targets: {names}")
+        print(f"created session {session.id} on {session.date}{like} with targets: {names}")
     return 0
 
 
@@ -208,12 +213,7 @@ def _session_new_like(args: argparse.Namespace) -> int:
                                    facility=args.facility, notes=args.notes or "", targets=targets or None,
                                    **overrides)
         out = _session_json(store, session)
-    if args.json:
-        _print_json({"id": session.id, **out})
-    else:
-        names = ", ".join(t.name for t in session.targets)
-        print(f"created session {session.id} on {session.date} like session {args.like}, targets: {names}")
-    return 0
+    return _created(args, session, out)
 
 
 def add_session_edit_options(p: argparse.ArgumentParser) -> None:

@@ -67,7 +67,7 @@ def _ids(shot_ids: Iterable[int]) -> list[int]:
     return out
 
 
-def _get_shots(store: Store, shot_ids: Iterable[int]) -> list[Shot]:
+def get_shots(store: Store, shot_ids: Iterable[int]) -> list[Shot]:
     """The shots, or one PuckappError naming every unknown id."""
     ids = _ids(shot_ids)
     found, missing = [], []
@@ -147,7 +147,7 @@ def move_shots(store: Store, shot_ids: Iterable[int], *, player: str | int | Non
     if player is None and session_id is None and shot_type is None and target is None:
         raise PuckappError("nothing to change: give a player, session, shot type and/or target")
     with store.transaction() as conn:
-        shots = _get_shots(store, shot_ids)
+        shots = get_shots(store, shot_ids)
         who = get_player(store, player) if player is not None else None
         kind = check_shot_type(shot_type) if shot_type is not None else None
         dest = get_session(store, session_id) if session_id is not None else None
@@ -186,7 +186,7 @@ def exclude_shots(store: Store, shot_ids: Iterable[int], reason: str) -> list[Sh
     """Exclude shots by hand with the staff's reason (kept apart from the automatic reasons)."""
     why = check_name(reason, "exclusion reason")
     with store.transaction() as conn:
-        shots = _get_shots(store, shot_ids)
+        shots = get_shots(store, shot_ids)
         bad = [s.id for s in shots if s.status == "error"]
         if bad:
             raise PuckappError(f"{_id_list(bad)} could not be analysed (status error); delete instead")
@@ -203,7 +203,7 @@ def exclude_shots(store: Store, shot_ids: Iterable[int], reason: str) -> list[Sh
 def include_shots(store: Store, shot_ids: Iterable[int]) -> list[Shot]:
     """Lift the staff's exclusion; the shot returns to what the analysis said (ok, or its reasons)."""
     with store.transaction() as conn:
-        shots = _get_shots(store, shot_ids)
+        shots = get_shots(store, shot_ids)
         for s in shots:
             if not s.excluded_by_staff:
                 why = ("; ".join(s.exclusions) if s.exclusions else f"its status is {s.status}")
@@ -224,7 +224,7 @@ def include_shots(store: Store, shot_ids: Iterable[int]) -> list[Shot]:
 def delete_shots(store: Store, shot_ids: Iterable[int]) -> list[Shot]:
     """Delete shots and their stored capture copies; returns what was deleted."""
     with store.transaction() as conn:
-        shots = _get_shots(store, shot_ids)
+        shots = get_shots(store, shot_ids)
         ids = [s.id for s in shots]
         files = _delete_shot_rows(conn, f"id IN ({', '.join('?' * len(ids))})", tuple(ids))
         audit.record(conn, "shot.delete", "shot", ids,

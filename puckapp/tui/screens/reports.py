@@ -12,6 +12,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Button, DataTable, Footer, Input, Label, Select, Static
 
 from puckapp.store import list_players, list_sessions
+from puckapp.tui.components.fields import TextField  # issue 9: no select-all on focus
 from puckapp.tui.components.nav import NavBar
 from puckapp.tui.core import fmt
 from puckapp.tui.screens.base import MainScreen
@@ -74,7 +75,7 @@ class ReportsScreen(MainScreen):
                              allow_blank=False, compact=True)
             with Vertical(classes="field wide"):
                 yield Label("Folder (PDFs and exports)")
-                yield Input(str(self.papp.report_dir), id="r-folder", compact=True)
+                yield TextField(str(self.papp.report_dir), id="r-folder", placeholder="e.g. reports")
         with Horizontal(classes="buttons"):
             yield Button("Player PDF (g)", variant="primary", id="r-generate", compact=True)
             yield Button("Staff PDF (s)", id="r-staff", compact=True)
