@@ -26,3 +26,45 @@ def test_equal_view_keeps_aspect():
     # dots are square: data units per dot the same on both axes
     assert (v.x1 - v.x0) / (2 * 80) == pytest.approx((v.y1 - v.y0) / (4 * 20))
     assert v.x0 <= 0 and v.x1 >= 183 and v.y0 <= 0 and v.y1 >= 122
+
+
+def test_file_names_are_cut_in_the_middle_keeping_take_number_and_extension():
+    from puckapp.tui.core import middle_truncate
+
+    name = "Session_2026-12-15_AlexTremblay_wrist_near_take_0012.c3d"
+    for width in (12, 16, 24, 40):
+        cut = middle_truncate(name, width)
+        assert len(cut) == width and "…" in cut and cut.endswith("0012.c3d"), cut
+    assert middle_truncate("short.csv", 20) == "short.csv"
+
+
+def test_tables_give_the_room_left_to_the_columns_in_rank_order():
+    from puckapp.tui.components.fit_table import Col, share
+
+    cols = [Col("id", "id", 4), Col("player", "player", 8, flex=1, want=24), Col("file", "file", 8, flex=2),
+            Col("reason", "reason", 6, flex=3)]
+    # 80 cells: the player's name is given its full length first, then the file name
+    w = share(cols, 80, longest={"player": 13, "file": 40, "reason": 90})
+    assert w["player"] == 13 and w["id"] == 4 and w["file"] > 8
+    # wide: everyone gets their longest content, the reason takes the rest
+    w = share(cols, 200, longest={"player": 13, "file": 40, "reason": 90})
+    assert (w["player"], w["file"]) == (13, 40) and w["reason"] == 90
+
+
+async def test_the_import_tree_cuts_long_names_in_the_middle(seeded, tmp_path):
+    from rich.style import Style
+
+    from tests.tui.conftest import idle, make_app, until
+
+    folder = tmp_path / "exports"
+    folder.mkdir()
+    (folder / "Session_2026-12-15_AlexTremblay_wrist_near_take_0012.c3d").write_bytes(b"x")
+    app = make_app(seeded, tmp_path, start_dir=folder)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.press("3")
+        await idle(app, pilot)
+        tree = app.screen.query_one("#tree")
+        await until(pilot, lambda: len(tree.root.children) == 1)
+        node = tree.root.children[0]
+        label = tree.render_label(node, Style(), Style()).plain
+        assert "…" in label and label.rstrip().endswith("0012.c3d"), label
