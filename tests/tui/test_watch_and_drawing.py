@@ -1,64 +1,10 @@
-"""FolderWatcher (no textual) and the terminal drawings (canvas, target face, sketch)."""
+"""The terminal drawings (canvas, target face, sketch). Watch mode's core: tests/store/test_watch.py."""
 
 from __future__ import annotations
 
-import threading
-import time
-
 import pytest
 
-from puckapp.errors import PuckappError
-from puckapp.store.watch import FolderWatcher, watch_folder
 from puckapp.tui.components.canvas import BRAILLE_BASE, Canvas, View
-
-
-def test_watcher_ignores_existing_files_and_waits_for_a_stable_size(tmp_path):
-    (tmp_path / "old.c3d").write_bytes(b"x" * 10)
-    w = FolderWatcher(tmp_path)
-    assert w.poll() == []
-    f = tmp_path / "new.csv"
-    f.write_bytes(b"a" * 5)
-    assert w.poll() == []  # first sight: not yet known to be complete
-    with open(f, "ab") as fh:
-        fh.write(b"b" * 5)  # still growing
-    assert w.poll() == []
-    assert w.poll() == [f]  # same size twice: ready
-    assert w.poll() == []  # reported once only
-    (tmp_path / "notes.txt").write_text("not a capture")
-    (tmp_path / ".hidden.csv").write_text("temp file of an exporter")
-    assert w.poll() == [] and w.poll() == []
-
-
-def test_watcher_on_a_missing_folder_is_a_puckapp_error(tmp_path):
-    with pytest.raises(PuckappError, match="not a folder"):
-        FolderWatcher(tmp_path / "missing")
-
-
-def test_watch_folder_calls_handle_and_survives_a_failing_file(tmp_path):
-    stop = threading.Event()
-    seen, errors = [], []
-
-    def handle(path):
-        seen.append(path.name)
-        if path.name.startswith("bad"):
-            raise ValueError("boom")
-
-    th = threading.Thread(target=watch_folder, args=(tmp_path, handle, stop),
-                          kwargs={"poll_s": 0.02, "on_error": errors.append})
-    th.start()
-    try:
-        time.sleep(0.05)
-        (tmp_path / "bad.csv").write_text("1")
-        (tmp_path / "good.tsv").write_text("2")
-        deadline = time.monotonic() + 3
-        while len(seen) < 2 and time.monotonic() < deadline:
-            time.sleep(0.01)
-    finally:
-        stop.set()
-        th.join(2)
-    assert not th.is_alive()
-    assert sorted(seen) == ["bad.csv", "good.tsv"]
-    assert [str(e) for e in errors] == ["boom"]
 
 
 def test_canvas_line_circle_and_text():
@@ -80,3 +26,45 @@ def test_equal_view_keeps_aspect():
     # dots are square: data units per dot the same on both axes
     assert (v.x1 - v.x0) / (2 * 80) == pytest.approx((v.y1 - v.y0) / (4 * 20))
     assert v.x0 <= 0 and v.x1 >= 183 and v.y0 <= 0 and v.y1 >= 122
+
+
+def test_file_names_are_cut_in_the_middle_keeping_take_number_and_extension():
+    from puckapp.tui.core import middle_truncate
+
+    name = "Session_2026-12-15_AlexTremblay_wrist_near_take_0012.c3d"
+    for width in (12, 16, 24, 40):
+        cut = middle_truncate(name, width)
+        assert len(cut) == width and "…" in cut and cut.endswith("0012.c3d"), cut
+    assert middle_truncate("short.csv", 20) == "short.csv"
+
+
+def test_tables_give_the_room_left_to_the_columns_in_rank_order():
+    from puckapp.tui.components.fit_table import Col, share
+
+    cols = [Col("id", "id", 4), Col("player", "player", 8, flex=1, want=24), Col("file", "file", 8, flex=2),
+            Col("reason", "reason", 6, flex=3)]
+    # 80 cells: the player's name is given its full length first, then the file name
+    w = share(cols, 80, longest={"player": 13, "file": 40, "reason": 90})
+    assert w["player"] == 13 and w["id"] == 4 and w["file"] > 8
+    # wide: everyone gets their longest content, the reason takes the rest
+    w = share(cols, 200, longest={"player": 13, "file": 40, "reason": 90})
+    assert (w["player"], w["file"]) == (13, 40) and w["reason"] == 90
+
+
+async def test_the_import_tree_cuts_long_names_in_the_middle(seeded, tmp_path):
+    from rich.style import Style
+
+    from tests.tui.conftest import idle, make_app, until
+
+    folder = tmp_path / "exports"
+    folder.mkdir()
+    (folder / "Session_2026-12-15_AlexTremblay_wrist_near_take_0012.c3d").write_bytes(b"x")
+    app = make_app(seeded, tmp_path, start_dir=folder)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.press("3")
+        await idle(app, pilot)
+        tree = app.screen.query_one("#tree")
+        await until(pilot, lambda: len(tree.root.children) == 1)
+        node = tree.root.children[0]
+        label = tree.render_label(node, Style(), Style()).plain
+        assert "…" in label and label.rstrip().endswith("0012.c3d"), label

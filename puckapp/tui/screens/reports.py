@@ -12,6 +12,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Button, DataTable, Footer, Input, Label, Select, Static
 
 from puckapp.store import list_players, list_sessions
+from puckapp.tui.components.fields import TextField  # issue 9: no select-all on focus
 from puckapp.tui.components.nav import NavBar
 from puckapp.tui.core import fmt
 from puckapp.tui.screens.base import MainScreen
@@ -57,6 +58,7 @@ def _export(store, player: str | None, session_id: int | None, folder: Path, fmt
 
 class ReportsScreen(MainScreen):
     MODE = "reports"
+    AUTO_FOCUS = "#r-metrics"  # not a select: g and r work at once (keys typed in a field stay text)
     BINDINGS = [Binding("g", "generate", "Player PDF"), Binding("s", "staff", "Staff PDF"),
                 Binding("e", "export", "Export"), Binding("r", "reload", "Reload")]
 
@@ -73,7 +75,7 @@ class ReportsScreen(MainScreen):
                              allow_blank=False, compact=True)
             with Vertical(classes="field wide"):
                 yield Label("Folder (PDFs and exports)")
-                yield Input(str(self.papp.report_dir), id="r-folder", compact=True)
+                yield TextField(str(self.papp.report_dir), id="r-folder", placeholder="e.g. reports")
         with Horizontal(classes="buttons"):
             yield Button("Player PDF (g)", variant="primary", id="r-generate", compact=True)
             yield Button("Staff PDF (s)", id="r-staff", compact=True)
@@ -161,6 +163,7 @@ class ReportsScreen(MainScreen):
             self.app.notify("Choose a player first", severity="warning")
             return
         folder = self._folder()
+        self.papp.remember(reports_folder=str(folder.resolve()))  # issue 9: remembered in the data dir
         self.query_one("#r-status", Static).update("Writing the staff PDF…" if staff else "Writing the PDF…")
         app = self.papp
 
