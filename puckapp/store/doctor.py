@@ -33,7 +33,7 @@ from puckapp.store.schema import LATEST_VERSION, name_key
 
 _JSON = (("launch_json", dict), ("prediction_json", (dict, type(None))), ("measured_json", (dict, type(None))),
          ("exclusions_json", list), ("model_options_json", dict), ("extra_json", dict))
-_TABLES = ("players", "sessions", "targets", "shots")
+_FIRST_TABLES = ("players", "sessions", "targets", "shots")  # reported first; every table is copied
 TEMP_PREFIX = ".incoming-"
 
 
@@ -312,7 +312,8 @@ def _salvage(path: Path) -> str:
         migrate(dst)
         dst.execute("PRAGMA foreign_keys = OFF")
         dst.execute("BEGIN")
-        for table in _TABLES:
+        tables = [*_FIRST_TABLES, *sorted(set(expected_schema()) - set(_FIRST_TABLES))]
+        for table in tables:
             want = [c for c in expected_schema()[table]]
             try:
                 have = {r[1] for r in src.execute(f"PRAGMA table_info({table})")}
@@ -325,7 +326,7 @@ def _salvage(path: Path) -> str:
             n = 0
             for r in rows:
                 try:
-                    dst.execute(f"INSERT INTO {table} (rowid, {', '.join(columns)}) VALUES ({marks})", r)
+                    dst.execute(f"INSERT OR REPLACE INTO {table} (rowid, {', '.join(columns)}) VALUES ({marks})", r)
                     n += 1
                 except sqlite3.DatabaseError:
                     unreadable += 1
@@ -335,6 +336,9 @@ def _salvage(path: Path) -> str:
             if dst.execute("SELECT 1 FROM players WHERE name_key = ? AND id != ?", (key, pid)).fetchone():
                 key = f"{key}\x00{pid}"
             dst.execute("UPDATE players SET name_key = ? WHERE id = ?", (key, pid))
+        _audit(dst, "doctor.salvage", "store", [],
+               f"doctor salvaged a damaged database: {', '.join(f'{n} {t}' for t, n in copied.items() if t in _FIRST_TABLES)}"
+               + (f", {unreadable} row(s) unreadable" if unreadable else ""))
         dst.execute("COMMIT")
         if quick_check(dst):
             raise PuckappError(f"salvage of {db_path} failed: the new database does not check out")
@@ -358,9 +362,18 @@ def _salvage(path: Path) -> str:
             except sqlite3.Error:
                 pass
             new_path.unlink(missing_ok=True)
-    summary = ", ".join(f"{n} {t}" for t, n in copied.items())
+    summary = ", ".join(f"{n} {t}" for t, n in copied.items() if t in _FIRST_TABLES)
     lost = f"; {unreadable} row(s) could not be read" if unreadable else ""
     return f"salvaged the damaged database into a new one ({summary}{lost}); the damaged file is kept as {kept.name}"
+
+
+def _audit(conn: sqlite3.Connection, action: str, entity: str, ids: list[int], summary: str) -> None:
+    """Log a repair in the store's audit log, where the store has one."""
+    try:
+        from puckapp.store import audit
+    except ImportError:  # pragma: no cover - a store without an audit log
+        return
+    audit.record(conn, action, entity, ids, summary)
 
 
 def _reanalyse(path: Path, shot_id: int) -> str:
@@ -403,6 +416,9 @@ def _reanalyse(path: Path, shot_id: int) -> str:
         assignments = ", ".join(f"{k} = ?" for k in cols)
         conn.execute("BEGIN IMMEDIATE")
         conn.execute(f"UPDATE shots SET {assignments} WHERE id = ?", (*cols.values(), shot_id))
+        _audit(conn, "doctor.repair", "shot", [shot_id],
+               f"doctor re-analysed shot {shot_id} ({original}) from its stored capture (its stored results "
+               f"could not be read)")
         conn.execute("COMMIT")
     finally:
         conn.close()
