@@ -11,6 +11,7 @@ from puckapp.tui.components.fit_table import Col, FitTable
 from puckapp.tui.components.modals import ConfirmModal, PlayerInput, PlayerModal
 from puckapp.tui.components.nav import NavBar
 from puckapp.tui.screens.base import MainScreen
+from puckapp.tui.text import markup_safe
 
 HAND = {"L": "left", "R": "right"}
 
@@ -83,7 +84,7 @@ class PlayersScreen(MainScreen):
         def done(q: Player | None) -> None:
             if q is not None:
                 self._saved(f"Saved {q.name} ({q.hand})")
-        self.app.push_screen(PlayerModal(f"Edit {p.name}", p.name, p.hand, p.notes, save=save), done)
+        self.app.push_screen(PlayerModal(f"Edit {markup_safe(p.name)}", p.name, p.hand, p.notes, save=save), done)
 
     def action_delete(self) -> None:
         p = self.selected()

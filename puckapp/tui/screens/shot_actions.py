@@ -113,7 +113,7 @@ def ask_exclude(screen, shot: Shot, done: Done) -> None:
             app.notify(f"Shot {shot.id} excluded by staff: {res[0].manual_exclusion}", markup=False)
             done()
     app.push_screen(ChoiceModal(
-        f"Exclude shot {shot.id} ({shot.original_name}) by hand",
+        f"Exclude shot {shot.id} ({markup_safe(shot.original_name)}) by hand",
         [("reason", "Reason (kept with the shot; reports count it as excluded by staff)", "text",
           "e.g. stick touched the puck markers", shot.manual_exclusion or "")],
         ok="Exclude", check=lambda v: None if v["reason"] else "Give a reason", save=save), excluded)
