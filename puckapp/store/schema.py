@@ -81,6 +81,39 @@ V2: tuple[str, ...] = (
     "CREATE INDEX shots_by_player ON shots(player_id)",
 )
 
+# v3 (issue 9, staff corrections): import batches (undo the last import), the staff's own exclusion
+# kept apart from the automatic reasons, an audit log of every change, and remembered UI settings.
+V3: tuple[str, ...] = (
+    """CREATE TABLE import_batches (
+        id INTEGER PRIMARY KEY,
+        source TEXT NOT NULL,
+        started_at TEXT NOT NULL,
+        undone_at TEXT
+    )""",
+    "ALTER TABLE shots ADD COLUMN batch_id INTEGER REFERENCES import_batches(id)",
+    "ALTER TABLE shots ADD COLUMN manual_exclusion TEXT",
+    "ALTER TABLE shots ADD COLUMN manual_excluded_at TEXT",
+    "CREATE INDEX shots_by_batch ON shots(batch_id)",
+    """CREATE TABLE audit_log (
+        id INTEGER PRIMARY KEY,
+        at TEXT NOT NULL,
+        action TEXT NOT NULL,
+        entity TEXT NOT NULL,
+        entity_ids_json TEXT NOT NULL DEFAULT '[]',
+        summary TEXT NOT NULL,
+        details_json TEXT NOT NULL DEFAULT '{}'
+    )""",
+    """CREATE TABLE settings (
+        key TEXT PRIMARY KEY,
+        value_json TEXT NOT NULL,
+        updated_at TEXT NOT NULL
+    )""",
+    # The highest shot / session id ever given out: ids are never reused after a deletion, so the
+    # audit log's "shot 12" always means the same shot.
+    "CREATE TABLE id_high_water (name TEXT PRIMARY KEY, value INTEGER NOT NULL)",
+    "INSERT INTO id_high_water SELECT 'shots', coalesce(max(id), 0) FROM shots",
+    "INSERT INTO id_high_water SELECT 'sessions', coalesce(max(id), 0) FROM sessions",
+)
 
 def name_key(name: str) -> str:
     """The identity of a player name: NFC, Unicode case folding, NFC ("ÉMILE" and "émile" are one name)."""
@@ -89,8 +122,8 @@ def name_key(name: str) -> str:
     return unicodedata.normalize("NFC", unicodedata.normalize("NFC", name.strip()).casefold())
 
 
-def _v3_player_name_keys(conn: sqlite3.Connection) -> None:
-    """v3: player names unique under Unicode case folding (SQLite's NOCASE folds ASCII only).
+def _v4_player_name_keys(conn: sqlite3.Connection) -> None:
+    """v4 (issue 13): player names unique under Unicode case folding (SQLite's NOCASE folds ASCII only).
 
     Existing names that already collide keep their rows: the later ones get a key suffixed with
     their id (so the unique index holds) and `puckapp doctor` reports them for renaming.
@@ -109,6 +142,7 @@ def _v3_player_name_keys(conn: sqlite3.Connection) -> None:
 MIGRATIONS: tuple[Migration, ...] = (
     lambda conn: _run(conn, V1),
     lambda conn: _run(conn, V2),
-    _v3_player_name_keys,
+    lambda conn: _run(conn, V3),
+    _v4_player_name_keys,
 )
 LATEST_VERSION = len(MIGRATIONS)

@@ -10,6 +10,7 @@ from textual.message import Message
 from textual.widgets import Input, Label, Static
 
 from puckapp.errors import PuckappError
+from puckapp.tui.components.fields import TextField
 from puckapp.tui.text import markup_safe
 
 
@@ -46,14 +47,25 @@ class AirConditions(Vertical):
         with Horizontal():
             with Vertical():
                 yield Label("Temperature °C")
-                yield Input(placeholder="e.g. 15", id="temperature", compact=True)
+                yield TextField(placeholder="e.g. 15", id="temperature")
             with Vertical():
                 yield Label("Humidity %")
-                yield Input(placeholder="e.g. 40", id="humidity", compact=True)
+                yield TextField(placeholder="e.g. 40", id="humidity")
             with Vertical():
                 yield Label("Pressure Pa")
-                yield Input(placeholder="e.g. 101325", id="pressure", compact=True)
-        yield Static("air density: give all three, or leave all empty", id="rho")
+                yield TextField(placeholder="e.g. 101325", id="pressure")
+        yield Static(self.EMPTY, id="rho")
+
+    EMPTY = "air density: give all three, or none (then the model uses 1.29 kg/m³)"
+    stored_density: float | None = None  # a density stored without conditions (session edit)
+
+    def set_values(self, temperature_c: float | None, humidity_pct: float | None, pressure_pa: float | None,
+                   air_density: float | None = None) -> None:
+        """Fill the fields (editing a session); a density stored without conditions is shown."""
+        for key, v in (("temperature", temperature_c), ("humidity", humidity_pct), ("pressure", pressure_pa)):
+            self.query_one(f"#{key}", Input).value = "" if v is None else f"{v:g}"
+        self.stored_density = air_density if temperature_c is None else None
+        self._show(self.read())
 
     def read(self) -> Conditions:
         """The values as typed, the density they give, or the problem with them."""
@@ -76,14 +88,21 @@ class AirConditions(Vertical):
             return Conditions(t, rh, p, None, str(exc) + hint)
         return Conditions(t, rh, p, rho, None)
 
-    def on_input_changed(self, event: Input.Changed) -> None:
-        event.stop()
-        cond = self.read()
+    def _show(self, cond: Conditions) -> None:
+        
         rho = self.query_one("#rho", Static)
         if cond.error:
             rho.update(f"[red]air density: {markup_safe(cond.error)}[/]")
+        elif cond.air_density is None and self.stored_density is not None:
+            rho.update(f"air density: {self.stored_density:.4f} kg/m³ as stored (no conditions); "
+                       "give all three to recompute it")
         elif cond.air_density is None:
-            rho.update("air density: give all three, or leave all empty (default 1.29 kg/m³)")
+            rho.update(self.EMPTY)
         else:
             rho.update(f"[green]air density: {cond.air_density:.4f} kg/m³[/]")
+
+    def on_input_changed(self, event: Input.Changed) -> None:
+        event.stop()
+        cond = self.read()
+        self._show(cond)
         self.post_message(self.Changed(cond))
