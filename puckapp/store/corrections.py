@@ -33,6 +33,7 @@ from puckapp.store.models import (
     check_shot_type,
     check_target_spec,
     check_text,
+    MAX_NAME_CHARS,
 )
 from puckapp.store.players import get_player
 from puckapp.store.sessions import create_session, get_session
@@ -386,7 +387,7 @@ def edit_session(store: Store, session_id: int, edit: SessionEdit, *,
         shots_at = dict(conn.execute("SELECT target_id, count(*) FROM shots WHERE session_id = ? "
                                      "GROUP BY target_id", (cur.id,)).fetchall())
         day = check_date(edit.date) if edit.date is not None else cur.date
-        facility = check_text(edit.facility, "facility", 200) if edit.facility is not None else cur.facility
+        facility = check_text(edit.facility, "facility", MAX_NAME_CHARS) if edit.facility is not None else cur.facility
         t, rh, p, rho = _new_air(cur, edit, density_fn)
         marker = cur.reference_marker
         if edit.reference_marker is not None:

@@ -167,7 +167,7 @@ class Shot:
 
 # ---------------------------------------------------------------- validation (shared by API and CLI)
 
-MAX_NAME_CHARS = 200
+MAX_NAME_CHARS = 1000
 MAX_TEXT_CHARS = 10_000
 
 

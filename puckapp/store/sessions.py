@@ -17,6 +17,7 @@ from puckapp.store.models import (
     check_name,
     check_target_spec,
     check_text,
+    MAX_NAME_CHARS,
 )
 
 DensityFn = Callable[[float, float, float], float]  # (temp_c, rh_pct, pressure_pa) -> kg/m^3
@@ -88,7 +89,7 @@ def create_session(store: Store, *, date: str, facility: str = "",
     setup was copied (recorded in the audit log).
     """
     day = check_date(date)
-    facility, notes = check_text(facility, "facility", 200), check_text(notes, "notes")
+    facility, notes = check_text(facility, "facility", MAX_NAME_CHARS), check_text(notes, "notes")
     t, rh, p = check_conditions(temperature_c, humidity_pct, pressure_pa)
     rho = check_density(air_density)
     if rho is None and t is not None and density_fn is not None:

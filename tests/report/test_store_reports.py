@@ -89,13 +89,31 @@ def test_500_shots_report_with_density_shading(tmp_path, capsys):
 
 def test_names_that_normalise_alike_get_two_files(tmp_path, capsys):
     # NFC and NFD spellings of the same name, and two Cyrillic names that differ only by case:
-    # each pair would become one file name without the player id.
+    # each pair would become one file name without the player id. puckapp now refuses the second
+    # name of such a pair (names are unique under Unicode case folding and NFC), but a store made by
+    # an older puckapp keeps both players (the migration keeps both rows), so reports must still work.
+    from puckapp.errors import PuckappError
+    from puckapp.store import add_player
+    from puckapp.store.schema import name_key
+
     people = [("Jos\u00e9 Nu\u00f1ez", "L"), ("Jose\u0301 Nun\u0303ez", "R"),
               ("Анна Иванова", "L"), ("АННА ИВАНОВА", "R"), ("Anna/Ivanova", "R"), ("Anna Ivanova", "L")]
-    store, (s1, _) = make_store(tmp_path, players=people)
-    for name, _ in people:
-        add_fake_shot(store, tmp_path, name, s1, 5.0, 5.0)
-    paths = [write_player_report(store, name, s1, directory=tmp_path / "rep").path for name, _ in people]
+    store, (s1, _) = make_store(tmp_path, players=())
+    ids = []
+    for i, (name, hand) in enumerate(people):
+        if i in (1, 3):  # the look-alike: refused today, present in an older store
+            with pytest.raises(PuckappError, match="already exists"):
+                add_player(store, name, hand)
+            with store.transaction() as conn:
+                cur = conn.execute("INSERT INTO players (name, hand, notes, created_at, name_key) "
+                                   "VALUES (?, ?, '', '2026-01-01T00:00:00+00:00', ?)",
+                                   (name, hand, f"{name_key(name)}\x00{i}"))
+                ids.append(int(cur.lastrowid))
+        else:
+            ids.append(add_player(store, name, hand).id)
+    for pid in ids:
+        add_fake_shot(store, tmp_path, pid, s1, 5.0, 5.0)
+    paths = [write_player_report(store, pid, s1, directory=tmp_path / "rep").path for pid in ids]
     store.close()
     assert len({p.name.casefold() for p in paths}) == len(people)
     assert paths[2].name.startswith("Анна_Иванова_p3_s1_2026-11-14")
