@@ -65,7 +65,7 @@ class LaunchSummary:
     aoa_deg: float  # + when the air meets the bottom face (as in simulate)
     elevation_deg: float
     azimuth_deg: float  # from +Y toward +X
-    advance_ratio: float  # r |omega_spin| / speed
+    advance_ratio: float  # r |omega_spin| / air speed |v - wind|
     position_m: tuple[float, float, float]
     velocity_mps: tuple[float, float, float]
     state: LaunchState
@@ -86,16 +86,20 @@ class LaunchSummary:
 
 def summarize(state: LaunchState, params: ModelParams, epoch_s: float, release_time_s: float,
               fit: PhaseFit) -> LaunchSummary:
-    """Speed, spin, angle of attack (computed exactly as `simulate` reports them), angles, advance ratio."""
+    """Speed, spin, angle of attack (computed exactly as `simulate` reports them), angles, advance ratio.
+
+    The advance ratio r|omega_s|/V is an aerodynamic quantity, so V is the air speed |v - wind|.
+    """
     obs = observables(initial_state(state, params)[:, None], params)
     v = np.asarray(state.velocity)
     speed = float(np.linalg.norm(v))
+    air_speed = float(np.linalg.norm(v - np.asarray(params.wind, float)))
     spin = float(obs.spin_rps[0])
     return LaunchSummary(
         speed, spin, float(obs.alpha_deg[0]),
         math.degrees(math.asin(max(-1.0, min(1.0, v[2] / speed)))),
         math.degrees(math.atan2(v[0], v[1])),
-        params.puck.radius * abs(2 * math.pi * spin) / speed,
+        params.puck.radius * abs(2 * math.pi * spin) / max(air_speed, 1e-9),
         state.position, state.velocity, state, epoch_s, release_time_s, fit)
 
 

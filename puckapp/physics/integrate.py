@@ -1,9 +1,15 @@
 """Fly a batch of launch states to a stop (target plane, ice, or time) with scipy's DOP853.
 
 All shots of a chunk are one stacked ODE system, integrated with scipy.integrate.DOP853 (8th order) step by step;
-after each step the shots whose centre of mass crossed the target plane or the ice are located inside
-the step on the cubic Hermite interpolant of their state (values and derivatives at both step ends),
-so the stop is exact to the interpolant, not the nearest step. Chunks bound the memory use.
+after each step the shots whose centre of mass crossed the target plane, or whose rim touched the ice,
+are located inside the step on the cubic Hermite interpolant of their state (values and derivatives at
+both step ends), so the stop is exact to the interpolant, not the nearest step. Chunks bound the memory
+use.
+
+Ice contact is the rim touching the ice: z <= (h/2)|n_z| + r sqrt(1 - n_z^2), the height of the lowest
+point of a tilted cylinder's rim above its centre (see `rim_clearance`). A launch whose rim starts below
+the ice (the idealised launch from the ice of `simulate`, centre at h/2 and face tilted) arms the rim
+contact once the rim has cleared the ice; the centre of mass reaching z = 0 always stops a shot.
 """
 
 from __future__ import annotations
@@ -29,7 +35,7 @@ STOP_CODES = ("plane", "ice", "time")
 
 @dataclass(frozen=True)
 class Stop:
-    """When to stop: centre of mass crossing y = plane_y, reaching the ice (z <= 0), or time."""
+    """When to stop: centre of mass crossing y = plane_y, the rim touching the ice, or time."""
 
     plane_y: float | None = None
     time: float | None = None
@@ -161,6 +167,10 @@ def _fly_chunk(y0: np.ndarray, params: ModelParams, stop: Stop, rtol: float, t0:
     active = active[~under]
     if not active.size:
         return t_out, y_out, code
+    radius, thickness = params.puck.radius, params.puck.thickness
+    reach = math.hypot(radius, 0.5 * thickness)  # no rim point is further below the centre
+    # Rim contact is armed once the rim is clear of the ice (a launch from the ice starts below it).
+    armed = rim_clearance(y0[:, active], radius, thickness) > 0.0
     fun = Derivative(params)
     rt, at = _tolerances(active.size, rtol)
     solver = DOP853(fun, t0, y0[:, active].ravel(), stop.t_bound, rtol=rt, atol=at,
@@ -180,9 +190,12 @@ def _fly_chunk(y0: np.ndarray, params: ModelParams, stop: Stop, rtol: float, t0:
         f_new = solver.f.reshape(N_STATE, -1)
         if recorder is not None:
             recorder.append((t_new, y_new.copy(), f_new.copy()))
-        # Cheap test first: has any live shot crossed the ice or the plane in this step?
+        # Cheap test first: is any live shot near the ice, or has any crossed the plane?
         z_live = y_new[2] if n_live == live.size else y_new[2, live]
-        crossing = z_live.min() <= 0.0
+        near_ice = z_live.min() <= reach
+        if not near_ice:
+            armed[:] = True
+        crossing = near_ice
         if not crossing and stop.plane_y is not None:
             y_live = y_new[1] if n_live == live.size else y_new[1, live]
             crossing = y_live.max() >= stop.plane_y
@@ -191,17 +204,32 @@ def _fly_chunk(y0: np.ndarray, params: ModelParams, stop: Stop, rtol: float, t0:
             continue
         ev_t = np.full(active.size, np.inf)
         ev_code = np.zeros(active.size, dtype=np.int8)
-        for row, level, c, sign in ((1, stop.plane_y, 0, 1.0), (2, 0.0, 1, -1.0)):
-            if level is None:
-                continue
-            hit = live & (sign * (y_prev[row] - level) < 0) & (sign * (y_new[row] - level) >= 0)
+
+        def _earliest(idx, tc, c):
+            better = tc < ev_t[idx]
+            ev_t[idx[better]] = tc[better]
+            ev_code[idx[better]] = c
+
+        if stop.plane_y is not None:
+            hit = live & (y_prev[1] < stop.plane_y) & (y_new[1] >= stop.plane_y)
             if np.any(hit):
                 idx = np.flatnonzero(hit)
-                tc = _hermite_root(t_prev, t_new, y_prev[row, idx], y_new[row, idx],
-                                   f_prev[row, idx], f_new[row, idx], level)
-                better = tc < ev_t[idx]
-                ev_t[idx[better]] = tc[better]
-                ev_code[idx[better]] = c
+                _earliest(idx, _hermite_root(t_prev, t_new, y_prev[1, idx], y_new[1, idx],
+                                             f_prev[1, idx], f_new[1, idx], stop.plane_y), 0)
+        if near_ice:
+            # The centre reaching the ice always stops a shot (a rim that never cleared the ice).
+            hit = live & (y_prev[2] > 0.0) & (y_new[2] <= 0.0)
+            if np.any(hit):
+                idx = np.flatnonzero(hit)
+                _earliest(idx, _hermite_root(t_prev, t_new, y_prev[2, idx], y_new[2, idx],
+                                             f_prev[2, idx], f_new[2, idx], 0.0), 1)
+            g_new = rim_clearance(y_new, radius, thickness)
+            hit = live & armed & (g_new <= 0.0)
+            if np.any(hit):
+                idx = np.flatnonzero(hit)
+                _earliest(idx, _rim_root(t_prev, t_new, y_prev[:, idx], y_new[:, idx],
+                                         f_prev[:, idx], f_new[:, idx], radius, thickness), 1)
+            armed |= g_new > 0.0
         hit = np.isfinite(ev_t)
         if np.any(hit):
             idx = np.flatnonzero(hit)
@@ -224,6 +252,48 @@ def _fly_chunk(y0: np.ndarray, params: ModelParams, stop: Stop, rtol: float, t0:
         t_prev, y_prev, f_prev = t_new, y_new.copy(), f_new.copy()
     _finish(active[live], solver.t, solver.y.reshape(N_STATE, -1)[:, live], 2, t_out, y_out, code)
     return t_out, y_out, code
+
+
+def rim_clearance(states: np.ndarray, radius: float, thickness: float) -> np.ndarray:
+    """Height of the centre of mass above the rim's lowest point, z - (h/2)|n_z| - r sqrt(1 - n_z^2).
+
+    states (14, M) or (14,); n_z is the face normal's vertical component from the frame quaternion.
+    Zero or less means the rim touches (or is below) the ice.
+    """
+    px, py, pz, pw = states[6], states[7], states[8], states[9]
+    nz = (pw * pw - px * px - py * py + pz * pz) / (px * px + py * py + pz * pz + pw * pw)
+    nz = np.clip(nz, -1.0, 1.0)
+    return states[2] - 0.5 * thickness * np.abs(nz) - radius * np.sqrt(1.0 - nz * nz)
+
+
+def _rim_root(t0, t1, y0, y1, f0, f1, radius, thickness) -> np.ndarray:
+    """Per-shot time in [t0, t1] where the rim clearance on the Hermite interpolant reaches zero.
+
+    Bracketed regula falsi with the Illinois modification: clearance > 0 at t0, <= 0 at t1.
+    """
+    h = t1 - t0
+    lo = np.zeros(y0.shape[1])
+    hi = np.full(y0.shape[1], h)
+    g_lo = rim_clearance(y0, radius, thickness)
+    g_hi = rim_clearance(y1, radius, thickness)
+    side = np.zeros(y0.shape[1], dtype=np.int8)
+    s = hi.copy()
+    for _ in range(100):
+        denom = g_hi - g_lo
+        s = np.where(denom != 0, (lo * g_hi - hi * g_lo) / np.where(denom != 0, denom, 1.0),
+                     0.5 * (lo + hi))
+        s = np.clip(s, lo, hi)
+        g = rim_clearance(_hermite_states(t0, t1, y0, y1, f0, f1, t0 + s), radius, thickness)
+        above = g > 0
+        # Illinois: halve the end value that stays put twice in a row.
+        g_hi = np.where(above & (side == 1), 0.5 * g_hi, g_hi)
+        g_lo = np.where(~above & (side == -1), 0.5 * g_lo, g_lo)
+        lo, g_lo = np.where(above, s, lo), np.where(above, g, g_lo)
+        hi, g_hi = np.where(above, hi, s), np.where(above, g_hi, g)
+        side = np.where(above, 1, -1).astype(np.int8)
+        if np.all((hi - lo <= 1e-12 * h) | (np.abs(g) <= 1e-12)):
+            break
+    return t0 + s
 
 
 def _finish(idx, t, states, c, t_out, y_out, code) -> None:

@@ -98,7 +98,9 @@ def test_fmpy_agrees_with_simulate(fmu_dir, name):
     last = res[-1]
     assert last["time"] == pytest.approx(0.3)
     pos = np.array([last["x"], last["y"], last["z"]])
-    assert np.max(np.abs(pos - ref.position)) < 1e-6
+    # A landing is where the rim touches the ice, which depends on the face normal and so on the
+    # orientation rows' looser tolerance (~1e-4 rad): 1e-4 m there, 1e-6 m in flight.
+    assert np.max(np.abs(pos - ref.position)) < (1e-4 if ref.stopped_by == "ice" else 1e-6)
     assert np.max(np.abs(np.array([last["vx"], last["vy"], last["vz"]]) - ref.velocity)) < 1e-4
     q_fmu = np.array([last["q0"], last["q1"], last["q2"], last["q3"]])
     q_ref = np.array([ref.quaternion[3], *ref.quaternion[:3]])  # scalar first
@@ -111,7 +113,10 @@ def test_fmpy_agrees_with_simulate(fmu_dir, name):
     assert bool(last["hit_ice"]) == (ref.stopped_by == "ice")
     if name == "lands_no_aero":
         assert ref.stopped_by == "ice" and ref.t < 0.3
-        assert abs(last["z"]) < 1e-9
+        # The rim's lowest point is on the ice: z = (h/2)|n_z| + r sqrt(1 - n_z^2).
+        nz = 2 * (last["q0"] ** 2 + last["q3"] ** 2) - 1
+        rim = 0.5 * 0.0254 * abs(nz) + 0.0381 * math.sqrt(max(0.0, 1 - nz * nz))
+        assert abs(last["z"] - rim) < 1e-6
 
 
 def test_fmpy_agrees_with_the_cli(fmu_dir):

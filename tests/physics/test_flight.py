@@ -41,11 +41,43 @@ def test_plane_stop_is_located_exactly_not_at_a_step():
     assert f.stopped_by == "plane" and abs(f.position[1] - 7.5) < 1e-9
 
 
-def test_ice_stop_reports_where():
+def _rim_gap(f, puck=Puck()):
+    """Height of the rim's lowest point above the ice at a flight's stop."""
+    nz = Rotation.from_quat(f.quaternion).apply([0, 0, 1])[2]
+    return f.position[2] - 0.5 * puck.thickness * abs(nz) - puck.radius * math.sqrt(1 - nz * nz)
+
+
+def test_ice_stop_reports_where_the_rim_touches():
     f = simulate(launch_from_angles(25, -4, 0, 10, 20, (0, 0, 0.3)), stop=Stop(plane_y=15.0))
     assert f.stopped_by == "ice" and f.hit_ice
-    assert abs(f.position[2]) < 1e-9
+    # Contact is the rim touching the ice, z = (h/2)|n_z| + r sqrt(1 - n_z^2), not the centre at 0.
+    assert abs(_rim_gap(f)) < 1e-9
+    assert 0.01 < f.position[2] < 0.041
     assert 0.5 < f.position[1] < 15.0
+
+
+def test_a_tilted_puck_touches_the_ice_when_its_rim_does_closed_form():
+    # Gravity only: the face normal stays fixed, so the rim's lowest point is a constant c below the
+    # centre and contact is where the parabola reaches z = c (the centre would go on to z = 0).
+    launch = launch_from_angles(20, -6, 0, 40, 10, (0, 0, 0.5))
+    f = simulate(launch, ModelParams(aero=False), Stop(plane_y=30.0))
+    nz = launch.normal[2]
+    c = 0.5 * Puck().thickness * abs(nz) + Puck().radius * math.sqrt(1 - nz * nz)
+    vz, z0 = launch.velocity[2], launch.position[2]
+    t_rim = (vz + math.sqrt(vz * vz + 2 * G * (z0 - c))) / G
+    t_centre = (vz + math.sqrt(vz * vz + 2 * G * z0)) / G
+    # (the orientation rows' looser tolerance lets the face normal wander ~1e-4 rad: ~1e-5 m here)
+    assert f.stopped_by == "ice" and abs(f.t - t_rim) < 1e-5 and f.t < t_centre - 1e-3
+    assert abs(f.position[2] - c) < 5e-5 and abs(_rim_gap(f)) < 1e-9
+
+
+def test_a_launch_from_the_ice_arms_the_rim_contact_once_it_has_cleared_it():
+    # The default launch position is the centre of a puck lying on the ice (z = h/2) while the face
+    # is tilted by elevation + aoa, so its rim starts below the ice: it must still fly.
+    f = simulate(launch_from_angles(30, 7, 0, 20, 25), stop=Stop(plane_y=10.0))
+    assert f.stopped_by == "plane"
+    low = simulate(launch_from_angles(30, 0.5, 0, 2, 25), stop=Stop(plane_y=30.0))
+    assert low.stopped_by == "ice" and low.position[1] > 0.3 and abs(_rim_gap(low)) < 1e-9
 
 
 def test_drag_alone_makes_speed_fall():
@@ -110,8 +142,11 @@ def test_batch_and_single_shot_agree():
     for i, s in enumerate(shots):
         single = simulate(s.launch, stop=Stop(plane_y=10.0))
         assert batch.stopped_by[i] == single.stopped_by
-        assert np.allclose(batch.obs.position[i], single.position, atol=1e-7)
-        assert abs(batch.t[i] - single.t) < 1e-7
+        # At the plane the centre of mass decides (tight tolerance); a rim grazing the ice also
+        # depends on the face normal, which has the orientation rows' looser tolerance.
+        tol = 1e-7 if single.stopped_by == "plane" else 1e-3
+        assert np.allclose(batch.obs.position[i], single.position, atol=tol)
+        assert abs(batch.t[i] - single.t) < tol
 
 
 def test_orientation_stays_a_unit_quaternion():
