@@ -138,8 +138,6 @@ def synthesize_shot(
     n_after = int(round(flight_s * rate_hz))
     n = n_pre + 1 + n_after
     dt = 1.0 / rate_hz
-    body = marker_set.body
-    k = marker_set.n
 
     # Truth flight sampled at the frames after release.
     flight = simulate(launch, params, Stop(time=(n_after + 0.5) * dt), trajectory=True, sample_dt=dt)
@@ -150,7 +148,30 @@ def synthesize_shot(
     com[n_pre:n_pre + m] = traj.obs.position[:m]
     quat[n_pre:n_pre + m] = traj.obs.quaternion[:m]
 
-    # Pre-release: slide along the ice in the horizontal release direction, speed ramping up.
+    com[:n_pre], quat[:n_pre] = pre_release_poses(launch, n_pre, dt, pre_release_s, start_speed_fraction)
+
+    seen = np.isfinite(com[:, 0])
+    seen[n_pre + m:] = False
+    if visible_until_y is not None:
+        seen &= ~(com[:, 1] > visible_until_y)
+    capture, labels = render_capture(
+        com, quat, seen, rng, marker_set=marker_set, noise_m=noise_m, n_pre=n_pre, gaps=gaps,
+        spikes=spikes, statics={reference_label: tuple(reference_position), **(extra_markers or {})},
+        puck_labels=puck_labels, shuffle_columns=shuffle_columns, rate_hz=rate_hz,
+        first_frame=first_frame, fmt=fmt, path=path)
+    truth_traj = Trajectory(traj.t[:m], _slice_obs(traj.obs, m))
+    truth = SynthTruth(launch, n_pre, n_pre * dt, params, truth_traj, labels, reference_label,
+                       tuple(map(float, reference_position)))
+    return SynthCapture(capture, truth)
+
+
+def pre_release_poses(launch: LaunchState, n_pre: int, dt: float, pre_release_s: float,
+                      start_speed_fraction: float) -> tuple[np.ndarray, np.ndarray]:
+    """Centre of mass (n_pre, 3) and quaternions (n_pre, 4) of the frames before release.
+
+    The puck slides along the ice in the horizontal release direction, its speed ramping linearly
+    from start_speed_fraction of the release speed up to it, spinning up the same way.
+    """
     t_pre = (np.arange(n_pre) - n_pre) * dt  # < 0
     v = np.array(launch.velocity)
     d_h = np.array([v[0], v[1], 0.0])
@@ -158,14 +179,23 @@ def synthesize_shot(
     span = max(pre_release_s, dt)
     phi = t_pre + (1.0 - start_speed_fraction) * t_pre**2 / (2.0 * span)  # integral of the speed ramp
     p0 = np.array(launch.position)
-    com[:n_pre] = p0 + np.outer(phi * launch.speed, d_h)
-    quat[:n_pre] = (Rotation.from_rotvec(np.outer(phi, launch.omega))
-                    * Rotation.from_quat(launch.orientation)).as_quat()
+    com = p0 + np.outer(phi * launch.speed, d_h)
+    quat = (Rotation.from_rotvec(np.outer(phi, launch.omega))
+            * Rotation.from_quat(launch.orientation)).as_quat()
+    return com.reshape(n_pre, 3), quat.reshape(n_pre, 4)
 
-    seen = np.isfinite(com[:, 0])
-    seen[n_pre + m:] = False
-    if visible_until_y is not None:
-        seen &= ~(com[:, 1] > visible_until_y)
+
+def render_capture(com: np.ndarray, quat: np.ndarray, seen: np.ndarray, rng: np.random.Generator, *,
+                   marker_set: MarkerSet = THESIS_TRIANGLE, noise_m: float = 0.0005, n_pre: int = 0,
+                   gaps: tuple = (), spikes: tuple = (), statics: dict | None = None,
+                   puck_labels: tuple[str, ...] | None = None, shuffle_columns: bool = True,
+                   rate_hz: float = 240.0, first_frame: int = 1, fmt: str = "vicon-csv",
+                   path: str = "") -> tuple[Capture, tuple[str, ...]]:
+    """A capture of the marker set placed by the poses (com, quat per frame) where `seen`, with
+    Gaussian noise, gaps and spikes (rows relative to n_pre), and static markers; (capture, labels)."""
+    n = len(com)
+    body = marker_set.body
+    k = marker_set.n
     rot = Rotation.from_quat(np.where(seen[:, None], quat, [0, 0, 0, 1.0]))
     pts = np.full((n, k, 3), np.nan)
     for j in range(k):
@@ -176,22 +206,17 @@ def synthesize_shot(
     for j, row, offset in spikes:
         pts[n_pre + row, j] += np.asarray(offset, float)
 
-    statics = {reference_label: tuple(reference_position), **(extra_markers or {})}
     labels = tuple(puck_labels) if puck_labels else tuple(f"puck:m{j + 1}" for j in range(k))
     if len(labels) != k:
         raise PuckappError(f"{len(labels)} puck labels for {k} marker-set markers")
     columns = [pts[:, j] for j in range(k)]
     all_labels = list(labels)
-    for label, pos in statics.items():
+    for label, pos in (statics or {}).items():
         columns.append(np.asarray(pos, float) + rng.normal(0.0, noise_m, size=(n, 3)))
         all_labels.append(label)
     order = rng.permutation(len(all_labels)) if shuffle_columns else np.arange(len(all_labels))
     xyz = np.stack([columns[i] for i in order], axis=1)
-    capture = Capture(path, fmt, rate_hz, first_frame, tuple(all_labels[i] for i in order), xyz)
-    truth_traj = Trajectory(traj.t[:m], _slice_obs(traj.obs, m))
-    truth = SynthTruth(launch, n_pre, n_pre * dt, params, truth_traj, labels, reference_label,
-                       tuple(map(float, reference_position)))
-    return SynthCapture(capture, truth)
+    return Capture(path, fmt, rate_hz, first_frame, tuple(all_labels[i] for i in order), xyz), labels
 
 
 def _slice_obs(obs, m: int):
@@ -211,4 +236,5 @@ def write_formats(capture: Capture, directory: str | os.PathLike[str], stem: str
     return out
 
 
-__all__ = ["SynthTruth", "SynthCapture", "shot_launch", "synthesize_shot", "write_formats"]
+__all__ = ["SynthTruth", "SynthCapture", "pre_release_poses", "render_capture", "shot_launch",
+           "synthesize_shot", "write_formats"]
