@@ -22,8 +22,11 @@ from puckapp.capture.markerset import THESIS_TRIANGLE, MarkerSet, identify_marke
 from puckapp.capture.processing import ProcessingOptions, track_puck
 from puckapp.capture.target import Impact, find_reference, make_impact, plane_crossing, relative_cm
 from puckapp.capture.types import Capture
+from puckapp.capture.uncertainty import (ImpactUncertainty, LaunchCovariance, impact_uncertainty,
+                                         launch_covariance, marker_noise)
 from puckapp.errors import PuckappError
-from puckapp.physics import LaunchState, ModelParams, Stop, initial_state, observables, simulate
+from puckapp.physics import (Derivative, LaunchState, ModelParams, Stop, initial_state, observables,
+                             simulate)
 
 
 @dataclass(frozen=True)
@@ -83,6 +86,9 @@ class LaunchSummary:
                 "speed_change_mps": self.fit.speed_change_mps, "wobble_deg": self.fit.wobble_deg,
                 "fit_rms_mm": self.fit.fit_rms_m * 1e3}
 
+    def with_noise(self, marker_noise_mm: float | None) -> dict:
+        return {**self.to_json(), "marker_noise_mm": marker_noise_mm}
+
 
 def summarize(state: LaunchState, params: ModelParams, epoch_s: float, release_time_s: float,
               fit: PhaseFit) -> LaunchSummary:
@@ -123,6 +129,8 @@ class ShotAnalysis:
     evaluate_at_m: float
     model_at_eval: dict | None = None  # {"x_cm", "z_cm"}: E
     phase_frames: tuple[int, int] | None = None  # first and last frame of the phase, file numbering
+    uncertainty: ImpactUncertainty | None = None  # 1 sigma impact ellipse from the marker noise
+    launch_covariance: LaunchCovariance | None = None  # what it was propagated from
 
     @property
     def reason_codes(self) -> tuple[str, ...]:
@@ -137,8 +145,10 @@ class ShotAnalysis:
             "file": self.file,
             "rate_hz": self.rate_hz,
             "release_frame": self.release_frame,
-            "launch": self.launch.to_json() if self.launch else None,
-            "impact": self.impact.to_json() if self.impact else None,
+            "launch": (self.launch.with_noise(self.launch_covariance.marker_noise_m * 1e3
+                                              if self.launch_covariance else None)
+                       if self.launch else None),
+            "impact": self._impact_json(),
             "measured": self.measured,
             "error": self.error,
             "reason_codes": list(self.reason_codes),
@@ -149,7 +159,35 @@ class ShotAnalysis:
             "evaluate_at_m": self.evaluate_at_m,
             "model_at_eval": self.model_at_eval,
             "phase_frames": list(self.phase_frames) if self.phase_frames else None,
+            "uncertainty": self.launch_covariance.to_json() if self.launch_covariance else None,
         }
+
+    def _impact_json(self) -> dict | None:
+        """The impact with its 1 sigma ellipse (sigma_x_cm, sigma_z_cm, corr; None if not computed)."""
+        if self.impact is None:
+            return None
+        u = self.uncertainty
+        return {**self.impact.to_json(), "sigma_x_cm": u.sigma_x_cm if u else None,
+                "sigma_z_cm": u.sigma_z_cm if u else None, "corr": u.corr if u else None}
+
+
+def phase_dynamics(state: LaunchState, params: ModelParams) -> tuple[np.ndarray, np.ndarray]:
+    """The model's acceleration of the centre of mass and the face normal's precession rate at a launch
+    state, for the second pass of the launch fit (see launch.fit_phase).
+
+    Precession: dH/dt = tau with H ~ I_z w_s n turns n at tau_perp / (I_z w_s), i.e. with angular
+    velocity n x tau / (I_z w_s); none for a puck spinning slower than 2 rev/s (it tumbles instead).
+    """
+    y = initial_state(state, params)
+    rates = Derivative(params)(0.0, y)
+    acc = np.asarray(rates[3:6], float)
+    n = state.normal
+    ws = float(np.dot(state.omega, n))
+    tau = np.asarray(rates[10:13], float)
+    tau_perp = tau - np.dot(tau, n) * n
+    if abs(ws) < 2 * math.pi * 2.0:
+        return acc, np.zeros(3)
+    return acc, np.cross(n, tau_perp) / (params.puck.inertia_axial * ws)
 
 
 def predict(launch_state: LaunchState, target_centre, params: ModelParams | None = None,
@@ -213,10 +251,20 @@ def analyze_loaded(capture: Capture, options: AnalysisOptions, params: ModelPara
                             launch=None, impact=None, measured=None, error=None, phase_frames=phase_no,
                             **common)
     fit = fit_phase(track, release, rows, params.gravity, points, ms.body)
+    if params.aero:
+        acc, turn = phase_dynamics(LaunchState(fit.position, fit.velocity, fit.orientation, fit.omega),
+                                   params)
+        fit = fit_phase(track, release, rows, params.gravity, points, ms.body, acceleration=acc,
+                        precession=turn)
     reasons += quality_reasons(fit, options.thresholds)
     state = LaunchState(fit.position, fit.velocity, fit.orientation, fit.omega)
     launch = summarize(state, params, fit.epoch_s, float(track.t[release]), fit)
     impact, at_eval = predict(state, centre, params, eval_y)
+    sigma, dof = marker_noise(points, ms.body, track, rows)
+    cov = (launch_covariance(points, ms.body, track, rows, fit.orientation, sigma, dof)
+           if math.isfinite(sigma) else None)
+    spread = (impact_uncertainty(state, cov, params, impact.plane_y_m)
+              if cov is not None and impact.stopped_by == "plane" else None)
     measured = error = model_at_eval = None
     if at_eval is not None:
         ex, ez = relative_cm(at_eval, centre)
@@ -230,7 +278,8 @@ def analyze_loaded(capture: Capture, options: AnalysisOptions, params: ModelPara
             error = {"x_cm": model_at_eval["x_cm"] - mx, "z_cm": model_at_eval["z_cm"] - mz}
     return ShotAnalysis(status="excluded" if reasons else "ok", reasons=tuple(reasons),
                         release_frame=release_no, launch=launch, impact=impact, measured=measured,
-                        error=error, model_at_eval=model_at_eval, phase_frames=phase_no, **common)
+                        error=error, model_at_eval=model_at_eval, phase_frames=phase_no,
+                        uncertainty=spread, launch_covariance=cov, **common)
 
 
 __all__ = ["AnalysisOptions", "LaunchSummary", "ShotAnalysis", "analyze_capture", "analyze_loaded",

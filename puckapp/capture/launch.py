@@ -150,13 +150,22 @@ def _rate(track: PuckTrack) -> float:
 
 
 def fit_phase(track: PuckTrack, release: int, rows: tuple[int, int], gravity: float,
-              points: np.ndarray | None = None, body: np.ndarray | None = None) -> PhaseFit:
+              points: np.ndarray | None = None, body: np.ndarray | None = None, *,
+              acceleration: np.ndarray | None = None,
+              precession: np.ndarray | None = None) -> PhaseFit:
     """Least-squares launch state at the phase's mid time from a fully covered phase.
 
     points (n_frames, k, 3) / body (k, 3): the raw puck markers and the marker set; with them the
     centre of mass of each phase frame is recomputed from the marker centroid and the fitted (smooth)
     orientation, which removes the per-frame orientation noise the 20 mm marker height puts into a
     per-frame pose's centre of mass. Without them the track's filtered centre of mass is fitted.
+
+    acceleration (3,): the known acceleration of the centre of mass over the phase (default gravity
+    only, (0, 0, -g)); precession (3,): the angular velocity at which the face normal turns (default
+    none). The smooth orientation turns the face normal at that rate: the pitch moment precesses a
+    spinning puck's normal at ~0.4 rad/s, which moves markers 20 mm above the centre sideways at
+    ~9 mm/s; a fixed normal would put that motion into the centre of mass's velocity, sideways and
+    with the sign of the spin (analyze_loaded takes both from the flight model at a first fit).
     """
     a, b = rows
     idx = np.arange(a, b)
@@ -192,11 +201,14 @@ def fit_phase(track: PuckTrack, release: int, rows: tuple[int, int], gravity: fl
     pos = track.com[idx].copy()
     if points is not None and body is not None:
         smooth = Rotation.from_rotvec(np.outer(dt, spin_axis)) * orient
+        if precession is not None:  # the normal itself turns (global frame), on top of the spin
+            smooth = Rotation.from_rotvec(np.outer(dt, np.asarray(precession, float))) * smooth
         for i, k in enumerate(idx):
             vis = ~np.isnan(points[k]).any(axis=1)
             if vis.sum() >= 3:
                 pos[i] = points[k][vis].mean(axis=0) - smooth[i].apply(body[vis].mean(axis=0))
-    pos[:, 2] += 0.5 * gravity * dt**2
+    acc = np.array([0.0, 0.0, -gravity]) if acceleration is None else np.asarray(acceleration, float)
+    pos -= 0.5 * np.outer(dt**2, acc)
     coef, *_ = np.linalg.lstsq(design, pos, rcond=None)
     r0, v0 = coef[0], coef[1]
     resid = pos - design @ coef

@@ -25,12 +25,13 @@ from datetime import date, timedelta
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from puckapp.capture.io import write_capture
 from puckapp.capture.synth import EXTENSIONS, _with_wobble, pre_release_poses, render_capture
 from puckapp.capture.truth import TruthModel, equivalent_scales, fly_truth, pose
 from puckapp.errors import PuckappError
-from puckapp.physics import ModelParams, Stop, air_density, launch_from_angles, simulate
+from puckapp.physics import LaunchState, ModelParams, Stop, air_density, launch_from_angles, simulate
 from puckapp.physics.launchset import TABLE2
 from puckapp.physics.model import DEFAULT_POSITION
 
@@ -81,6 +82,7 @@ class StudySpec:
     target_view_m: tuple[float, float] = (0.8, 0.5)  # ... and again this far before / after the plane
     fmt: str = "csv"
     start_date: str = "2026-11-14"
+    wobble_deg: float = 4.0  # SD of the face normal's nutation (peak to peak) at release
 
     def __post_init__(self) -> None:
         if not 1 <= self.n_sessions <= len(SESSION_NAMES):
@@ -132,6 +134,13 @@ def _aim(point, speed, aoa, spin, position, params) -> tuple[float, float]:
     return elev, azim
 
 
+def _spun(launch: LaunchState, phase: float) -> LaunchState:
+    """The same launch with the puck turned by `phase` about its face normal (where the markers and
+    any wobble start is arbitrary on the ice)."""
+    rot = Rotation.from_rotvec(phase * launch.normal) * Rotation.from_quat(launch.orientation)
+    return LaunchState(launch.position, launch.velocity, tuple(map(float, rot.as_quat())), launch.omega)
+
+
 def _draw(rng, kind: str, hand: str) -> tuple[float, float, float]:
     (vm, vs), (sm, ss), (am, asd) = TABLE2[kind]
     speed = float(np.clip(rng.normal(vm, vs), 20.0, 40.0))
@@ -169,8 +178,9 @@ def make_study(folder: str | Path, spec: StudySpec = StudySpec()) -> StudyResult
                              spec.target_y_m[target],
                              spec.target_height_m + player.bias_m[1] + rng.normal(0.0, player.spread_m[1]))
                     elev, azim = _aim(point, speed, aoa, spin, position, aim_params.with_(rho=rho))
-                    launch = launch_from_angles(speed, elev, azim, aoa, spin, position)
-                    launch = _with_wobble(launch, float(abs(rng.normal(0.0, 4.0))), aim_params)
+                    launch = _spun(launch_from_angles(speed, elev, azim, aoa, spin, position),
+                                   float(rng.uniform(0.0, 2 * math.pi)))
+                    launch = _with_wobble(launch, float(abs(rng.normal(0.0, spec.wobble_deg))), aim_params)
                     plan.append(dict(player=player, kind=kind, target=target, rep=rep, launch=launch,
                                      speed=speed, spin=spin, aoa=aoa, elev=elev, azim=azim,
                                      noise=spec.noise_mm * 1e-3 * float(rng.uniform(0.7, 1.3)),

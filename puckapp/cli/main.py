@@ -22,6 +22,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "puckapp.cli.demo",
     "puckapp.cli.fmu_cmd",
     "puckapp.cli.tui_cmd",
+    "puckapp.cli.calibrate_cmd",
 )
 
 

@@ -31,6 +31,8 @@ class ModelOptions:
     cd_scale: float = 1.0
     cm_scale: float = 1.0
     coefficients_csv: str | None = None  # path of a user table; None = the shipped default
+    magnus_k: float | None = None  # Magnus coefficient; None = the shipped default
+    profile: str | None = None  # name of the model profile these options came from, if any
 
     def params(self, rho: float | None = None):
         """ModelParams for these options at air density rho (None = the default 1.29 kg/m^3)."""
@@ -39,9 +41,21 @@ class ModelOptions:
         table = load_table_csv(self.coefficients_csv) if self.coefficients_csv else default_table()
         kw = dict(aero=self.aero, magnus=self.magnus, cl_scale=self.cl_scale,
                   cd_scale=self.cd_scale, cm_scale=self.cm_scale, coefficients=table)
+        if self.magnus_k is not None:
+            kw["magnus_k"] = self.magnus_k
         if rho is not None:
             kw["rho"] = rho
         return ModelParams(**kw)
+
+    @classmethod
+    def from_profile(cls, name: str, parameters: dict) -> "ModelOptions":
+        """The options a model profile stands for (its parameters: cl/cd/cm scales, magnus, magnus_k)."""
+        return cls(aero=True, magnus=bool(parameters.get("magnus", False)),
+                   cl_scale=float(parameters.get("cl_scale", 1.0)),
+                   cd_scale=float(parameters.get("cd_scale", 1.0)),
+                   cm_scale=float(parameters.get("cm_scale", 1.0)),
+                   magnus_k=(float(parameters["magnus_k"]) if parameters.get("magnus_k") is not None
+                             else None), profile=name)
 
     def to_json(self, rho: float | None = None) -> dict:
         params = self.params(rho)
@@ -53,7 +67,7 @@ class ModelOptions:
     @classmethod
     def from_json(cls, d: dict) -> "ModelOptions":
         return cls(**{k: d[k] for k in ("aero", "magnus", "cl_scale", "cd_scale", "cm_scale",
-                                        "coefficients_csv") if k in d})
+                                        "coefficients_csv", "magnus_k", "profile") if k in d})
 
 
 @dataclass(frozen=True)
@@ -194,6 +208,26 @@ def _impact_dict(impact) -> dict:
     return {k: (bool(getattr(impact, k)) if k == "hit_ice" else float(getattr(impact, k))) for k in keys}
 
 
+def _rerun_uncertainty(shot, params, impact) -> dict:
+    """The impact's 1 sigma ellipse re-propagated through the new model from the stored launch-state
+    covariance (sigma_x_cm, sigma_z_cm, corr; None when the shot has none)."""
+    from puckapp.capture.uncertainty import LaunchCovariance, impact_uncertainty
+    from puckapp.physics import LaunchState
+
+    none = {"sigma_x_cm": None, "sigma_z_cm": None, "corr": None}
+    stored = ((shot.extra or {}).get("analysis") or {}).get("uncertainty")
+    state = (shot.launch or {}).get("state")
+    if not stored or not state or impact.stopped_by != "plane":
+        return none
+    try:
+        cov = LaunchCovariance.from_json(stored)
+        u = impact_uncertainty(LaunchState(**{k: tuple(v) for k, v in state.items()}), cov, params,
+                               impact.plane_y_m)
+    except (KeyError, TypeError, ValueError, PuckappError):
+        return none
+    return u.to_json() if u is not None else none
+
+
 def rerun_model(store: Store, model_options: ModelOptions, *, session_id: int | None = None,
                 shot_ids: Iterable[int] | None = None) -> int:
     """Re-fly stored launch states with other model options (no re-import); returns shots updated."""
@@ -213,7 +247,8 @@ def rerun_model(store: Store, model_options: ModelOptions, *, session_id: int | 
         eval_y = (shot.measured or {}).get("y_m")
         impact, model_at_eval = predict(LaunchState(**{k: tuple(v) for k, v in state.items()}), centre,
                                         params, eval_y)
-        prediction = {**_impact_dict(impact), "target_centre_m": list(map(float, centre))}
+        prediction = {**_impact_dict(impact), "target_centre_m": list(map(float, centre)),
+                      **_rerun_uncertainty(shot, params, impact)}
         update = {"prediction": prediction}
         if shot.measured and model_at_eval is not None:
             m = dict(shot.measured)

@@ -81,8 +81,24 @@ V2: tuple[str, ...] = (
     "CREATE INDEX shots_by_player ON shots(player_id)",
 )
 
+# v3 (issue 11): named model profiles, each a calibration of the flight model to a facility's
+# validation shots (parameters, fit statistics, the sessions it was fitted on).
+V3_PROFILES: tuple[str, ...] = (
+    """CREATE TABLE profiles (
+        id INTEGER PRIMARY KEY,
+        name TEXT NOT NULL COLLATE NOCASE UNIQUE CHECK (length(trim(name)) > 0),
+        parameters_json TEXT NOT NULL,
+        fit_json TEXT NOT NULL DEFAULT '{}',
+        sessions_json TEXT NOT NULL DEFAULT '[]',
+        n_shots INTEGER NOT NULL DEFAULT 0 CHECK (n_shots >= 0),
+        notes TEXT NOT NULL DEFAULT '',
+        created_at TEXT NOT NULL
+    )""",
+)
+
 MIGRATIONS: tuple[Migration, ...] = (
     lambda conn: _run(conn, V1),
     lambda conn: _run(conn, V2),
+    lambda conn: _run(conn, V3_PROFILES),
 )
 LATEST_VERSION = len(MIGRATIONS)

@@ -50,11 +50,33 @@ def test_worst_case_is_the_largest_change(near):
     assert abs(worst.mean_dz_cm) > abs(near["C_L +10%"].mean_dz_cm)
 
 
-def test_default_magnus_coefficient_is_the_documented_fit():
-    fit = fit_magnus_k()
+@pytest.fixture(scope="module")
+def magnus_fit():
+    return fit_magnus_k()
+
+
+def test_default_magnus_coefficient_is_the_documented_fit(magnus_fit):
+    # Baseline: the thesis's eq. 1 as written (it precesses 1.74x too fast, so it drifted further
+    # sideways than puckapp's no-Magnus flight does).
+    fit = magnus_fit
+    assert fit.baseline == "thesis-eq1"
     assert fit.k == pytest.approx(DEFAULT_MAGNUS_K, abs=0.01)
+    assert 0.02 < fit.k_se < 0.06
     assert fit.shift_cm("L") < 0 < fit.shift_cm("R")
-    assert within(fit.shift_cm("L"), -1.46, 0.2) and within(fit.shift_cm("R"), 1.78, 0.2)
+    # The thesis's model drifted the same way as puckapp's (left-handed to the right), but further.
+    assert fit.baseline_drift_cm["L"] > 0.1 and fit.baseline_drift_cm["R"] < -0.1
+    # With the symmetric offset the fit reproduces the thesis's per-hand bias E - M.
+    assert fit.predicted_bias_cm("L") == pytest.approx(1.46, abs=0.01)
+    assert fit.predicted_bias_cm("R") == pytest.approx(-1.78, abs=0.01)
+
+
+def test_magnus_k_against_a_non_precessing_baseline_is_larger(magnus_fit):
+    # Counting puckapp's own precession drift as part of what Magnus must undo gives ~0.26
+    # (docs/physics.md): the baseline moves k by more than its 1-sigma.
+    fit = fit_magnus_k(baseline="no-precession")
+    assert fit.k == pytest.approx(0.26, abs=0.01)
+    assert fit.baseline_drift_cm["L"] < -0.3 and fit.baseline_drift_cm["R"] > 0.3
+    assert fit.k - magnus_fit.k > fit.k_se
 
 
 def test_sensitivity_cli_json(capsys):

@@ -1,0 +1,173 @@
+"""Model profiles: named calibrations of the flight model (parameters, fit statistics, sessions, date).
+
+A profile is what `puckapp calibrate` stores: the coefficient scales and Magnus k fitted to a
+facility's validation shots, with the statistics that say how far to trust them. `calibration_shots`
+turns a session's stored shots into the inputs of `puckapp.analysis.calibrate`.
+"""
+
+from __future__ import annotations
+
+import math
+import sqlite3
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+from puckapp.errors import PuckappError
+from puckapp.store.db import Store, from_json, to_json, utc_now
+from puckapp.store.models import check_name
+
+PARAMETER_KEYS: tuple[str, ...] = ("cl_scale", "cd_scale", "cm_scale", "magnus", "magnus_k")
+
+_SELECT = ("SELECT id, name, parameters_json, fit_json, sessions_json, n_shots, notes, created_at "
+           "FROM profiles")
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A stored model profile; `fit` holds the calibration's statistics (the calibrate JSON)."""
+
+    id: int
+    name: str
+    parameters: dict[str, Any] = field(hash=False)
+    fit: dict[str, Any] = field(default_factory=dict, hash=False)
+    session_ids: tuple[int, ...] = ()
+    n_shots: int = 0
+    notes: str = ""
+    created_at: str = ""
+
+    def model_options(self):
+        """The import/rerun model options this profile stands for."""
+        from puckapp.store.importer import ModelOptions
+
+        return ModelOptions.from_profile(self.name, self.parameters)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"id": self.id, "name": self.name, "parameters": dict(self.parameters),
+                "session_ids": list(self.session_ids), "n_shots": self.n_shots, "notes": self.notes,
+                "created_at": self.created_at, "fit": dict(self.fit)}
+
+
+def _row(r: tuple) -> Profile:
+    return Profile(id=int(r[0]), name=r[1], parameters=from_json(r[2], {}), fit=from_json(r[3], {}),
+                   session_ids=tuple(int(i) for i in from_json(r[4], [])), n_shots=int(r[5]),
+                   notes=r[6], created_at=r[7])
+
+
+def _check_parameters(parameters: dict[str, Any]) -> dict[str, Any]:
+    missing = [k for k in PARAMETER_KEYS if k not in parameters]
+    if missing:
+        raise PuckappError(f"profile parameters lack {', '.join(missing)}")
+    out: dict[str, Any] = {"magnus": bool(parameters["magnus"])}
+    for k in ("cl_scale", "cd_scale", "cm_scale", "magnus_k"):
+        v = parameters[k]
+        if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0):
+            raise PuckappError(f"profile parameter {k} must be a finite number >= 0, got {v!r}")
+        out[k] = float(v)
+    return out
+
+
+def find_profile(store: Store, name: str) -> Profile | None:
+    row = store.conn.execute(_SELECT + " WHERE name = ?", (name.strip(),)).fetchone()
+    return _row(row) if row else None
+
+
+def get_profile(store: Store, name: str | int) -> Profile:
+    """A profile by name (case-insensitive) or id; PuckappError listing the known names."""
+    if isinstance(name, int) and not isinstance(name, bool):
+        row = store.conn.execute(_SELECT + " WHERE id = ?", (name,)).fetchone()
+        if row is None:
+            raise PuckappError(f"no model profile with id {name}")
+        return _row(row)
+    found = find_profile(store, str(name))
+    if found is None:
+        known = ", ".join(p.name for p in list_profiles(store))
+        raise PuckappError(f"no model profile named '{name}'; "
+                           + (f"known: {known}" if known else "none yet (make one with puckapp calibrate)"))
+    return found
+
+
+def list_profiles(store: Store) -> list[Profile]:
+    """All profiles, newest first."""
+    return [_row(r) for r in store.conn.execute(_SELECT + " ORDER BY created_at DESC, id DESC")]
+
+
+def add_profile(store: Store, name: str, parameters: dict[str, Any], *, fit: dict[str, Any] | None = None,
+                session_ids: Iterable[int] = (), n_shots: int = 0, notes: str = "",
+                replace: bool = False) -> Profile:
+    """Store a profile (all or nothing); an existing name is refused unless replace=True."""
+    name = check_name(name, "profile name")
+    params = _check_parameters(parameters)
+    fit_text = to_json(fit or {}, "profile fit statistics")
+    sessions_text = to_json([int(i) for i in session_ids], "profile sessions")
+    with store.transaction() as conn:
+        existing = find_profile(store, name)
+        if existing is not None:
+            if not replace:
+                raise PuckappError(f"a model profile named '{existing.name}' already exists "
+                                   f"(choose another --name, or --replace it)")
+            conn.execute("DELETE FROM profiles WHERE id = ?", (existing.id,))
+        try:
+            cur = conn.execute(
+                "INSERT INTO profiles (name, parameters_json, fit_json, sessions_json, n_shots, notes,"
+                " created_at) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (name, to_json(params, "profile parameters"), fit_text, sessions_text, int(n_shots),
+                 notes or "", utc_now()))
+        except sqlite3.IntegrityError as exc:
+            raise PuckappError(f"cannot store model profile '{name}': {exc}") from None
+        profile_id = int(cur.lastrowid)  # type: ignore[arg-type]
+    return get_profile(store, profile_id)
+
+
+def delete_profile(store: Store, name: str | int) -> Profile:
+    """Delete a profile; returns what was deleted. Shots keep the options they were computed with."""
+    with store.transaction() as conn:
+        profile = get_profile(store, name)
+        conn.execute("DELETE FROM profiles WHERE id = ?", (profile.id,))
+    return profile
+
+
+def calibration_shots(store: Store, session_ids: Iterable[int], *, player: str | None = None):
+    """The stored ok shots of these sessions that have a launch state and a measured position, as
+    `CalibrationShot`s (M in global coordinates at its evaluation plane, the session's air density,
+    the player's hand). Returns (shots, skipped) with a reason for every shot left out."""
+    from puckapp.analysis.calibrate import CalibrationShot
+    from puckapp.physics import DEFAULT_RHO, LaunchState
+    from puckapp.store.players import get_player
+    from puckapp.store.sessions import get_session
+    from puckapp.store.shots import list_shots
+
+    out, skipped = [], []
+    hands = {}
+    who = get_player(store, player).id if player is not None else None
+    for sid in dict.fromkeys(int(i) for i in session_ids):
+        session = get_session(store, sid)
+        rho = session.air_density if session.air_density is not None else DEFAULT_RHO
+        for shot in list_shots(store, session.id, player=who):
+            state = (shot.launch or {}).get("state")
+            m = shot.measured or {}
+            centre = (shot.prediction or {}).get("target_centre_m")
+            if shot.status != "ok":
+                skipped.append(f"shot {shot.id}: {shot.status}")
+                continue
+            if not state or centre is None or not {"x_cm", "z_cm", "y_m"} <= set(m):
+                skipped.append(f"shot {shot.id}: no measured position")
+                continue
+            if shot.player_id not in hands:
+                hands[shot.player_id] = get_player(store, shot.player_id).hand
+            try:
+                launch = LaunchState(**{k: tuple(float(x) for x in v) for k, v in state.items()})
+            except (TypeError, ValueError, PuckappError):
+                skipped.append(f"shot {shot.id}: stored launch state is damaged")
+                continue
+            measured = (float(centre[0]) + m["x_cm"] / 100.0, float(m["y_m"]),
+                        float(centre[2]) + m["z_cm"] / 100.0)
+            out.append(CalibrationShot(launch=launch, plane_y=float(m["y_m"]), measured=measured,
+                                       rho=float(rho), hand=hands[shot.player_id], shot_id=shot.id,
+                                       session_id=session.id, shot_type=shot.shot_type,
+                                       target=shot.target))
+    return out, skipped
+
+
+__all__ = ["PARAMETER_KEYS", "Profile", "add_profile", "calibration_shots", "delete_profile",
+           "find_profile", "get_profile", "list_profiles"]
