@@ -389,6 +389,7 @@ def calibrate(shots: Sequence[CalibrationShot], fit: Sequence[str] | str = DEFAU
     before = error_stats(_errors_base(usable, base), hands)
 
     theta0 = _start(names, base)
+    _identifiability(_jacobian(problem, theta0), names)  # refuse a hopeless design before fitting
     first = _solve(problem, theta0, 2.0)
     f_scale = max(0.3, 2.0 * _robust_sd(first.fun))
     res = _solve(problem, first.x, f_scale)
@@ -467,5 +468,27 @@ def _cross_validate(shots, names, base, f_scale, k, start) -> float:
     return float(np.nanmean(err))
 
 
+def truth_shots(manifest: dict, sessions: Sequence[str] | None = None) -> list[CalibrationShot]:
+    """A synthetic study's shots (puckapp.capture.study manifest) with their true launch states (at
+    release) and true positions at the target plane: the noise-free data that define what a
+    calibration on that study should converge to (its pseudo-true parameters)."""
+    plane = {t["name"]: t["plane_y_m"] for t in manifest["targets"]}
+    height = {t["name"]: t["height"] for t in manifest["targets"]}
+    out = []
+    for s in manifest["sessions"]:
+        if sessions and s["name"] not in sessions:
+            continue
+        for sh in s["shots"]:
+            lau = sh["launch"]
+            state = LaunchState(tuple(lau["position_m"]), tuple(lau["velocity_mps"]),
+                                tuple(lau["orientation_xyzw"]), tuple(lau["omega_radps"]))
+            tr, y = sh["truth_at_plane"], plane[sh["target"]]
+            out.append(CalibrationShot(state, y, (tr["x_cm"] / 100.0, y, height[sh["target"]] + tr["z_cm"] / 100.0),
+                                       s["air_density"], sh["hand"], len(out), None, sh["shot_type"],
+                                       sh["target"]))
+    return out
+
+
 __all__ = ["FIT_NAMES", "DEFAULT_FIT", "CalibrationShot", "CalibrationResult", "CalibrationRefused",
-           "FitStats", "calibrate", "check_design", "error_stats", "model_errors", "usable_shots"]
+           "FitStats", "calibrate", "check_design", "error_stats", "model_errors", "truth_shots",
+           "usable_shots"]

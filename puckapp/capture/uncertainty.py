@@ -14,8 +14,9 @@
    - face normal: the mean of the frames' normals;
    - angular velocity: the slope of the accumulated frame-to-frame rotation vectors, each step's
      error J_l^-1(s) (dtheta_k+1 - S dtheta_k) with J_l the SO(3) left Jacobian of the step s.
-3. Impact ellipse: the impact's Jacobian with respect to those 11 coordinates by central differences,
-   all 22 perturbed launches flown in one batch, and Sigma_impact = J Sigma J^T (1 sigma, cm).
+3. Impact ellipse: the impact's Jacobian with respect to those 11 coordinates (central differences
+   for velocity, tilt and angular velocity, the 16 perturbed launches flown in one batch; exact for
+   the centre of mass), and Sigma_impact = J Sigma J^T (1 sigma, cm).
 
 Not included (they are not marker noise): the model's own error, and wobble that the smooth
 orientation does not follow.
@@ -33,8 +34,10 @@ from puckapp.capture.processing import PuckTrack
 from puckapp.physics import LaunchState, ModelParams, Stop, simulate_batch
 
 N_COORDS = 11
-# Central-difference steps of the 11 coordinates: m, m/s, rad, rad/s.
-STEPS = np.array([1e-3] * 3 + [1e-2] * 3 + [2e-3] * 2 + [0.5] * 3)
+# Central-difference steps of the velocity, tilt and angular-velocity coordinates (m/s, rad, rad/s);
+# small tilts and rates keep the perturbed flights from nutating, so the batch takes few steps. The
+# centre-of-mass columns are exact without flights: a shift moves the crossing along the velocity.
+STEPS = np.array([1e-2] * 3 + [2e-4] * 2 + [0.02] * 3)
 
 
 @dataclass(frozen=True)
@@ -192,13 +195,19 @@ def impact_uncertainty(state: LaunchState, cov: LaunchCovariance, params: ModelP
     """The 1 sigma impact ellipse at y = plane_y; None when a perturbed flight misses the plane."""
     if not math.isfinite(cov.marker_noise_m):
         return None
-    deltas = np.vstack([np.zeros(N_COORDS), np.diag(STEPS), -np.diag(STEPS)])
+    m = len(STEPS)
+    steps = np.diag(STEPS)
+    deltas = np.vstack([np.zeros(N_COORDS), np.pad(steps, ((0, 0), (3, 0))),
+                        np.pad(-steps, ((0, 0), (3, 0)))])
     arrays = perturbed(state, cov, deltas)
     res = simulate_batch(*arrays, params=params, stop=Stop(plane_y=float(plane_y)))
     if any(s != "plane" for s in res.stopped_by):
         return None
     xz = res.obs.position[:, [0, 2]]
-    jac = ((xz[1:1 + N_COORDS] - xz[1 + N_COORDS:]) / (2.0 * STEPS[:, None])).T  # (2, 11)
+    vx, vy, vz = res.obs.velocity[0]
+    jac = np.empty((2, N_COORDS))
+    jac[:, 0:3] = [[1.0, -vx / vy, 0.0], [0.0, -vz / vy, 1.0]]  # a shifted launch, a shifted crossing
+    jac[:, 3:] = ((xz[1:1 + m] - xz[1 + m:]) / (2.0 * STEPS[:, None])).T
     sig = jac @ cov.array @ jac.T * 1e4  # cm^2
     sx, sz = math.sqrt(max(sig[0, 0], 0.0)), math.sqrt(max(sig[1, 1], 0.0))
     corr = float(sig[0, 1] / (sx * sz)) if sx > 0 and sz > 0 else 0.0

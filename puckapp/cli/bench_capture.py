@@ -6,6 +6,8 @@ capture_reference_ms: median over 20 runs of the honest baseline beside it: read
 numbers with Python's csv module into floats (no analysis at all), i.e. the cost of just looking at
 the data the way a hand-written script would.
 capture_read_ms: read_capture alone (puckapp's reader).
+capture_uncertainty_ms: the part of capture_analysis_ms that propagates the marker noise to the impact
+ellipse (one 17-launch batch flight).
 """
 
 from __future__ import annotations
@@ -57,5 +59,11 @@ def bench_capture(args=None, runs: int = 20) -> dict:
         analysis = _median_ms(lambda: analyze_capture(path, options, params), runs)
         reference = _median_ms(lambda: _csv_floats(path), runs)
         read = _median_ms(lambda: read_capture(path), runs)
+    from puckapp.capture.uncertainty import impact_uncertainty
+
+    state = result.launch.state
+    spread = _median_ms(lambda: impact_uncertainty(state, result.launch_covariance, params,
+                                                   result.impact.plane_y_m), runs)
     return {"capture_analysis_ms": analysis, "capture_reference_ms": reference, "capture_read_ms": read,
-            "capture_frames": sc.capture.n_frames, "capture_status": result.status}
+            "capture_uncertainty_ms": spread, "capture_frames": sc.capture.n_frames,
+            "capture_status": result.status}

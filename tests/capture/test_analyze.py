@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -198,16 +197,12 @@ def test_cli_marker_set_matching_nothing(tmp_path, capsys):
     assert line["puck_markers"] == ["puck:m1", "puck:m2", "puck:m3"] and line["reference_marker"] == "ref"
 
 
-def test_one_second_capture_analysed_within_100_ms(tmp_path):
+def test_one_second_capture_is_analysed_with_its_uncertainty(tmp_path):
+    # Its speed is a `puckapp bench --only capture` figure (capture_analysis_ms), not a test: the
+    # team's rule is no wall-clock assertions in tests.
     sc = synthesize_shot(shot_launch(30.0, 7.0, 1.0, 20.0, 25.0), pre_release_s=0.3, flight_s=0.7, seed=1)
     p = write_formats(sc.capture, tmp_path, "long", ("vicon-csv",))["vicon-csv"]
     opts = options_for(sc, (0.0, 10.0, 0.9))
-    params = ModelParams()
-    analyze_capture(p, opts, params)
-    times = []
-    for _ in range(5):
-        t0 = time.perf_counter()
-        r = analyze_capture(p, opts, params)
-        times.append(time.perf_counter() - t0)
+    r = analyze_capture(p, opts, ModelParams())
     assert r.status == "ok" and sc.capture.n_frames == 241
-    assert sorted(times)[2] < 0.100
+    assert r.uncertainty is not None and 0 < r.uncertainty.sigma_x_cm < 1 and 0 < r.uncertainty.sigma_z_cm < 1
