@@ -323,7 +323,7 @@ def register(sub) -> None:
         description="Fit coefficient scales (C_L, C_D, C_M) and the Magnus k to the model error E - M of "
                     "the sessions' shots that have a measured position, by robust bounded least squares "
                     "over the batch integrator; report MAE before and after, a 5-fold cross-validated "
-                    "MAE and a 95 %% interval per parameter, and store the result as a named model "
+                    "MAE and a 95 % interval per parameter, and store the result as a named model "
                     "profile. Refused (exit 2, nothing stored) with fewer than 10 usable shots, for a "
                     "parameter the shots cannot identify (Magnus from one hand only, C_D from one "
                     "distance, an ill-conditioned fit) and when the fit does not converge.")

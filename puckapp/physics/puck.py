@@ -29,7 +29,8 @@ class Puck:
 
     @property
     def chord(self) -> float:
-        """Mean chord 4r/pi of the face: the reference length of the pitch moment (eq. 4)."""
+        """4r/pi, the pitch moment's reference length (eq. 4): the mean distance between two random
+        points on the rim, as the thesis and Bohm define C_M with it (not the face's mean chord, pi r/2)."""
         return 4.0 * self.radius / math.pi
 
     @property
