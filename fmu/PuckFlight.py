@@ -90,7 +90,7 @@ class PuckFlight(Fmi2Slave):
         self.register_variable(Boolean("hit_ice", causality=Fmi2Causality.output,
                                        variability=Fmi2Variability.discrete,
                                        initial=Fmi2Initial.calculated,
-                                       description="the centre of mass has reached the ice (z = 0)",
+                                       description="the puck's rim has touched the ice",
                                        setter=_read_only("hit_ice")))
 
     # --- FMI life cycle -------------------------------------------------------------------------
