@@ -67,6 +67,17 @@ def test_a_rank_deficient_or_ill_conditioned_jacobian_is_refused():
     assert _identifiability(rng.normal(size=(40, 2)), ("cl", "magnus")) < 10
 
 
+def test_a_parameter_the_shots_say_too_little_about_is_refused(exact):
+    # Two distances, but only three far shots and 1 cm of measurement noise: C_D's interval would be
+    # wider than any plausible drag scale.
+    rng = np.random.default_rng(0)
+    pick = [s for s in exact if s.target == "near"] + [s for s in exact if s.target == "far"][:3]
+    noisy = [replace(s, measured=(s.measured[0] + rng.normal(0, 0.01), s.measured[1],
+                                  s.measured[2] + rng.normal(0, 0.01))) for s in pick]
+    msg = _refused(noisy, "cl,cd", "not_identifiable")
+    assert "C_D scale" in msg and "95 % interval would be" in msg
+
+
 def test_a_fit_that_does_not_converge_is_refused(exact):
     # Measured positions 1.5 m too high (a wrong target height, say): no lift scale within its bounds
     # explains that, and the fit is refused rather than stored.
