@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sqlite3
+import unicodedata
 
 from puckapp.errors import PuckappError
 from puckapp.store.db import Store, utc_now
@@ -17,9 +18,18 @@ def _row(row: sqlite3.Row | tuple) -> Player:
     return Player(id=row[0], name=row[1], hand=row[2], notes=row[3], created_at=row[4], n_shots=row[5])
 
 
+def name_sort_key(name: str) -> tuple[str, str, str]:
+    """Sort key of a name: NFC, casefolded, accents set aside first, so "Élodie" sorts with E."""
+    nfc = unicodedata.normalize("NFC", name)
+    folded = nfc.casefold()
+    base = "".join(c for c in unicodedata.normalize("NFD", folded) if not unicodedata.combining(c))
+    return base, folded, nfc
+
+
 def list_players(store: Store) -> list[Player]:
-    """All players ordered by name (case-insensitive), each with its shot count."""
-    return [_row(r) for r in store.conn.execute(_SELECT + " ORDER BY p.name COLLATE NOCASE, p.id")]
+    """All players ordered by name (Unicode-aware: name_sort_key), each with its shot count."""
+    players = [_row(r) for r in store.conn.execute(_SELECT + " ORDER BY p.id")]
+    return sorted(players, key=lambda p: (name_sort_key(p.name), p.id))
 
 
 def find_player(store: Store, name: str) -> Player | None:
@@ -71,6 +81,10 @@ def edit_player(store: Store, player: str | int | Player, *, name: str | None = 
             raise PuckappError(f"a player named '{clash.name}' already exists")
         conn.execute("UPDATE players SET name = ?, hand = ?, notes = ? WHERE id = ?",
                      (new_name, new_hand, new_notes, current.id))
+        from puckapp.store import audit
+        audit.record(conn, "player.edit", "player", [current.id],
+                     f"edited player {current.name}" + (f" → {new_name}" if new_name != current.name else ""),
+                     {"before": current.to_dict(), "after": {"name": new_name, "hand": new_hand, "notes": new_notes}})
     return get_player(store, current.id)
 
 
@@ -88,5 +102,8 @@ def delete_player(store: Store, player: str | int | Player, *, force: bool = Fal
                                "delete with force (--force) to remove them too")
         files = _delete_shot_rows(conn, "player_id = ?", (current.id,))
         conn.execute("DELETE FROM players WHERE id = ?", (current.id,))
+        from puckapp.store import audit
+        audit.record(conn, "player.delete", "player", [current.id],
+                     f"deleted player {current.name} and {len(files)} shot(s)", {"name": current.name})
     _unlink_captures(store, files)
     return len(files)
