@@ -13,6 +13,7 @@ import pytest
 
 
 from puckapp.physics import Stop, advance_state, initial_state, observables, simulate
+from puckapp.physics.model import DEFAULT_MAGNUS_K
 
 from fmu_helpers import OUTPUTS, reference
 PARAMS = ("x0", "y0", "z0", "speed", "elevation", "azimuth", "aoa", "spin", "rho", "mass", "radius",
@@ -61,7 +62,7 @@ def test_model_description_validates_and_has_the_contract(fmu_path):
     # Defaults equal simulate's: the regulation puck at the thesis's rink, lying on the ice.
     assert float(v["z0"].start) == 0.0127 and float(v["rho"].start) == 1.29
     assert float(v["mass"].start) == 0.17 and float(v["radius"].start) == 0.0381
-    assert float(v["magnus_k"].start) == pytest.approx(0.21)
+    assert float(v["magnus_k"].start) == pytest.approx(DEFAULT_MAGNUS_K)
     # Ranges the model enforces are declared.
     ranges = {n: (v[n].min, v[n].max) for n in PARAMS if v[n].type == "Real"}
     assert ranges["rho"] == ("0.0", "5.0") and ranges["aoa"] == ("-90.0", "90.0")
@@ -360,6 +361,10 @@ def test_quaternion_output_is_continuous_and_the_same_pose_as_simulate(driver):
 def test_impact_time_and_distance_agree_with_simulate(driver):
     case = {"elevation": 2.0, "aoa": 0.0, "aero": False}
     ref, params, launch = reference(case, t=None)
+    # The landing is where the rim touches the ice, which depends on the face normal; a single long
+    # simulate step lets the normal wander within the orientation tolerance (~1e-4 rad, ~3 us here),
+    # so the reference is flown at a tight tolerance.
+    ref = simulate(launch, params, Stop(), rtol=1e-9)
     fine = driver(name="fine", start=case)
     coarse = driver(name="coarse", start=case)
     assert fine.get("impact_time") == -1.0 and fine.get("distance") == 0.0
@@ -373,7 +378,7 @@ def test_impact_time_and_distance_agree_with_simulate(driver):
         assert d.hit_ice()
         assert d.get("impact_time") == pytest.approx(ref.t, abs=2e-6)
     # the path length: the trajectory sampled at 1 ms, chord by chord (a 1e-9 relative underestimate)
-    traj = simulate(launch, params, Stop(), trajectory=True, sample_dt=0.0005).trajectory
+    traj = simulate(launch, params, Stop(), trajectory=True, sample_dt=0.0005, rtol=1e-9).trajectory
     path = float(np.sum(np.linalg.norm(np.diff(traj.obs.position, axis=0), axis=1)))
     assert fine.get("distance") == pytest.approx(path, abs=1e-5)
     assert coarse.get("distance") == pytest.approx(fine.get("distance"), abs=1e-5)
