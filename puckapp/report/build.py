@@ -136,7 +136,7 @@ def _excluded(shot, session) -> ExcludedShot:
                         shot_type=shot.shot_type, target=shot.target, date=session.date,
                         status="no result" if ok else shot.status,
                         reasons=("no impact position stored",) if ok else
-                        tuple(clean(r) for r in shot.exclusions))
+                        tuple(clean(r) for r in shot.reasons))
 
 
 def zero_shot_message(name: str, excluded: tuple[ExcludedShot, ...], where: str) -> str:

@@ -668,7 +668,7 @@ def write_report(data: ReportData, out_path: str | Path, *, compress: bool = Tru
             story += _staff_story(data, width, frame_h)
 
     scope = data.scope or date_span(data.resolved_sessions())
-    kind = "staff report" if data.staff else "report"
+    kind = "staff report" if data.staff else "player report"
     footer_text = f"{data.title} ({kind}) {DASH} {data.player} {DASH} {scope}"
 
     class Numbered(_NumberedCanvas):

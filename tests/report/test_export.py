@@ -72,7 +72,7 @@ def test_export_read_back_equals_the_store(data, capsys, tmp_path, fmt):
         assert row["session_id"] == s.session_id and row["date"] == sessions[s.session_id].date
         assert (row["target"], row["shot_type"], row["file"]) == (s.target, s.shot_type, s.original_name)
         assert row["status"] == s.status
-        expect_reasons = REASON_SEPARATOR.join(s.exclusions) if s.exclusions else None
+        expect_reasons = REASON_SEPARATOR.join(s.reasons) if s.reasons else None
         assert (None if pd.isna(row["reasons"]) else row["reasons"]) == expect_reasons
         for col, src, key in (("launch_speed_mps", launch, "speed_mps"), ("elevation_deg", launch, "elevation_deg"),
                               ("azimuth_deg", launch, "azimuth_deg"), ("aoa_deg", launch, "aoa_deg"),
@@ -143,3 +143,24 @@ def test_unwritable_out_is_a_one_line_error(data, capsys, tmp_path):
     code, _, err = run(capsys, "export", "--all", "--format", "xlsx", "--out", tmp_path / "x", "--data", d)
     assert code == 2 and err.count("\n") == 1
     assert not list(tmp_path.glob(".*.part"))
+
+
+def test_a_shot_excluded_by_staff_is_counted_so_in_report_and_export(data, capsys, tmp_path):
+    d, s1, s2 = data
+    with open_store(d, create=False) as store:
+        shot = next(s for s in list_shots(store, s1, "Alex Tremblay") if s.status == "ok")
+    code, _, err = run(capsys, "shot", "exclude", shot.id, "--reason", "stick broke on release", "--data", d)
+    assert code == 0, err
+    out = tmp_path / "x.csv"
+    assert run(capsys, "export", "--player", "Alex Tremblay", "--format", "csv", "--out", out, "--data", d)[0] == 0
+    row = read_export(out, "csv").set_index("shot_id").loc[shot.id]
+    assert row["status"] == "excluded" and bool(row["excluded_by_staff"])
+    assert row["staff_reason"] == "stick broke on release"
+    assert row["reasons"].startswith("excluded by staff: stick broke on release")
+    code, text, err = run(capsys, "report", "--player", "Alex Tremblay", "--session", s1, "--staff",
+                          "--out", tmp_path / "r.pdf", "--data", d, "--json")
+    assert code == 0, err
+    summary = json.loads(text)
+    assert any(r.startswith("excluded by staff") for e in summary["excluded"] for r in e["reasons"])
+    from .conftest import pdf_text
+    assert "excluded by staff" in pdf_text(Path(summary["pdf"]))
