@@ -51,7 +51,7 @@ OUTPUTS = {
     "speed_out": ("m/s", "ground speed"), "alpha": ("deg", "angle of attack (air-relative)"),
 }
 QUATERNION = ("q0", "q1", "q2", "q3")
-NOT_YET = -1.0  # impact_time until the centre of mass reaches the ice
+NOT_YET = -1.0  # impact_time until the rim touches the ice
 
 
 class PuckFlight(SafeSlave):
@@ -87,8 +87,8 @@ class PuckFlight(SafeSlave):
             self._register_input(name)
         for name, (unit, text) in OUTPUTS.items():
             self._register_output(name, unit, text)
-        self._register_output("hit_ice", "", "the centre of mass has reached the ice (z = 0)", boolean=True)
-        self._register_output("impact_time", "s", "time the centre of mass reached the ice, -1 until then",
+        self._register_output("hit_ice", "", "the puck's rim has touched the ice", boolean=True)
+        self._register_output("impact_time", "s", "time the rim touched the ice, -1 until then",
                               discrete=True)
         self._register_output("distance", "m", "distance travelled by the centre of mass along its path")
         self._register_parameter("magnus_k")

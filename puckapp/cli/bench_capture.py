@@ -13,6 +13,8 @@ refusal stops at the first block) against reading it whole (the ratio shows the 
 read the file). capture_identify_*_ms: marker identification with 2,000 and 10,000 extra markers;
 capture_identify_per_marker_ratio is the per-marker cost at 10,000 over that at 2,000 (about 1 when
 the cost is linear in the number of markers).
+capture_uncertainty_ms: the part of capture_analysis_ms that propagates the marker noise to the impact
+ellipse (one 17-launch batch flight).
 """
 
 from __future__ import annotations
@@ -74,8 +76,14 @@ def bench_capture(args=None, runs: int = 20) -> dict:
 
         inprocess = _median_ms(lambda: ezc3d.c3d(str(c3d_path))["data"]["points"], runs)
         refuse_ms, million_s = _refusal(Path(tmp))
+    from puckapp.capture.uncertainty import impact_uncertainty
+
+    state = result.launch.state
+    spread = _median_ms(lambda: impact_uncertainty(state, result.launch_covariance, params,
+                                                   result.impact.plane_y_m), runs)
     ident = _identification()
     return {"capture_analysis_ms": analysis, "capture_reference_ms": reference, "capture_read_ms": read,
+            "capture_uncertainty_ms": spread,
             "capture_read_c3d_ms": read_c3d, "capture_read_qtm_ms": read_qtm,
             "capture_c3d_inprocess_ms": inprocess, "capture_c3d_isolation_ratio": read_c3d / inprocess,
             "capture_refuse_ms": refuse_ms, "capture_million_rows_s": million_s,

@@ -27,6 +27,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "puckapp.cli.tui_cmd",
     "puckapp.cli.shot_cmds",
     "puckapp.cli.watch_cmd",
+    "puckapp.cli.calibrate_cmd",
     "puckapp.cli.doctor",
 )
 

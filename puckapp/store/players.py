@@ -1,6 +1,6 @@
 """Players: add, list, look up by name or id, edit, delete (refused while they have shots unless forced).
 
-Names are unique and looked up under Unicode case folding and NFC (schema v4's name_key), so "ÉMILE"
+Names are unique and looked up under Unicode case folding and NFC (schema v5's name_key), so "ÉMILE"
 and "émile" are one player; names hold no control characters (models.check_name).
 """
 

@@ -115,6 +115,21 @@ V3: tuple[str, ...] = (
     "INSERT INTO id_high_water SELECT 'sessions', coalesce(max(id), 0) FROM sessions",
 )
 
+# v4 (issue 11): named model profiles, each a calibration of the flight model to a facility's
+# validation shots (parameters, fit statistics, the sessions it was fitted on).
+V4_PROFILES: tuple[str, ...] = (
+    """CREATE TABLE profiles (
+        id INTEGER PRIMARY KEY,
+        name TEXT NOT NULL COLLATE NOCASE UNIQUE CHECK (length(trim(name)) > 0),
+        parameters_json TEXT NOT NULL,
+        fit_json TEXT NOT NULL DEFAULT '{}',
+        sessions_json TEXT NOT NULL DEFAULT '[]',
+        n_shots INTEGER NOT NULL DEFAULT 0 CHECK (n_shots >= 0),
+        notes TEXT NOT NULL DEFAULT '',
+        created_at TEXT NOT NULL
+    )""",
+)
+
 def name_key(name: str) -> str:
     """The identity of a player name: NFC, Unicode case folding, NFC ("ÉMILE" and "émile" are one name)."""
     import unicodedata
@@ -122,8 +137,8 @@ def name_key(name: str) -> str:
     return unicodedata.normalize("NFC", unicodedata.normalize("NFC", name.strip()).casefold())
 
 
-def _v4_player_name_keys(conn: sqlite3.Connection) -> None:
-    """v4 (issue 13): player names unique under Unicode case folding (SQLite's NOCASE folds ASCII only).
+def _v5_player_name_keys(conn: sqlite3.Connection) -> None:
+    """v5 (issue 13): player names unique under Unicode case folding (SQLite's NOCASE folds ASCII only).
 
     Existing names that already collide keep their rows: the later ones get a key suffixed with
     their id (so the unique index holds) and `puckapp doctor` reports them for renaming.
@@ -143,6 +158,7 @@ MIGRATIONS: tuple[Migration, ...] = (
     lambda conn: _run(conn, V1),
     lambda conn: _run(conn, V2),
     lambda conn: _run(conn, V3),
-    _v4_player_name_keys,
+    lambda conn: _run(conn, V4_PROFILES),
+    _v5_player_name_keys,
 )
 LATEST_VERSION = len(MIGRATIONS)

@@ -197,6 +197,17 @@ def test_cli_marker_set_matching_nothing(tmp_path, capsys):
     assert line["puck_markers"] == ["puck:m1", "puck:m2", "puck:m3"] and line["reference_marker"] == "ref"
 
 
+def test_one_second_capture_is_analysed_with_its_uncertainty(tmp_path):
+    # Its speed is a `puckapp bench --only capture` figure (capture_analysis_ms), not a test: the
+    # team's rule is no wall-clock assertions in tests.
+    sc = synthesize_shot(shot_launch(30.0, 7.0, 1.0, 20.0, 25.0), pre_release_s=0.3, flight_s=0.7, seed=1)
+    p = write_formats(sc.capture, tmp_path, "long", ("vicon-csv",))["vicon-csv"]
+    opts = options_for(sc, (0.0, 10.0, 0.9))
+    r = analyze_capture(p, opts, ModelParams())
+    assert r.status == "ok" and sc.capture.n_frames == 241
+    assert r.uncertainty is not None and 0 < r.uncertainty.sigma_x_cm < 1 and 0 < r.uncertainty.sigma_z_cm < 1
+
+
 def test_one_second_capture_is_analysed_the_same_every_time(tmp_path):
     """The speed of this analysis is a `puckapp bench` figure (capture_analysis_ms), not a test."""
     sc = synthesize_shot(shot_launch(30.0, 7.0, 1.0, 20.0, 25.0), pre_release_s=0.3, flight_s=0.7, seed=1)
