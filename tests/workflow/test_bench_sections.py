@@ -1,0 +1,12 @@
+"""The bench sections issue 13 added still run end to end (their figures are speed claims, so only
+their keys and what they stored are checked here, never a time)."""
+
+from __future__ import annotations
+
+from puckapp.cli.bench_watch import bench_watch
+
+
+def test_the_watch_section_runs_and_stores_every_file():
+    r = bench_watch(runs=2)
+    assert r["watch_files"] == 2 and r["watch_stored"] == 4
+    assert {"watch_latency_ms", "watch_import_ms", "watch_latency_over_import", "watch_settle_s"} <= set(r)
