@@ -150,5 +150,5 @@ def summary_text(r, params) -> str:
     elif r.launch:
         lines.append(f"  measured none: the capture does not see the puck at y {r.evaluate_at_m:.3f} m")
     lines.append(f"  model    {'aero' if params.aero else 'gravity only'}{' + Magnus' if params.magnus else ''}, "
-                 f"rho {params.rho:.4f} kg/m^3")
+                 f"rho {params.rho:.4f} kg/m³")
     return "\n".join(lines)

@@ -70,11 +70,11 @@ def scales(text: str) -> dict[str, float]:
 
 def add_air_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("air (give temperature, humidity and pressure together, or --rho)")
-    g.add_argument("--temperature", type=finite, metavar="C", help="air temperature, degC")
+    g.add_argument("--temperature", type=finite, metavar="C", help="air temperature, °C")
     g.add_argument("--humidity", type=finite, metavar="PCT", help="relative humidity, %%")
     g.add_argument("--pressure", type=finite, metavar="PA", help="air pressure, Pa")
     g.add_argument("--rho", type=positive, metavar="KG_M3",
-                   help="air density directly, kg/m^3 (default 1.29, the thesis's rink)")
+                   help="air density directly, kg/m³ (default 1.29, the thesis's rink)")
 
 
 def air_rho(args: argparse.Namespace) -> float | None:

@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"  angle of attack  {flight.alpha_deg:.2f} deg")
     print(f"  spin             {flight.spin_rps:+.2f} rev/s")
     print(f"  model            {'aero' if params.aero else 'gravity only'}"
-          f"{' + Magnus' if params.magnus else ''}, rho {params.rho:.4f} kg/m^3")
+          f"{' + Magnus' if params.magnus else ''}, rho {params.rho:.4f} kg/m³")
     if args.trajectory:
         print(f"  trajectory       {args.trajectory} ({len(flight.trajectory.t)} rows)")
     return 0

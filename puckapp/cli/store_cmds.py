@@ -226,12 +226,12 @@ def add_session_edit_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--facility", metavar="TEXT")
     g = p.add_argument_group("air (one or more of temperature, humidity, pressure: merged with the stored "
                              "ones and the density recomputed)")
-    g.add_argument("--temperature", type=float, metavar="C", help="air temperature, degC")
+    g.add_argument("--temperature", type=float, metavar="C", help="air temperature, °C")
     g.add_argument("--humidity", type=float, metavar="PCT", help="relative humidity, 0-100 %%")
     g.add_argument("--pressure", type=float, metavar="PA", help="air pressure, Pa (e.g. 101325)")
     g.add_argument("--air-density", type=float, metavar="KG_M3", help="air density to store instead")
     g.add_argument("--clear-air", action="store_true",
-                   help="remove the conditions and density (the model then uses 1.29 kg/m^3)")
+                   help="remove the conditions and density (the model then uses 1.29 kg/m³)")
     p.add_argument("--reference-marker", metavar="NAME", help="the fixed reference marker ('' clears it)")
     p.add_argument("--notes", metavar="TEXT")
     t = p.add_argument_group("targets")
@@ -351,7 +351,7 @@ def _session_list(args: argparse.Namespace) -> int:
     if not sessions:
         print("no sessions yet (create one with: puckapp session new --date YYYY-MM-DD --target NAME:DX,DY,DZ)")
         return 0
-    print(f"{'ID':>4}  DATE        SHOTS  RHO (kg/m^3)  TARGETS  FACILITY")
+    print(f"{'ID':>4}  DATE        SHOTS  RHO (kg/m³)  TARGETS  FACILITY")
     for s, row in zip(sessions, rows):
         rho = f"{row['air_density_used']:.4f}" + ("*" if row["air_density_default"] else " ")
         targets = ",".join(t.name for t in s.targets) or "-"
@@ -364,11 +364,11 @@ def _session_list(args: argparse.Namespace) -> int:
 def _describe_session(s: Session) -> str:
     lines = [f"session {s.id}: {s.date}" + (f" at {s.facility}" if s.facility else "")]
     if s.temperature_c is not None:
-        lines.append(f"  air: {s.temperature_c:g} degC, {s.humidity_pct:g} % RH, {s.pressure_pa:g} Pa")
+        lines.append(f"  air: {s.temperature_c:g} °C, {s.humidity_pct:g} % RH, {s.pressure_pa:g} Pa")
     from puckapp.store import effective_density
 
     rho, default = effective_density(s)
-    lines.append(f"  air density: {rho:.4f} kg/m^3" + (" (the default: no air conditions stored)" if default else ""))
+    lines.append(f"  air density: {rho:.4f} kg/m³" + (" (the default: no air conditions stored)" if default else ""))
     lines.append(f"  reference marker: {s.reference_marker or '-'}")
     lines.append("  targets (offset c from the reference marker, cm):" if s.targets else "  targets: none")
     for t in s.targets:
@@ -445,7 +445,7 @@ def register(subparsers: Any) -> None:
                         "options given override them")
     p.add_argument("--date", metavar="YYYY-MM-DD")
     p.add_argument("--facility", metavar="TEXT")
-    p.add_argument("--temperature", type=float, metavar="C", help="air temperature, degC")
+    p.add_argument("--temperature", type=float, metavar="C", help="air temperature, °C")
     p.add_argument("--humidity", type=float, metavar="PCT", help="relative humidity, 0-100 %%")
     p.add_argument("--pressure", type=float, metavar="PA", help="air pressure, Pa (e.g. 101325)")
     p.add_argument("--air-density", type=float, metavar="KG_M3",

@@ -257,7 +257,7 @@ def check_conditions(temperature_c: float | None, humidity_pct: float | None,
         raise PuckappError("give temperature, humidity and pressure together; missing: " + ", ".join(missing))
     if _finite(pressure_pa, "pressure") <= 0:
         raise PuckappError(f"pressure must be > 0 Pa, got {pressure_pa!r}")
-    t = _in_range(temperature_c, "temperature", *TEMPERATURE_RANGE_C, "degC")
+    t = _in_range(temperature_c, "temperature", *TEMPERATURE_RANGE_C, "°C")
     rh = _in_range(humidity_pct, "humidity", *HUMIDITY_RANGE_PCT, "%")
     p = _in_range(pressure_pa, "pressure", *PRESSURE_RANGE_PA, "Pa", " (give pascals, e.g. 101325)")
     return t, rh, p
@@ -268,7 +268,7 @@ def check_density(value: float | None) -> float | None:
         return None
     rho = _finite(value, "air density")
     if not 0.5 <= rho <= 2.0:
-        raise PuckappError(f"air density must be between 0.5 and 2 kg/m^3, got {rho:g}")
+        raise PuckappError(f"air density must be between 0.5 and 2 kg/m³, got {rho:g}")
     return rho
 
 

@@ -18,7 +18,7 @@ ENTRIES: tuple[tuple[str, str, str | None, str], ...] = (
     ("Import captures", "import", None, "choose files, player, shot type and target"),
     ("Watch a folder", "watch", None, "analyse each new capture as it lands"),
     ("Shots: table of a session", "shots", None, "launch, impact and status of each shot"),
-    ("Reports: metrics and PDF", "reports", None, "Appendix B metrics; g writes the PDF"),
+    ("Reports: metrics, PDFs and export", "reports", None, "Appendix B metrics; g player PDF, s staff PDF, e export"),
     ("Model: re-run all shots with the Magnus force", "", "rerun(True)",
      "fly the stored launch states again, with the side force (no re-import)"),
     ("Model: re-run all shots without the Magnus force", "", "rerun(False)",

@@ -181,7 +181,7 @@ def test_session_edit_re_analyses_and_says_how_many(d, capsys):
     res = js(capsys, "session", "edit", "1", "--clear-air", "--data", d)
     assert res["session"]["air_density"] is None and res["session"]["air_density_used"] == pytest.approx(1.29)
     code, out, _ = run(capsys, "session", "show", "1", "--data", d)
-    assert "air density: 1.2900 kg/m^3 (the default: no air conditions stored)" in out
+    assert "air density: 1.2900 kg/m³ (the default: no air conditions stored)" in out
     entry = js(capsys, "audit", "--session", "1", "--data", d)[0]
     assert entry["action"] == "session.edit" and "air density" in entry["summary"]
 
