@@ -65,6 +65,10 @@ class ShotPoint:
     measured_z_m: float | None = None
     evaluation_y_m: float | None = None   # distance of the evaluation plane, if measured
     net_offset_x_m: float = 0.0   # net-opening centre relative to the target centre, + right
+    # The impact's 1 sigma uncertainty from the capture's own marker noise (capture/uncertainty.py).
+    sigma_x_m: float | None = None
+    sigma_z_m: float | None = None
+    sigma_corr: float | None = None
 
     @property
     def radial_m(self) -> float:
@@ -85,6 +89,12 @@ class ShotPoint:
     @property
     def has_measurement(self) -> bool:
         return self.measured_x_m is not None and self.measured_z_m is not None
+
+    @property
+    def has_sigma(self) -> bool:
+        return (self.sigma_x_m is not None and self.sigma_z_m is not None
+                and math.isfinite(self.sigma_x_m) and math.isfinite(self.sigma_z_m)
+                and self.sigma_x_m > 0 and self.sigma_z_m > 0)
 
 
 @dataclass(frozen=True)

@@ -63,16 +63,35 @@ def run_calibrate(args: argparse.Namespace) -> int:
     result = calibrate(shots, args.fit, name=args.name)
     fit = result.to_json()
     fit["skipped"] = skipped
+    from puckapp.store import apply_session_model
+    from puckapp.store.profiles import sessions_using
+
     with open_store_from_args(args) as store:
         profile = add_profile(store, args.name, result.parameters, fit=fit,
                               session_ids=result.session_ids or tuple(dict.fromkeys(args.session)),
                               n_shots=result.n_shots, notes=args.notes or "", replace=args.replace)
+        # A replaced profile keeps its id: the sessions that use it get the new calibration now.
+        rerun = {sid: apply_session_model(store, sid, why=f"model profile '{profile.name}' was re-fitted")
+                 for sid in sessions_using(store, profile.id)}
     if args.json:
         _print_json({**fit, "profile_id": profile.id, "created_at": profile.created_at,
-                     "sessions": list(profile.session_ids)})
+                     "sessions": list(profile.session_ids),
+                     "reanalysed": {str(k): v for k, v in rerun.items()}})
         return 0
     print(describe_fit(profile.name, fit, profile.session_ids, profile.created_at))
+    if rerun:
+        print(f"  re-analysed {sum(rerun.values())} shot(s) of session(s) {', '.join(map(str, rerun))}, "
+              "which use this profile")
+    else:
+        print(f"  use it: puckapp session edit ID --profile {_quoted(profile.name)}   (or rerun --profile, "
+              "fmu build --profile)")
     return 0
+
+
+def _quoted(name: str) -> str:
+    import shlex
+
+    return shlex.quote(name)
 
 
 def _interval(ci) -> str:
@@ -110,48 +129,58 @@ def _cm(v) -> str:
 
 @store_errors
 def run_profile_list(args: argparse.Namespace) -> int:
-    from puckapp.store.profiles import list_profiles
+    from puckapp.display import printable
+    from puckapp.store.profiles import list_profiles, sessions_using
 
     with open_store_from_args(args, create=False) as store:
         profiles = list_profiles(store)
+        used = {p.id: sessions_using(store, p.id) for p in profiles}
     if args.json:
-        _print_json([p.to_dict() for p in profiles])
+        _print_json([{**p.to_dict(), "used_by": used[p.id]} for p in profiles])
         return 0
     if not profiles:
         print("no model profiles yet (make one with: puckapp calibrate --session ID --name NAME)")
         return 0
-    width = max(4, *(len(p.name) for p in profiles))
-    print(f"{'NAME':<{width}}  CREATED                    SHOTS  SESSIONS  C_L    C_D    C_M    MAGNUS k  MAE cm")
+    width = max(4, *(len(printable(p.name)) for p in profiles))
+    print(f"{'NAME':<{width}}  CREATED                    SHOTS  SESSIONS  C_L    C_D    C_M    MAGNUS k  MAE cm"
+          "  MODEL OF")
     for p in profiles:
         q = p.parameters
         k = f"{q['magnus_k']:.3f}" if q["magnus"] else "off"
         mae = p.fit.get("mae_after_cm")
-        print(f"{p.name:<{width}}  {p.created_at:<25}  {p.n_shots:>5}  {','.join(map(str, p.session_ids)):<8}  "
+        print(f"{printable(p.name):<{width}}  {p.created_at:<25}  {p.n_shots:>5}  "
+              f"{','.join(map(str, p.session_ids)):<8}  "
               f"{q['cl_scale']:.3f}  {q['cd_scale']:.3f}  {q['cm_scale']:.3f}  {k:<8}  "
-              f"{'-' if mae is None else f'{mae:.2f}'}")
+              f"{'-' if mae is None else f'{mae:.2f}':>6}  "
+              + (("session " + ",".join(map(str, used[p.id]))) if used[p.id] else "-"))
     return 0
 
 
 @store_errors
 def run_profile_show(args: argparse.Namespace) -> int:
-    from puckapp.store.profiles import get_profile
+    from puckapp.display import printable
+    from puckapp.store.profiles import get_profile, sessions_using
 
     with open_store_from_args(args, create=False) as store:
         profile = get_profile(store, args.name)
+        used = sessions_using(store, profile.id)
     if args.json:
-        _print_json(profile.to_dict())
+        _print_json({**profile.to_dict(), "used_by": used})
         return 0
     if profile.fit.get("parameters"):
-        print(describe_fit(profile.name, profile.fit, profile.session_ids, profile.created_at))
+        print(printable(describe_fit(profile.name, profile.fit, profile.session_ids, profile.created_at)))
     else:
-        print(f"model profile '{profile.name}': {profile.parameters}")
+        print(printable(f"model profile {profile.summary()}"))
+    print("  the model of session(s) " + ", ".join(map(str, used)) if used
+          else "  not the model of any session (set it with: puckapp session edit ID --profile NAME)")
     if profile.notes:
-        print(f"  notes: {profile.notes}")
+        print(printable(f"  notes: {profile.notes}"))
     return 0
 
 
 @store_errors
 def run_profile_delete(args: argparse.Namespace) -> int:
+    from puckapp.display import printable
     from puckapp.store.profiles import delete_profile
 
     with open_store_from_args(args) as store:
@@ -159,7 +188,8 @@ def run_profile_delete(args: argparse.Namespace) -> int:
     if args.json:
         _print_json({"deleted": profile.name, "id": profile.id})
     else:
-        print(f"deleted model profile '{profile.name}' (shots keep the results they were computed with)")
+        print(printable(f"deleted model profile '{profile.name}' (shots keep the results they were computed "
+                        "with, and their model options still name it)"))
     return 0
 
 
@@ -198,27 +228,36 @@ def validation_json(points) -> dict:
 
 @store_errors
 def run_validate(args: argparse.Namespace) -> int:
+    from puckapp.display import printable
     from puckapp.report.build import shot_points
     from puckapp.store import get_session, list_shots
 
     with open_store_from_args(args, create=False) as store:
         session = get_session(store, args.session)
         points = shot_points(store, player=args.player, session_ids=[session.id])
-        profiles = sorted({(s.model_options or {}).get("profile") or "default"
-                           for s in list_shots(store, session.id) if s.status == "ok"})
+        shots = [s for s in list_shots(store, session.id) if s.status == "ok"]
+        profiles = sorted({(s.model_options or {}).get("profile") or "default" for s in shots})
+        from puckapp.report.build import model_text
+
+        model_line = model_text(shots)
     measured = [p for p in points if p.has_measurement]
     if not measured:
         who = f" of {args.player}" if args.player else ""
         raise PuckappError(f"session {session.id} has no analysed shots{who} with a measured position at "
                            f"the target plane: nothing to validate")
     out = {**validation_json(measured), "session": session.id, "player": args.player,
-           "models": profiles}
+           "models": profiles, "profile": session.profile, "model": model_line}
     if args.json:
         _print_json(out)
         return 0
-    print(f"model validation, session {session.id} ({session.date})"
-          + (f", {args.player}" if args.player else "") + f": {out['n']} shots with a measured position"
-          + f"; model: {', '.join(profiles)}")
+    print(printable(f"model validation, session {session.id} ({session.date})"
+                    + (f", {args.player}" if args.player else "")
+                    + f": {out['n']} shots with a measured position; model: {', '.join(profiles)}"))
+    print(printable(f"  model of the stored predictions: {model_line}"))
+    if [session.profile or "default"] != profiles:
+        own = f"profile '{session.profile}'" if session.profile else "the default model"
+        print(printable(f"  note: the session's model is {own}; re-run its shots with it: "
+                        f"puckapp rerun --session {session.id}"))
     print(f"  mean absolute error  x {out['mae_x_cm']:.2f} cm  z {out['mae_z_cm']:.2f} cm  "
           f"total {out['mae_total_cm']:.2f} cm")
     print(f"  lateral bias (model - measured)  left-handed {_cm(out['bias_x_cm']['L'])}  "

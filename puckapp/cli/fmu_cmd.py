@@ -31,6 +31,12 @@ def register(sub) -> None:
                                     "co-simulation interface (pythonfmu slave, isolated per build).")
     b.add_argument("--out", default="PuckFlight.fmu", metavar="FILE.fmu",
                    help="FMU to write (default ./PuckFlight.fmu)")
+    b.add_argument("--profile", metavar="NAME",
+                   help="bake this model profile's parameters (C_L, C_D, C_M scales, Magnus force and k) "
+                        "into the FMU's start values (puckapp calibrate makes profiles)")
+    from puckapp.cli.store_cmds import add_data_argument
+
+    add_data_argument(b)
     _wrapper_option(b)
     b.set_defaults(func=run_build)
     e = fsub.add_parser("examples", help="build puck_wind.ssp and an OSP system structure",
@@ -55,8 +61,35 @@ def _report(info: BuildInfo) -> None:
         print(f"  {note}")
 
 
+PROFILE_START_VALUES = ("cl_scale", "cd_scale", "cm_scale", "magnus", "magnus_k")
+
+
+def profile_start_values(parameters: dict) -> dict:
+    """The FMU start values of a model profile's parameters (names as the FMU's parameters)."""
+    return {k: (bool(parameters[k]) if k == "magnus" else float(parameters[k])) for k in PROFILE_START_VALUES}
+
+
 def run_build(args: argparse.Namespace) -> int:
-    _report(build(PUCKFLIGHT, Path(args.out), wrapper=args.wrapper))
+    start = None
+    profile = None
+    if args.profile is not None:
+        from puckapp.cli.store_cmds import open_store_from_args, store_errors
+        from puckapp.store.profiles import resolve_profile
+
+        @store_errors
+        def lookup(a):
+            with open_store_from_args(a, create=False) as store:
+                return resolve_profile(store, a.profile)
+        profile = lookup(args)
+        if profile is not None:
+            start = profile_start_values(profile.parameters)
+    _report(build(PUCKFLIGHT, Path(args.out), start_values=start, wrapper=args.wrapper))
+    if profile is not None:
+        from puckapp.display import printable
+
+        print(printable(f"  start values from model profile {profile.summary()}"))
+    elif args.profile is not None:
+        print("  start values: the default model")
     return 0
 
 

@@ -186,7 +186,7 @@ def _session_new(args: argparse.Namespace) -> int:
             store, date=args.date, facility=args.facility or "", temperature_c=args.temperature,
             humidity_pct=args.humidity, pressure_pa=args.pressure, air_density=args.air_density,
             density_fn=density_fn, reference_marker=args.reference_marker, notes=args.notes or "",
-            targets=targets)
+            targets=targets, profile=_profile_arg(args))
         out = _session_json(store, session)
     return _created(args, session, out)
 
@@ -197,8 +197,31 @@ def _created(args: argparse.Namespace, session: Session, out: dict[str, Any]) ->
     else:
         like = f" like session {args.like}" if args.like is not None else ""
         names = ", ".join(t.name for t in session.targets)
-        print(f"created session {session.id} on {session.date}{like} with targets: {names}")
+        print(printable(f"created session {session.id} on {session.date}{like} with targets: {names}; "
+                        f"model: {_model_label(session)}"))
     return 0
+
+
+def _profile_arg(args: argparse.Namespace) -> str | None:
+    """--profile NAME / --no-profile as the name to store ('default': the default model), or None."""
+    if getattr(args, "no_profile", False):
+        if getattr(args, "profile", None) is not None:
+            raise PuckappError("give --profile NAME or --no-profile, not both")
+        return "default"
+    return getattr(args, "profile", None)
+
+
+def _model_label(s: Session) -> str:
+    return f"model profile '{s.profile}'" if s.profile else "default model"
+
+
+def add_profile_options(p: argparse.ArgumentParser) -> None:
+    """--profile NAME and --no-profile: the model a session's imports, watch mode and re-runs use."""
+    g = p.add_argument_group("model")
+    g.add_argument("--profile", metavar="NAME",
+                   help="the model profile (puckapp calibrate) its imports, watch mode and re-runs use; "
+                        "'default' for the default model")
+    g.add_argument("--no-profile", action="store_true", help="use the default model (same as --profile default)")
 
 
 def _session_new_like(args: argparse.Namespace) -> int:
@@ -212,6 +235,8 @@ def _session_new_like(args: argparse.Namespace) -> int:
                  if v is not None}
     if args.reference_marker is not None:
         overrides["reference_marker"] = args.reference_marker or None
+    if _profile_arg(args) is not None:
+        overrides["profile"] = _profile_arg(args)
     with open_store_from_args(args) as store:
         session = new_session_like(store, args.like, date=args.date or _date.today().isoformat(),
                                    facility=args.facility, notes=args.notes or "", targets=targets or None,
@@ -246,6 +271,7 @@ def add_session_edit_options(p: argparse.ArgumentParser) -> None:
                    help=f"diameter of added targets, m (default {DEFAULT_TARGET_DIAMETER_M})")
     t.add_argument("--target-height", type=float, default=DEFAULT_TARGET_HEIGHT_M, metavar="M",
                    help=f"centre height of added targets, m (default {DEFAULT_TARGET_HEIGHT_M})")
+    add_profile_options(p)
 
 
 def parse_target_change(text: str):
@@ -299,7 +325,7 @@ def session_edit_from_args(args: argparse.Namespace, current: Session | None = N
         pressure_pa=args.pressure, air_density=args.air_density, clear_air=args.clear_air,
         reference_marker=args.reference_marker, notes=args.notes,
         add_targets=tuple(parse_target(t, args.target_diameter, args.target_height) for t in args.add_target),
-        edit_targets=tuple(changes), remove_targets=tuple(args.remove_target))
+        edit_targets=tuple(changes), remove_targets=tuple(args.remove_target), profile=_profile_arg(args))
 
 
 @store_errors
@@ -311,18 +337,23 @@ def _session_edit(args: argparse.Namespace) -> int:
         edit = session_edit_from_args(args, current)
         if edit == SessionEdit():
             raise PuckappError("nothing to change: give --date, --facility, air, --reference-marker, "
-                               "--notes or target options (see --help)")
+                               "--notes, target options or --profile (see --help)")
         res = edit_session(store, args.id, edit, density_fn=_density_fn())
         out = _session_json(store, res.session)
     if args.json:
-        _print_json({"session": out, "changed": list(res.changed), "reanalysed": res.reanalysed})
+        _print_json({"session": out, "changed": list(res.changed), "reanalysed": res.reanalysed,
+                     "profile_changed": res.profile_changed})
         return 0
     if not res.changed:
         print(f"session {args.id}: nothing changed (the values given are the stored ones)")
         return 0
-    print(f"session {args.id}: " + "; ".join(res.changed))
-    print(f"re-analysed {res.reanalysed} shot(s) with the new setup" if res.reanalysed
-          else "no shot's prediction changed")
+    print(printable(f"session {args.id}: " + "; ".join(res.changed)))
+    if res.profile_changed:
+        print(printable(f"re-analysed {res.reanalysed} shot(s) with the {_model_label(res.session)}; "
+                        "its imports and watch mode use it from now on"))
+    else:
+        print(f"re-analysed {res.reanalysed} shot(s) with the new setup" if res.reanalysed
+              else "no shot's prediction changed")
     return 0
 
 
@@ -351,18 +382,23 @@ def _session_list(args: argparse.Namespace) -> int:
     if not sessions:
         print("no sessions yet (create one with: puckapp session new --date YYYY-MM-DD --target NAME:DX,DY,DZ)")
         return 0
-    print(f"{'ID':>4}  DATE        SHOTS  RHO (kg/m³)  TARGETS  FACILITY")
+    model_w = max(5, *(len(printable(s.profile or "default")) for s in sessions))
+    print(f"{'ID':>4}  DATE        SHOTS  RHO (kg/m³)  {'MODEL':<{model_w}}  TARGETS  FACILITY")
     for s, row in zip(sessions, rows):
         rho = f"{row['air_density_used']:.4f}" + ("*" if row["air_density_default"] else " ")
         targets = ",".join(t.name for t in s.targets) or "-"
-        print(printable(f"{s.id:>4}  {s.date}  {s.n_shots:>5}  {rho:>12}  {targets:<7}  {s.facility}"))
+        model = printable(s.profile or "default")
+        print(printable(f"{s.id:>4}  {s.date}  {s.n_shots:>5}  {rho:>12}  {model:<{model_w}}  {targets:<7}  "
+                        f"{s.facility}"))
     if any(r["air_density_default"] for r in rows):
         print("* no air conditions stored: the model uses its default density")
     return 0
 
 
-def _describe_session(s: Session) -> str:
+def _describe_session(s: Session, profile=None) -> str:
     lines = [f"session {s.id}: {s.date}" + (f" at {s.facility}" if s.facility else "")]
+    lines.append("  model: " + (f"profile {profile.summary()}" if profile is not None else
+                                "the default model (no profile; set one with --profile)"))
     if s.temperature_c is not None:
         lines.append(f"  air: {s.temperature_c:g} °C, {s.humidity_pct:g} % RH, {s.pressure_pa:g} Pa")
     from puckapp.store import effective_density
@@ -383,13 +419,18 @@ def _describe_session(s: Session) -> str:
 
 @store_errors
 def _session_show(args: argparse.Namespace) -> int:
+    from puckapp.store.profiles import get_profile
+
     with open_store_from_args(args, create=False) as store:
         session = get_session(store, args.id)
         out = _session_json(store, session)
+        profile = get_profile(store, session.profile_id) if session.profile_id is not None else None
+    if profile is not None:
+        out["profile_parameters"] = dict(profile.parameters)
     if args.json:
         _print_json(out)
     else:
-        print("\n".join(printable(line) for line in _describe_session(session).split("\n")))
+        print("\n".join(printable(line) for line in _describe_session(session, profile).split("\n")))
     return 0
 
 
@@ -441,8 +482,8 @@ def register(subparsers: Any) -> None:
 
     p = _leaf(ssub, "new", "create a session with its targets", _session_new)
     p.add_argument("--like", type=int, metavar="ID",
-                   help="copy facility, air, reference marker and targets of session ID (date: today); "
-                        "options given override them")
+                   help="copy facility, air, reference marker, targets and model profile of session ID "
+                        "(date: today); options given override them")
     p.add_argument("--date", metavar="YYYY-MM-DD")
     p.add_argument("--facility", metavar="TEXT")
     p.add_argument("--temperature", type=float, metavar="C", help="air temperature, °C")
@@ -458,17 +499,18 @@ def register(subparsers: Any) -> None:
     p.add_argument("--target-height", type=float, default=DEFAULT_TARGET_HEIGHT_M, metavar="M",
                    help=f"height of the target centre above the ice, m (default {DEFAULT_TARGET_HEIGHT_M})")
     p.add_argument("--notes", metavar="TEXT")
+    add_profile_options(p)
 
     _leaf(ssub, "list", "list sessions", _session_list)
 
     p = _leaf(ssub, "show", "show one session with its targets", _session_show)
     p.add_argument("id", type=int, metavar="ID")
 
-    p = _leaf(ssub, "edit", "change a session's date, facility, air, reference marker or targets",
+    p = _leaf(ssub, "edit", "change a session's date, facility, air, reference marker, targets or model",
               _session_edit)
     p.description = ("Change a session in one step (recorded in the audit log). A change that moves "
-                     "predictions (air density, reference marker, a target's offset) re-analyses the "
-                     "affected shots from their stored captures and says how many.")
+                     "predictions (air density, reference marker, a target's offset, the model profile) "
+                     "re-analyses the affected shots from their stored captures and says how many.")
     p.add_argument("id", type=int, metavar="ID")
     add_session_edit_options(p)
 

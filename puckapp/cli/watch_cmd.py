@@ -66,8 +66,12 @@ def _watch(args: argparse.Namespace) -> int:
                  + ": " + ", ".join(p.name for p in backlog))
         old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         try:
-            _say(f"watching {folder} as session {session.id}, {assignment.label()}; settle {settle:g} s; "
-                 "Ctrl+C stops")
+            from puckapp.display import printable
+            from puckapp.store.importer import session_model
+
+            model = session_model(store, session).label()
+            _say(printable(f"watching {folder} as session {session.id}, {assignment.label()}; {model}; "
+                           f"settle {settle:g} s; Ctrl+C stops"))
 
             def emit(o) -> None:
                 sys.stdout.write((json.dumps(o.to_json()) if args.json else outcome_line(o)) + "\n")

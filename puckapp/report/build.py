@@ -59,7 +59,22 @@ def _point(shot, player, session) -> ShotPoint | None:
         handedness=player.hand, session_date=session.date,
         measured_x_m=m["x_cm"] / 100.0 if has_m else None,
         measured_z_m=m["z_cm"] / 100.0 if has_m else None,
-        evaluation_y_m=m.get("y_m") if has_m else None)
+        evaluation_y_m=m.get("y_m") if has_m else None,
+        sigma_x_m=_cm_to_m(pred.get("sigma_x_cm")), sigma_z_m=_cm_to_m(pred.get("sigma_z_cm")),
+        sigma_corr=_finite_or_none(pred.get("corr")))
+
+
+def _finite_or_none(v) -> float | None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return None
+    import math
+
+    return float(v) if math.isfinite(v) else None
+
+
+def _cm_to_m(v) -> float | None:
+    x = _finite_or_none(v)
+    return None if x is None else x / 100.0
 
 
 def shot_points(store, *, player=None, session_ids=None, date_from: str | None = None,
@@ -101,10 +116,19 @@ def default_report_path(player_name: str, player_id: int, scope: str,
 
 
 def model_text(shots) -> str:
-    """One line naming the flight model and options behind these shots' numbers."""
+    """One line naming the flight model and options behind these shots' numbers: the calibrated
+    model profile (its parameters, when and on which sessions it was fitted), else the default
+    model or the options given by hand."""
+    from puckapp.store.profiles import profile_summary
+
     def one(o: dict) -> str:
         if not o:
             return "puckapp 6-DOF flight model"
+        if o.get("profile"):
+            sessions = o.get("profile_sessions")
+            return ("calibrated model profile " + profile_summary(
+                str(o["profile"]), o, o.get("profile_fitted_at"),
+                sessions if isinstance(sessions, (list, tuple)) else None))
         if o.get("aero") is False:
             return "puckapp flight model, gravity only (no aerodynamics)"
         coeff = o.get("coefficients_csv") or o.get("coefficients") or "default"
@@ -113,7 +137,9 @@ def model_text(shots) -> str:
         scales = [f"{k.upper()} \u00d7 {fmt(float(o[k + '_scale']), 2)}" for k in ("cl", "cd", "cm")
                   if isinstance(o.get(k + "_scale"), (int, float)) and o.get(k + "_scale") != 1.0]
         magnus = "Magnus force on" if o.get("magnus") else "Magnus force off"
-        return "puckapp 6-DOF flight model, " + ", ".join([table, magnus, *scales])
+        plain = table == "default coefficient table" and not o.get("magnus") and not scales
+        return (("default model: " if plain else "") + "puckapp 6-DOF flight model, "
+                + ", ".join([table, magnus, *scales]))
     kinds = Counter(one(s.model_options or {}) for s in shots)
     if len(kinds) <= 1:
         return next(iter(kinds), one({}))

@@ -24,7 +24,7 @@ from reportlab.lib import colors
 from reportlab.pdfgen.canvas import FILL_NON_ZERO
 
 from puckapp.analysis.accuracy import (
-    NET_HEIGHT_M, NET_WIDTH_M, SHOT_TYPE_ORDER, ShotPoint, TrendPoint, quadrant_counts,
+    NET_HEIGHT_M, NET_WIDTH_M, SHOT_TYPE_ORDER, ShotPoint, TrendPoint, order_names, quadrant_counts,
     shot_types_of,
 )
 from puckapp.analysis.geometry import minimum_enclosing_circle
@@ -679,3 +679,52 @@ def bland_altman_chart(ba: BlandAltman, title: str, width: float, height: float)
         for x, y in zip(m, dd):
             d.add(dot(ax.px(x), ax.py(y), 2.2, fillColor=grey, fillOpacity=0.75, strokeColor=None))
     return d
+
+
+# ----------------------------------------------------------------------------- model error vs sigma
+
+def error_ellipse_chart(ne, width: float, height: float) -> Drawing:
+    """Each validation shot's model error D = E - M (x across, z up, cm, one scale on both axes)
+    with its own 1 sigma ellipse around it: where the ellipses cover the origin, the model error is
+    within what the capture's noise explains. `ne` is analysis.spread.NormalisedErrors."""
+    from puckapp.analysis.spread import ellipse_xy
+
+    register_fonts()
+    d = Drawing(width, height)
+    left, bottom, top, right = 46.0, 34.0, 6.0, 8.0
+    reach = [abs(v) + 1.2 * s for v, s in zip(ne.d_x_cm, ne.sigma_x_cm)] + \
+            [abs(v) + 1.2 * s for v, s in zip(ne.d_z_cm, ne.sigma_z_cm)]
+    half = max(reach, default=1.0) * 1.08 or 1.0
+    w, h = width - left - right, height - bottom - top
+    scale = min(w, h) / (2 * half)
+    hx, hz = w / scale / 2, h / scale / 2
+    ax = Axes(left, bottom, w, h, -hx, hx, -hz, hz)
+    ax.draw_frame(d, "error D left (\u2212) / right (+), cm", "error D low (\u2212) / high (+), cm",
+                  step=nice_step(2 * min(hx, hz), 6))
+    d.add(Line(ax.px(0), ax.bottom, ax.px(0), ax.top, strokeColor=AXIS, strokeWidth=0.6))
+    d.add(Line(ax.left, ax.py(0), ax.right, ax.py(0), strokeColor=AXIS, strokeWidth=0.6))
+    order = order_names(ne.shot_types, SHOT_TYPE_ORDER)
+    for st in order:
+        col, kind = type_style(st, order)
+        for dx, dz, sx, sz, c, t in zip(ne.d_x_cm, ne.d_z_cm, ne.sigma_x_cm, ne.sigma_z_cm, ne.corr,
+                                        ne.shot_types):
+            if t != st:
+                continue
+            ring = ellipse_xy(dx, dz, sx, sz, c)
+            d.add(Polygon([v for x, z in ring for v in (ax.px(x), ax.py(z))], fillColor=col,
+                          fillOpacity=0.10, strokeColor=col, strokeWidth=0.6))
+            d.add(marker(kind, ax.px(dx), ax.py(dz), 4.2, col, stroke=colors.white, stroke_width=0.3))
+    return d
+
+
+def error_ellipse_legend(ne, width: float) -> Drawing:
+    order = order_names(ne.shot_types, SHOT_TYPE_ORDER)
+    items: list[tuple[Swatch, str]] = []
+    for st in order:
+        col, kind = type_style(st, order)
+        items.append((lambda dd, x, y, k=kind, c=col: dd.add(marker(k, x, y, 6, c)),
+                      f"{st.capitalize()}: model error D of one shot"))
+    items.append((lambda dd, x, y: dd.add(Circle(x, y, 5, fillColor=INK, fillOpacity=0.1,
+                                                 strokeColor=INK, strokeWidth=0.6)),
+                  "its 1\u03c3 ellipse (the capture's noise)"))
+    return legend(items, width)

@@ -106,6 +106,26 @@ def previous_change(scope_points: Sequence[ShotPoint], history: Sequence[ShotPoi
                   summarise([p for p in scope_points if p.session_date == latest]))
 
 
+def _cm_small(v: float) -> str:
+    return fmt(v, 2 if v < 0.095 else 1)
+
+
+def uncertainty_words(points: Sequence[ShotPoint], s: Summary) -> str:
+    """The shots' own measurement uncertainty beside the spread, in plain words ('' without it)."""
+    from puckapp.analysis.spread import median_sigma_cm
+
+    sig = median_sigma_cm(points)
+    if sig is None:
+        return ""
+    text = (f" Each shot's position is known to about \u00b1{_cm_small(sig[0])} cm left\u2013right and "
+            f"\u00b1{_cm_small(sig[1])} cm up\u2013down (median 1\u03c3 from the cameras' noise)")
+    if not (math.isfinite(s.sd_x_cm) and math.isfinite(s.sd_z_cm)):
+        return text + "."
+    if max(sig[0] / max(s.sd_x_cm, 1e-9), sig[1] / max(s.sd_z_cm, 1e-9)) < 0.2:
+        return text + ", so the spread is the shooting, not the measurement."
+    return text + ": a noticeable part of this spread comes from the measurement."
+
+
 def headline_lines(points: Sequence[ShotPoint], history: Sequence[ShotPoint], *,
                    target_text: str = "target") -> list[tuple[str, str]]:
     """(label, sentence) pairs of the headline block, plain text."""
@@ -133,9 +153,10 @@ def headline_lines(points: Sequence[ShotPoint], history: Sequence[ShotPoint], *,
         out.append(("Grouping", f"all {s.n} shots fit in a circle of {fmt(s.grouping_cm, 0)} cm."))
     if s.n >= 2:
         out.append(("Spread", f"SD {fmt(s.sd_x_cm, 1)} cm left\u2013right and {fmt(s.sd_z_cm, 1)} cm "
-                              f"up\u2013down; RMS distance from the centre {fmt(s.rms_radial_cm, 1)} cm."))
+                              f"up\u2013down; RMS distance from the centre {fmt(s.rms_radial_cm, 1)} cm."
+                              + uncertainty_words(points, s)))
     else:
-        out.append(("Spread", "needs at least two shots."))
+        out.append(("Spread", "needs at least two shots." + uncertainty_words(points, s)))
     ch = previous_change(points, history)
     if ch is None:
         out.append(("Since last time", "no earlier session to compare with yet."))

@@ -688,12 +688,78 @@ def write_report(data: ReportData, out_path: str | Path, *, compress: bool = Tru
     return path
 
 
+def uncertainty_section(data: ReportData, width: float) -> list:
+    """Each group's scatter beside its shots' own 1 sigma (is the spread the shooting or the cameras?)."""
+    from puckapp.analysis.spread import dispersion_table
+
+    out: list = [P("Per-shot uncertainty beside the group's dispersion", "h2")]
+    rows_d = dispersion_table(data.points)
+    if not any(r.n_sigma for r in rows_d):
+        return out + [P("No shot of this report carries a per-shot uncertainty (shots imported before "
+                        "puckapp computed it); import them again to add it.", "small")]
+    out.append(P("SD: how far the group's shots scatter. σ: each shot's own 1σ uncertainty, "
+                 "from the capture's marker noise (the rigid-body fit residual) carried through the "
+                 "launch fit and the flight; the median of the group's shots, and the largest. "
+                 "It does not include the model's own error (see the validation below). Measurement "
+                 "share: the part of the group's variance that the measurement alone would explain.",
+                 "small"))
+    rows = [["Shot type", "Target", "n", "SD x (cm)", "SD z (cm)", "Median σx (cm)",
+             "Median σz (cm)", "Largest σ (cm)", "Measurement share"]]
+    for r in rows_d:
+        share = r.measurement_share_pct
+        rows.append([_cap(r.shot_type) if r.shot_type != "all" else "All shots",
+                     r.target.capitalize() if r.target != "all" else "", str(r.n),
+                     fmt(r.sd_x_cm, 1), fmt(r.sd_z_cm, 1), fmt(r.sigma_x_cm, 2), fmt(r.sigma_z_cm, 2),
+                     fmt(r.sigma_max_cm, 2),
+                     DASH if not math.isfinite(share) else ("< 0.1 %" if share < 0.05 else f"{fmt(share, 1)} %")])
+    w = width / 9
+    out.append(simple_table(rows, [w * 1.05, w * 0.9, w * 0.5, w * 0.95, w * 0.95, w * 1.15, w * 1.15,
+                                   w * 1.1, w * 1.25]))
+    return [KeepTogether(out)]
+
+
+def error_sigma_section(data: ReportData, width: float) -> list:
+    """The model error D of the measured shots against each shot's own 1 sigma: chart and numbers."""
+    from puckapp.analysis.spread import normalised_errors
+    from puckapp.report.charts import error_ellipse_chart, error_ellipse_legend
+
+    ne = normalised_errors(data.points)
+    if ne.n < 2:
+        return []
+    rms = max(ne.rms_x, ne.rms_z)
+    if rms > 1.4:
+        verdict = (f"The model's own error dominates: D is up to {fmt(rms, 1)} times what the capture's "
+                   "noise explains. A calibration to this facility's shots (puckapp calibrate, then the "
+                   "session's model profile) removes the part that is a bias.")
+    elif rms >= 0.7:
+        verdict = ("The model error is at the level of the capture's noise: the model explains these "
+                   "shots about as well as the cameras allow.")
+    else:
+        verdict = "The model error is below the stated uncertainty: σ is on the safe side here."
+    text = (f"For {plural(ne.n, 'measured shot')}: D/σ has an RMS of {fmt(ne.rms_x, 2)} left–right "
+            f"and {fmt(ne.rms_z, 2)} up–down; {fmt(ne.within_1sigma_pct, 0)} % of the shots lie within "
+            f"their 1σ ellipse and {fmt(ne.within_2sigma_pct, 0)} % within 2σ (about 1, 39 % and "
+            f"86 % if the model had no error of its own). {verdict}")
+    side = min(width * 0.55, 250.0)
+    chart = error_ellipse_chart(ne, side, side)
+    body = Table([[chart, [P(text, "small"), Spacer(1, 4), error_ellipse_legend(ne, width - side - 12)]]],
+                 colWidths=[side + 12, width - side - 12])
+    body.setStyle(_layout(0.0, ("VALIGN", (0, 0), (-1, -1), "TOP")))
+    return [KeepTogether([P("Model error against per-shot uncertainty", "h2"),
+                          P("Each measured shot's error D = E − M with its own 1σ ellipse around "
+                            "it. Where an ellipse covers the centre, that shot's model error is within "
+                            "what the capture's noise explains.", "small"), Spacer(1, 3), body])]
+
+
 def _staff_story(data: ReportData, width: float, frame_h: float) -> list:
     out: list = [PageBreak(), P("Staff pages: exclusions, study data, model validation", "h1"),
                  Spacer(1, 2)]
+    if data.model:
+        out.append(P(f"<b>Model:</b> {markup(data.model)}", "small"))
     out += excluded_section(data, width)
     if data.study_points and len({p.player for p in data.study_points}) > 1:
         out += study_section(data, width)
+    out += uncertainty_section(data, width)
     v = validate(data.points)
     if v.n:
         study_v = validate(data.study_points) if data.study_points else None
@@ -702,6 +768,7 @@ def _staff_story(data: ReportData, width: float, frame_h: float) -> list:
             hand = ()
         out += [CondPageBreak(frame_h * 0.45), *validation_section(v, width, frame_h, hand)]
         out += measured_section(data, width, frame_h)
+        out += error_sigma_section(data, width)
     else:
         out += [P("Model validation", "h2"),
                 P("No shot of this report has a measured position on the target plane, so the "

@@ -24,6 +24,7 @@ from puckapp.store.corrections import (
     SessionEdit,
     SessionEditResult,
     TargetChange,
+    apply_session_model,
     delete_shots,
     edit_session,
     effective_density,
@@ -56,7 +57,7 @@ from puckapp.store.shots import (
 )
 
 __all__ = [
-    "AuditEntry", "Batch", "SessionEdit", "SessionEditResult", "TargetChange", "delete_shots", "edit_session",
+    "AuditEntry", "Batch", "SessionEdit", "apply_session_model", "SessionEditResult", "TargetChange", "delete_shots", "edit_session",
     "effective_density", "exclude_shots", "include_shots", "last_batch", "list_audit", "move_shots",
     "new_session_like", "undo_import", "get_setting", "set_setting", "set_settings", "all_settings",
     "DB_FILENAME", "DEFAULT_TARGET_DIAMETER_M", "DEFAULT_TARGET_HEIGHT_M", "ENV_DATA", "LATEST_VERSION",

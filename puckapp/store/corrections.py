@@ -96,11 +96,13 @@ def _snapshot(shot: Shot) -> dict[str, Any]:
 
 # ---------------------------------------------------------------------------- re-analysis
 
-def reanalyse(store: Store, shot: Shot, session: Session, target: Target | TargetSpec) -> dict[str, Any]:
+def reanalyse(store: Store, shot: Shot, session: Session, target: Target | TargetSpec,
+              options=None) -> dict[str, Any]:
     """The analysis record (add_shot keys) of a stored shot's capture copy under another setup.
 
-    Uses the shot's stored model options at the session's air density; pure apart from reading the
-    capture copy. PuckappError names the shot when its capture cannot be analysed.
+    Uses `options` (ModelOptions), else the shot's stored model options, at the session's air
+    density; pure apart from reading the capture copy. PuckappError names the shot when its capture
+    cannot be analysed.
     """
     from puckapp.capture.analyze import AnalysisOptions, analyze_capture
     from puckapp.store.importer import ModelOptions, analysis_record
@@ -109,7 +111,8 @@ def reanalyse(store: Store, shot: Shot, session: Session, target: Target | Targe
     if not path.is_file():
         raise PuckappError(f"shot {shot.id}: its stored capture {shot.capture_file} is missing, "
                            "so it cannot be analysed again")
-    options = ModelOptions.from_json(shot.model_options or {})
+    if options is None:
+        options = ModelOptions.from_json(shot.model_options or {})
     params = options.params(session.air_density)
     analysis = AnalysisOptions(target_offset=tuple(target.offset), reference_marker=session.reference_marker,
                                target_diameter_m=target.diameter_m, target_height_m=target.height_m)
@@ -159,7 +162,14 @@ def move_shots(store: Store, shot_ids: Iterable[int], *, player: str | int | Non
             sess = dest or sessions.setdefault(s.session_id, get_session(store, s.session_id))
             tgt = sess.target(target if target is not None else s.target)
             refly = sess.id != s.session_id or tgt.id != s.target_id
-            record = reanalyse(store, s, sess, tgt) if refly else None
+            options = None
+            if sess.id != s.session_id:
+                src = sessions.setdefault(s.session_id, get_session(store, s.session_id))
+                if src.profile_id != sess.profile_id:  # the other session's model profile applies
+                    from puckapp.store.importer import session_model
+
+                    options = session_model(store, sess)
+            record = reanalyse(store, s, sess, tgt, options) if refly else None
             plans.append((s, sess, tgt, record))
         for s, sess, tgt, record in plans:
             conn.execute("UPDATE shots SET player_id = ?, session_id = ?, target_id = ?, shot_type = ?,"
@@ -290,6 +300,7 @@ class SessionEdit:
     add_targets: tuple[TargetSpec, ...] = ()
     edit_targets: tuple[TargetChange, ...] = ()
     remove_targets: tuple[str, ...] = ()
+    profile: str | None = None  # the model profile by name; "default" for the shipped model
 
 
 @dataclass(frozen=True)
@@ -297,6 +308,7 @@ class SessionEditResult:
     session: Session
     changed: tuple[str, ...]  # readable changes ("air density 1.2900 → 1.2500 kg/m^3", ...)
     reanalysed: int  # shots whose results were re-computed
+    profile_changed: bool = False  # the model changed: every ok shot was re-analysed with it
 
 
 def _air_density_fn() -> DensityFn:
@@ -394,6 +406,11 @@ def edit_session(store: Store, session_id: int, edit: SessionEdit, *,
             marker = check_name(edit.reference_marker, "reference marker") if edit.reference_marker.strip() else None
         notes = check_text(edit.notes, "notes") if edit.notes is not None else cur.notes
         targets, moved = _new_targets(cur, edit, shots_at)
+        from puckapp.store.profiles import resolve_profile
+
+        model = resolve_profile(store, edit.profile) if edit.profile is not None else None
+        profile_id = (model.id if model else None) if edit.profile is not None else cur.profile_id
+        profile_changed = profile_id != cur.profile_id
 
         changed: list[str] = []
         for label, old, new in (("date", cur.date, day), ("facility", cur.facility, facility),
@@ -402,6 +419,8 @@ def edit_session(store: Store, session_id: int, edit: SessionEdit, *,
                                 ("reference marker", cur.reference_marker, marker), ("notes", cur.notes, notes)):
             if old != new:
                 changed.append(f"{label} {_fmt(old)} → {_fmt(new)}")
+        if profile_changed:
+            changed.append(f"model profile {cur.profile or 'default'} → {model.name if model else 'default'}")
         old_targets = {x.id: x for x in cur.targets}
         for tid, spec in targets:
             if tid is None:
@@ -420,8 +439,8 @@ def edit_session(store: Store, session_id: int, edit: SessionEdit, *,
             return SessionEditResult(cur, (), 0)
 
         conn.execute("UPDATE sessions SET date = ?, facility = ?, temperature_c = ?, humidity_pct = ?,"
-                     " pressure_pa = ?, air_density = ?, reference_marker = ?, notes = ? WHERE id = ?",
-                     (day, facility, t, rh, p, rho, marker, notes, cur.id))
+                     " pressure_pa = ?, air_density = ?, reference_marker = ?, notes = ?, profile_id = ?"
+                     " WHERE id = ?", (day, facility, t, rh, p, rho, marker, notes, profile_id, cur.id))
         for tid in old_targets:
             if tid not in kept:
                 conn.execute("DELETE FROM targets WHERE id = ?", (tid,))
@@ -443,25 +462,34 @@ def edit_session(store: Store, session_id: int, edit: SessionEdit, *,
         everything = marker != cur.reference_marker or not math.isclose(old_rho, new_rho, rel_tol=0, abs_tol=1e-12)
         from puckapp.store.shots import list_shots
 
-        todo = [s for s in list_shots(store, cur.id) if everything or s.target_id in moved]
+        # A new model re-analyses every analysed shot with it (excluded shots have no prediction to move).
+        todo = [s for s in list_shots(store, cur.id) if everything or s.target_id in moved
+                or (profile_changed and s.status == "ok")]
         by_id = {x.id: x for x in new.targets}
+        options = None
+        if profile_changed:
+            from puckapp.store.importer import ModelOptions
+
+            options = model.model_options() if model else ModelOptions()
         for s in todo:
-            _store_record(store, s.id, reanalyse(store, s, new, by_id[s.target_id]))
+            _store_record(store, s.id, reanalyse(store, s, new, by_id[s.target_id], options))
         summary = (f"edited session {cur.id}: " + "; ".join(changed)
                    + (f" (re-analysed {len(todo)} shot(s))" if todo else ""))
         audit.record(conn, "session.edit", "session", [cur.id], summary,
                      {"before": cur.to_dict(), "after": new.to_dict(), "changes": changed,
                       "reanalysed": [s.id for s in todo]})
         new = get_session(store, cur.id)
-    return SessionEditResult(new, tuple(changed), len(todo))
+    return SessionEditResult(new, tuple(changed), len(todo), profile_changed)
 
 
 def new_session_like(store: Store, like_id: int, *, date: str, facility: str | None = None,
                      notes: str = "", targets: Sequence[TargetSpec] | None = None,
                      **overrides: Any) -> Session:
-    """A new session with the setup of session `like_id` (facility, air, reference marker, targets).
+    """A new session with the setup of session `like_id` (facility, air, reference marker, targets,
+    model profile).
 
-    `overrides` may set temperature_c, humidity_pct, pressure_pa, air_density, reference_marker.
+    `overrides` may set temperature_c, humidity_pct, pressure_pa, air_density, reference_marker and
+    profile (a name, or 'default' for the default model).
     """
     src = get_session(store, like_id)
     air = {k: getattr(src, k) for k in ("temperature_c", "humidity_pct", "pressure_pa", "air_density")}
@@ -474,6 +502,28 @@ def new_session_like(store: Store, like_id: int, *, date: str, facility: str | N
     specs = list(targets) if targets else [TargetSpec(t.name, t.offset, t.diameter_m, t.height_m)
                                            for t in src.targets]
     marker = overrides.get("reference_marker", src.reference_marker)
+    profile = overrides["profile"] if overrides.get("profile") is not None else src.profile_id
     return create_session(store, date=date, facility=src.facility if facility is None else facility,
                           density_fn=_air_density_fn() if air["air_density"] is None else None,
-                          reference_marker=marker, notes=notes, targets=specs, like=src.id, **air)
+                          reference_marker=marker, notes=notes, targets=specs, like=src.id,
+                          profile=profile, **air)
+
+
+def apply_session_model(store: Store, session_id: int, *, why: str = "its model profile changed") -> int:
+    """Re-analyse a session's analysed (ok) shots from their captures with the session's model
+    (after its profile was replaced by a new calibration), in one transaction; returns how many."""
+    from puckapp.store.importer import session_model
+    from puckapp.store.shots import list_shots
+
+    with store.transaction() as conn:
+        session = get_session(store, session_id)
+        options = session_model(store, session)
+        todo = [s for s in list_shots(store, session.id) if s.status == "ok"]
+        by_id = {t.id: t for t in session.targets}
+        for s in todo:
+            _store_record(store, s.id, reanalyse(store, s, session, by_id[s.target_id], options))
+        if todo:
+            audit.record(conn, "session.model", "session", [session.id],
+                         f"re-analysed {len(todo)} shot(s) of session {session.id} with {options.label()}: {why}",
+                         {"reanalysed": [s.id for s in todo], "profile": options.profile})
+    return len(todo)

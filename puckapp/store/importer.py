@@ -33,6 +33,8 @@ class ModelOptions:
     coefficients_csv: str | None = None  # path of a user table; None = the shipped default
     magnus_k: float | None = None  # Magnus coefficient; None = the shipped default
     profile: str | None = None  # name of the model profile these options came from, if any
+    profile_fitted_at: str | None = None  # ... when it was fitted (a replaced profile keeps its name)
+    profile_sessions: tuple[int, ...] | None = None  # ... and on which sessions
 
     def params(self, rho: float | None = None):
         """ModelParams for these options at air density rho (None = the default 1.29 kg/m^3)."""
@@ -48,14 +50,24 @@ class ModelOptions:
         return ModelParams(**kw)
 
     @classmethod
-    def from_profile(cls, name: str, parameters: dict) -> "ModelOptions":
+    def from_profile(cls, name: str, parameters: dict, *, fitted_at: str | None = None,
+                     sessions=()) -> "ModelOptions":
         """The options a model profile stands for (its parameters: cl/cd/cm scales, magnus, magnus_k)."""
         return cls(aero=True, magnus=bool(parameters.get("magnus", False)),
                    cl_scale=float(parameters.get("cl_scale", 1.0)),
                    cd_scale=float(parameters.get("cd_scale", 1.0)),
                    cm_scale=float(parameters.get("cm_scale", 1.0)),
                    magnus_k=(float(parameters["magnus_k"]) if parameters.get("magnus_k") is not None
-                             else None), profile=name)
+                             else None), profile=name, profile_fitted_at=fitted_at or None,
+                   profile_sessions=tuple(int(i) for i in sessions) if sessions else None)
+
+    def label(self) -> str:
+        """"model profile 'Rink 2'" or "default model" (or "custom model options")."""
+        if self.profile:
+            return f"model profile '{self.profile}'"
+        plain = (self.aero and not self.magnus and not self.coefficients_csv
+                 and (self.cl_scale, self.cd_scale, self.cm_scale) == (1.0, 1.0, 1.0))
+        return "default model" if plain else "custom model options"
 
     def to_json(self, rho: float | None = None) -> dict:
         params = self.params(rho)
@@ -66,8 +78,21 @@ class ModelOptions:
 
     @classmethod
     def from_json(cls, d: dict) -> "ModelOptions":
-        return cls(**{k: d[k] for k in ("aero", "magnus", "cl_scale", "cd_scale", "cm_scale",
-                                        "coefficients_csv", "magnus_k", "profile") if k in d})
+        kw = {k: d[k] for k in ("aero", "magnus", "cl_scale", "cd_scale", "cm_scale", "coefficients_csv",
+                                "magnus_k", "profile", "profile_fitted_at", "profile_sessions") if k in d}
+        if kw.get("profile_sessions") is not None:
+            kw["profile_sessions"] = tuple(int(i) for i in kw["profile_sessions"])
+        return cls(**kw)
+
+
+def session_model(store: Store, session) -> ModelOptions:
+    """The model options a session's imports, watch mode and re-runs use: its profile's, else the
+    default model."""
+    from puckapp.store.profiles import get_profile
+
+    if getattr(session, "profile_id", None) is None:
+        return ModelOptions()
+    return get_profile(store, int(session.profile_id)).model_options()
 
 
 @dataclass(frozen=True)
@@ -171,7 +196,7 @@ def analysis_record(res) -> dict:
 
 def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: int, player: str,
                     shot_type: str, target: str, fmt: str = "auto",
-                    model_options: ModelOptions = ModelOptions(),
+                    model_options: ModelOptions | None = None,
                     progress: Callable[[int, int, ImportOutcome], None] | None = None,
                     batch_id: int | None = None, source: str = "import",
                     replaces: int | None = None, max_bytes: int | None = None) -> list[ImportOutcome]:
@@ -181,7 +206,8 @@ def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: in
     import can be undone. `replaces` (one file only): the shot this capture supersedes (watch mode).
     Native readers run in a child process (capture.isolate), so a capture that crashes or hangs its
     reader is one error outcome and the files after it are still imported. max_bytes (default the
-    readers' 256 MiB) refuses larger files before reading them.
+    readers' 256 MiB) refuses larger files before reading them. model_options=None: the session's
+    model (its profile, else the default model), read when the import starts.
     """
     from puckapp.capture.analyze import AnalysisOptions, analyze_capture
     from puckapp.capture.types import DEFAULT_MAX_BYTES
@@ -189,6 +215,8 @@ def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: in
     session = get_session(store, session_id)
     tgt = session.target(target)
     get_player(store, player)  # unknown player: fail before touching any file
+    if model_options is None:
+        model_options = session_model(store, session)
     params = model_options.params(session.air_density)
     options = AnalysisOptions(target_offset=tuple(tgt.offset), reference_marker=session.reference_marker,
                               target_diameter_m=tgt.diameter_m, target_height_m=tgt.height_m, fmt=fmt,
@@ -255,21 +283,26 @@ def _rerun_uncertainty(shot, params, impact) -> dict:
     return u.to_json() if u is not None else none
 
 
-def rerun_model(store: Store, model_options: ModelOptions, *, session_id: int | None = None,
+def rerun_model(store: Store, model_options: ModelOptions | None, *, session_id: int | None = None,
                 shot_ids: Iterable[int] | None = None) -> int:
-    """Re-fly stored launch states with other model options (no re-import); returns shots updated."""
+    """Re-fly stored launch states with other model options (no re-import); returns shots updated.
+
+    model_options=None: each shot with its session's model (profile or default)."""
     from puckapp.capture.analyze import predict
     from puckapp.physics import LaunchState
 
     shots = [get_shot(store, i) for i in shot_ids] if shot_ids is not None else list_shots(store, session_id)
     n = 0
-    sessions: dict[int, object] = {}
+    sessions: dict[int, tuple] = {}
     for shot in shots:
         state = (shot.launch or {}).get("state")
         if shot.status != "ok" or not state or not shot.prediction:
             continue
-        session = sessions.setdefault(shot.session_id, get_session(store, shot.session_id))
-        params = model_options.params(session.air_density)
+        if shot.session_id not in sessions:
+            session = get_session(store, shot.session_id)
+            options = model_options if model_options is not None else session_model(store, session)
+            sessions[shot.session_id] = (session, options, options.params(session.air_density))
+        session, options, params = sessions[shot.session_id]
         centre = np.asarray(shot.prediction["target_centre_m"], float)
         eval_y = (shot.measured or {}).get("y_m")
         impact, model_at_eval = predict(LaunchState(**{k: tuple(v) for k, v in state.items()}), centre,
@@ -282,6 +315,6 @@ def rerun_model(store: Store, model_options: ModelOptions, *, session_id: int | 
             m["error_x_cm"] = float((model_at_eval[0] - centre[0]) * 100 - m["x_cm"])
             m["error_z_cm"] = float((model_at_eval[2] - centre[2]) * 100 - m["z_cm"])
             update["measured"] = m
-        update_shot_results(store, shot.id, update, model_options.to_json(params.rho))
+        update_shot_results(store, shot.id, update, options.to_json(params.rho))
         n += 1
     return n

@@ -81,6 +81,9 @@ class Session:
     created_at: str = ""
     targets: tuple[Target, ...] = ()
     n_shots: int = 0
+    # The model profile the session's imports, watch mode and re-runs use (None: the default model).
+    profile_id: int | None = None
+    profile: str | None = None  # its name
 
     def target(self, name: str) -> Target:
         """The target called `name` (case-insensitive), or PuckappError naming the known ones."""
@@ -96,7 +99,8 @@ class Session:
                 "pressure_pa": self.pressure_pa, "air_density": self.air_density,
                 "reference_marker": self.reference_marker, "notes": self.notes,
                 "created_at": self.created_at, "n_shots": self.n_shots,
-                "targets": [t.to_dict() for t in self.targets]}
+                "targets": [t.to_dict() for t in self.targets],
+                "profile": self.profile, "profile_id": self.profile_id}
 
 
 @dataclass(frozen=True)

@@ -14,10 +14,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from puckapp.errors import PuckappError
+from puckapp.store import audit
 from puckapp.store.db import Store, from_json, to_json, utc_now
 from puckapp.store.models import check_name
 
 PARAMETER_KEYS: tuple[str, ...] = ("cl_scale", "cd_scale", "cm_scale", "magnus", "magnus_k")
+# What staff type for "no profile: the shipped model" (session edit --profile default); never a profile's name.
+DEFAULT_MODEL = "default"
 
 _SELECT = ("SELECT id, name, parameters_json, fit_json, sessions_json, n_shots, notes, created_at "
            "FROM profiles")
@@ -37,15 +40,60 @@ class Profile:
     created_at: str = ""
 
     def model_options(self):
-        """The import/rerun model options this profile stands for."""
+        """The import/rerun model options this profile stands for (name, fit date and sessions too,
+        so that every shot computed with it says which calibration it came from)."""
         from puckapp.store.importer import ModelOptions
 
-        return ModelOptions.from_profile(self.name, self.parameters)
+        return ModelOptions.from_profile(self.name, self.parameters, fitted_at=self.created_at,
+                                         sessions=self.session_ids)
+
+    def summary(self) -> str:
+        """One line for people: the parameters and where they came from."""
+        return profile_summary(self.name, self.parameters, self.created_at, self.session_ids)
 
     def to_dict(self) -> dict[str, Any]:
         return {"id": self.id, "name": self.name, "parameters": dict(self.parameters),
                 "session_ids": list(self.session_ids), "n_shots": self.n_shots, "notes": self.notes,
                 "created_at": self.created_at, "fit": dict(self.fit)}
+
+
+def profile_summary(name: str, parameters: dict[str, Any], fitted_at: str | None,
+                    session_ids: Iterable[int] | None) -> str:
+    """"'Rink 2': C_L x 1.236, Magnus k 0.198; fitted 2026-11-14 on session 3" (what a report's Model
+    line, `session show` and the TUI say about a profile)."""
+    parts = [f"C_{k[1].upper()} \u00d7 {float(parameters[k]):.3f}" for k in ("cl_scale", "cd_scale", "cm_scale")
+             if isinstance(parameters.get(k), (int, float)) and abs(float(parameters[k]) - 1.0) > 5e-4]
+    if parameters.get("magnus"):
+        k = parameters.get("magnus_k")
+        parts.append(f"Magnus k {float(k):.3f}" if isinstance(k, (int, float)) else "Magnus force on")
+    else:
+        parts.append("Magnus force off")
+    ids = [int(i) for i in (session_ids or ())]
+    where = (f" on session{'s' if len(ids) > 1 else ''} {', '.join(map(str, ids))}" if ids else "")
+    when = f"fitted {fitted_at[:10]}" if fitted_at else ("fitted" if ids else "")
+    tail = f"; {when}{where}" if when else ""
+    return f"'{name}': " + ", ".join(parts) + tail
+
+
+def is_default_name(name: str | None) -> bool:
+    """True for None, '' and 'default' (any case): the shipped model, no profile."""
+    return name is None or not str(name).strip() or str(name).strip().casefold() == DEFAULT_MODEL
+
+
+def resolve_profile(store: Store, name: str | int | None) -> Profile | None:
+    """The profile a name stands for, None for the default model ('default', '' or None); an
+    unknown name is a PuckappError listing the known ones."""
+    if isinstance(name, int) and not isinstance(name, bool):
+        return get_profile(store, name)
+    if is_default_name(name):
+        return None
+    return get_profile(store, str(name))
+
+
+def sessions_using(store: Store, profile_id: int) -> list[int]:
+    """Ids of the sessions whose model is this profile."""
+    return [int(r[0]) for r in store.conn.execute(
+        "SELECT id FROM sessions WHERE profile_id = ? ORDER BY id", (int(profile_id),))]
 
 
 def _row(r: tuple) -> Profile:
@@ -95,8 +143,13 @@ def list_profiles(store: Store) -> list[Profile]:
 def add_profile(store: Store, name: str, parameters: dict[str, Any], *, fit: dict[str, Any] | None = None,
                 session_ids: Iterable[int] = (), n_shots: int = 0, notes: str = "",
                 replace: bool = False) -> Profile:
-    """Store a profile (all or nothing); an existing name is refused unless replace=True."""
+    """Store a profile (all or nothing); an existing name is refused unless replace=True.
+
+    A replaced profile keeps its id, so the sessions that use it use the new parameters from now on
+    (`apply_session_model` re-runs their shots)."""
     name = check_name(name, "profile name")
+    if is_default_name(name):
+        raise PuckappError(f"'{name}' names the shipped model (no profile); choose another profile name")
     params = _check_parameters(parameters)
     fit_text = to_json(fit or {}, "profile fit statistics")
     sessions_text = to_json([int(i) for i in session_ids], "profile sessions")
@@ -106,24 +159,46 @@ def add_profile(store: Store, name: str, parameters: dict[str, Any], *, fit: dic
             if not replace:
                 raise PuckappError(f"a model profile named '{existing.name}' already exists "
                                    f"(choose another --name, or --replace it)")
-            conn.execute("DELETE FROM profiles WHERE id = ?", (existing.id,))
+        values = (name, to_json(params, "profile parameters"), fit_text, sessions_text, int(n_shots),
+                  notes or "", utc_now())
         try:
-            cur = conn.execute(
-                "INSERT INTO profiles (name, parameters_json, fit_json, sessions_json, n_shots, notes,"
-                " created_at) VALUES (?, ?, ?, ?, ?, ?, ?)",
-                (name, to_json(params, "profile parameters"), fit_text, sessions_text, int(n_shots),
-                 notes or "", utc_now()))
+            if existing is not None:
+                conn.execute("UPDATE profiles SET name = ?, parameters_json = ?, fit_json = ?, sessions_json = ?,"
+                             " n_shots = ?, notes = ?, created_at = ? WHERE id = ?", (*values, existing.id))
+                profile_id = existing.id
+            else:
+                cur = conn.execute(
+                    "INSERT INTO profiles (name, parameters_json, fit_json, sessions_json, n_shots, notes,"
+                    " created_at) VALUES (?, ?, ?, ?, ?, ?, ?)", values)
+                profile_id = int(cur.lastrowid)  # type: ignore[arg-type]
         except sqlite3.IntegrityError as exc:
             raise PuckappError(f"cannot store model profile '{name}': {exc}") from None
-        profile_id = int(cur.lastrowid)  # type: ignore[arg-type]
-    return get_profile(store, profile_id)
+        stored = get_profile(store, profile_id)
+        using = sessions_using(store, profile_id)
+        audit.record(conn, "profile.replace" if existing is not None else "profile.new", "profile", [profile_id],
+                     f"{'replaced' if existing is not None else 'stored'} model profile {stored.summary()}"
+                     + (f" (the model of session(s) {', '.join(map(str, using))})" if using else ""),
+                     {"after": stored.to_dict(), "before": existing.to_dict() if existing else None})
+    return stored
 
 
 def delete_profile(store: Store, name: str | int) -> Profile:
-    """Delete a profile; returns what was deleted. Shots keep the options they were computed with."""
+    """Delete a profile; returns what was deleted. Shots keep the options they were computed with.
+
+    Refused while a session uses it: its imports and watch mode would silently fall back to the
+    default model. Set those sessions' model first (session edit --profile)."""
     with store.transaction() as conn:
         profile = get_profile(store, name)
+        using = sessions_using(store, profile.id)
+        if using:
+            ids = ", ".join(map(str, using))
+            raise PuckappError(
+                f"model profile '{profile.name}' is the model of session{'s' if len(using) > 1 else ''} {ids}: "
+                f"not deleted. Give {'them' if len(using) > 1 else 'it'} another model first "
+                f"(puckapp session edit {using[0]} --profile NAME|default)")
         conn.execute("DELETE FROM profiles WHERE id = ?", (profile.id,))
+        audit.record(conn, "profile.delete", "profile", [profile.id], f"deleted model profile {profile.summary()}",
+                     {"before": profile.to_dict()})
     return profile
 
 
@@ -169,5 +244,6 @@ def calibration_shots(store: Store, session_ids: Iterable[int], *, player: str |
     return out, skipped
 
 
-__all__ = ["PARAMETER_KEYS", "Profile", "add_profile", "calibration_shots", "delete_profile",
-           "find_profile", "get_profile", "list_profiles"]
+__all__ = ["DEFAULT_MODEL", "PARAMETER_KEYS", "Profile", "add_profile", "calibration_shots", "delete_profile",
+           "find_profile", "get_profile", "is_default_name", "list_profiles", "profile_summary",
+           "resolve_profile", "sessions_using"]

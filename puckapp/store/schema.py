@@ -154,11 +154,19 @@ def _v5_player_name_keys(conn: sqlite3.Connection) -> None:
     conn.execute("CREATE UNIQUE INDEX players_by_name_key ON players(name_key)")
 
 
+# v6 (issue 11, profiles first-class): the model profile a session's imports, watch mode and re-runs
+# use (NULL: the shipped default model). A profile in use cannot be deleted (the foreign key).
+V6_SESSION_PROFILE: tuple[str, ...] = (
+    "ALTER TABLE sessions ADD COLUMN profile_id INTEGER REFERENCES profiles(id)",
+)
+
+
 MIGRATIONS: tuple[Migration, ...] = (
     lambda conn: _run(conn, V1),
     lambda conn: _run(conn, V2),
     lambda conn: _run(conn, V3),
     lambda conn: _run(conn, V4_PROFILES),
     _v5_player_name_keys,
+    lambda conn: _run(conn, V6_SESSION_PROFILE),
 )
 LATEST_VERSION = len(MIGRATIONS)

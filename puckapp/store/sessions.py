@@ -24,8 +24,9 @@ DensityFn = Callable[[float, float, float], float]  # (temp_c, rh_pct, pressure_
 
 _SELECT = """SELECT s.id, s.date, s.facility, s.temperature_c, s.humidity_pct, s.pressure_pa,
                     s.air_density, s.reference_marker, s.notes, s.created_at,
-                    (SELECT count(*) FROM shots x WHERE x.session_id = s.id) AS n_shots
-             FROM sessions s"""
+                    (SELECT count(*) FROM shots x WHERE x.session_id = s.id) AS n_shots,
+                    s.profile_id, p.name
+             FROM sessions s LEFT JOIN profiles p ON p.id = s.profile_id"""
 
 
 def _targets(store: Store, session_id: int) -> tuple[Target, ...]:
@@ -39,7 +40,8 @@ def _targets(store: Store, session_id: int) -> tuple[Target, ...]:
 def _row(store: Store, r: tuple) -> Session:
     return Session(id=r[0], date=r[1], facility=r[2], temperature_c=r[3], humidity_pct=r[4],
                    pressure_pa=r[5], air_density=r[6], reference_marker=r[7], notes=r[8],
-                   created_at=r[9], n_shots=r[10], targets=_targets(store, r[0]))
+                   created_at=r[9], n_shots=r[10], targets=_targets(store, r[0]), profile_id=r[11],
+                   profile=r[12])
 
 
 def list_sessions(store: Store) -> list[Session]:
@@ -81,13 +83,17 @@ def create_session(store: Store, *, date: str, facility: str = "",
                    temperature_c: float | None = None, humidity_pct: float | None = None,
                    pressure_pa: float | None = None, air_density: float | None = None,
                    density_fn: DensityFn | None = None, reference_marker: str | None = None,
-                   notes: str = "", targets: Sequence[TargetSpec] = (), like: int | None = None) -> Session:
+                   notes: str = "", targets: Sequence[TargetSpec] = (), like: int | None = None,
+                   profile: str | int | None = None) -> Session:
     """Create a session with its targets in one transaction.
 
     Conditions are all-or-none (degC, %, Pa). If they are given and `air_density` is not, it is
     density_fn(T, RH, P) when a function is passed, else stored as NULL. `like`: the session whose
-    setup was copied (recorded in the audit log).
+    setup was copied (recorded in the audit log). `profile`: the model profile (name or id) its
+    imports and watch mode use; None or 'default' for the default model.
     """
+    from puckapp.store.profiles import resolve_profile
+
     day = check_date(date)
     facility, notes = check_text(facility, "facility", MAX_NAME_CHARS), check_text(notes, "notes")
     t, rh, p = check_conditions(temperature_c, humidity_pct, pressure_pa)
@@ -102,17 +108,19 @@ def create_session(store: Store, *, date: str, facility: str = "",
     if dupes:
         raise PuckappError("target names must be unique in a session; repeated: " + ", ".join(dupes))
     with store.transaction() as conn:
+        model = resolve_profile(store, profile)
         sid = next_id(conn, "sessions")
         conn.execute(
             "INSERT INTO sessions (id, date, facility, temperature_c, humidity_pct, pressure_pa, air_density,"
-            " reference_marker, notes, created_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            (sid, day, facility, t, rh, p, rho, marker, notes, utc_now()))
+            " reference_marker, notes, created_at, profile_id) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (sid, day, facility, t, rh, p, rho, marker, notes, utc_now(), model.id if model else None))
         for spec in specs:
             _insert_target(store, sid, spec)
         created = get_session(store, sid)
         audit.record(conn, "session.new", "session", [sid],
                      f"created session {sid} on {day}" + (f" like session {like}" if like is not None else "")
-                     + " with targets " + ", ".join(t.name for t in created.targets),
+                     + " with targets " + ", ".join(t.name for t in created.targets)
+                     + (f", model profile {model.name}" if model else ""),
                      {"after": created.to_dict(), "like": like})
     return created
 

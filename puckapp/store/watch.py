@@ -276,8 +276,11 @@ def assignment_problem(store: Store, a: Assignment) -> str | None:
 
 def import_watched(store: Store, path: Path, assignment: Assignment, *, entry: _Entry | None = None,
                    model_options=None, clock: Callable[[], float] = time.monotonic) -> WatchOutcome:
-    """Snapshot one ready file, and import the snapshot (never raises for a bad file)."""
-    from puckapp.store.importer import ModelOptions, import_captures
+    """Snapshot one ready file, and import the snapshot (never raises for a bad file).
+
+    model_options=None: the model of the assignment's session (its profile, read per file, so a
+    profile set on the session while watching applies from the next file)."""
+    from puckapp.store.importer import import_captures
     from puckapp.store.shots import capture_path_for, get_shot
 
     tmpdir = Path(tempfile.mkdtemp(prefix="puckapp-watch-"))
@@ -309,7 +312,7 @@ def import_watched(store: Store, path: Path, assignment: Assignment, *, entry: _
                     note = f" (the file changed after it was imported as shot {old.id})"
         outs = import_captures(store, [snap], session_id=assignment.session_id, player=assignment.player,
                                shot_type=assignment.shot_type, target=assignment.target,
-                               model_options=model_options or ModelOptions(), source="watch",
+                               model_options=model_options, source="watch",
                                replaces=replaces)
         o = outs[0]
         message = o.message.replace(str(snap), str(path))
