@@ -128,7 +128,7 @@ def model_text(shots) -> str:
             sessions = o.get("profile_sessions")
             return ("calibrated model profile " + profile_summary(
                 str(o["profile"]), o, o.get("profile_fitted_at"),
-                sessions if isinstance(sessions, (list, tuple)) else None))
+                sessions if isinstance(sessions, (list, tuple)) else None, date_text=nice_date))
         if o.get("aero") is False:
             return "puckapp flight model, gravity only (no aerodynamics)"
         coeff = o.get("coefficients_csv") or o.get("coefficients") or "default"

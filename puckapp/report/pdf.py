@@ -281,6 +281,14 @@ def _short_reason(e) -> str:
     return first.split(":", 1)[0].strip() or "excluded"
 
 
+def _model_markup(text: str) -> str:
+    """The Model line with coefficient names set as C with a subscript (C_L -> C<sub>L</sub>)."""
+    out = markup(text)
+    for k in "LDM":
+        out = out.replace(f"C_{k}", f"C<sub>{k}</sub>")
+    return out
+
+
 def header_section(data: ReportData, width: float) -> list:
     kind = "Staff report" if data.staff else "Player report"
     band = Table([[P(markup(data.title), "title"), P(kind, "kind")]],
@@ -305,7 +313,7 @@ def header_section(data: ReportData, width: float) -> list:
     n = len(data.points)
     rows.append(("Shots", f"{plural(n, 'analysed shot')}{_excluded_summary(data)}"))
     # The model behind the numbers (issue 11 adds the calibration profile in use here).
-    rows.append(("Model", markup(data.model) if data.model else "puckapp 6-DOF flight model"))
+    rows.append(("Model", _model_markup(data.model) if data.model else "puckapp 6-DOF flight model"))
     return [band, Spacer(1, 5), _kv_table(rows, width), Spacer(1, 6)]
 
 
@@ -700,11 +708,11 @@ def uncertainty_section(data: ReportData, width: float) -> list:
     out.append(P("SD: how far the group's shots scatter. σ: each shot's own 1σ uncertainty, "
                  "from the capture's marker noise (the rigid-body fit residual) carried through the "
                  "launch fit and the flight; the median of the group's shots, and the largest. "
-                 "It does not include the model's own error (see the validation below). Measurement "
-                 "share: the part of the group's variance that the measurement alone would explain.",
+                 "It does not include the model's own error (see the validation below). From σ: "
+                 "the part of the group's variance that the measurement alone would explain.",
                  "small"))
     rows = [["Shot type", "Target", "n", "SD x (cm)", "SD z (cm)", "Median σx (cm)",
-             "Median σz (cm)", "Largest σ (cm)", "Measurement share"]]
+             "Median σz (cm)", "Largest σ (cm)", "From σ"]]
     for r in rows_d:
         share = r.measurement_share_pct
         rows.append([_cap(r.shot_type) if r.shot_type != "all" else "All shots",
@@ -727,7 +735,12 @@ def error_sigma_section(data: ReportData, width: float) -> list:
     if ne.n < 2:
         return []
     rms = max(ne.rms_x, ne.rms_z)
-    if rms > 1.4:
+    calibrated = data.model.startswith("calibrated")
+    if rms > 1.4 and calibrated:
+        verdict = (f"D is still up to {fmt(rms, 1)} times what the launch's noise alone explains, with a "
+                   "calibrated model profile: what is left is the model's shape (its coefficient curves), "
+                   "the noise of M itself and the odd shot the capture saw badly.")
+    elif rms > 1.4:
         verdict = (f"The model's own error dominates: D is up to {fmt(rms, 1)} times what the capture's "
                    "noise explains. A calibration to this facility's shots (puckapp calibrate, then the "
                    "session's model profile) removes the part that is a bias.")
@@ -755,7 +768,7 @@ def _staff_story(data: ReportData, width: float, frame_h: float) -> list:
     out: list = [PageBreak(), P("Staff pages: exclusions, study data, model validation", "h1"),
                  Spacer(1, 2)]
     if data.model:
-        out.append(P(f"<b>Model:</b> {markup(data.model)}", "small"))
+        out.append(P(f"<b>Model:</b> {_model_markup(data.model)}", "small"))
     out += excluded_section(data, width)
     if data.study_points and len({p.player for p in data.study_points}) > 1:
         out += study_section(data, width)

@@ -58,7 +58,7 @@ class Profile:
 
 
 def profile_summary(name: str, parameters: dict[str, Any], fitted_at: str | None,
-                    session_ids: Iterable[int] | None) -> str:
+                    session_ids: Iterable[int] | None, date_text=lambda d: d[:10]) -> str:
     """"'Rink 2': C_L x 1.236, Magnus k 0.198; fitted 2026-11-14 on session 3" (what a report's Model
     line, `session show` and the TUI say about a profile)."""
     parts = [f"C_{k[1].upper()} \u00d7 {float(parameters[k]):.3f}" for k in ("cl_scale", "cd_scale", "cm_scale")
@@ -70,7 +70,7 @@ def profile_summary(name: str, parameters: dict[str, Any], fitted_at: str | None
         parts.append("Magnus force off")
     ids = [int(i) for i in (session_ids or ())]
     where = (f" on session{'s' if len(ids) > 1 else ''} {', '.join(map(str, ids))}" if ids else "")
-    when = f"fitted {fitted_at[:10]}" if fitted_at else ("fitted" if ids else "")
+    when = f"fitted {date_text(fitted_at)}" if fitted_at else ("fitted" if ids else "")
     tail = f"; {when}{where}" if when else ""
     return f"'{name}': " + ", ".join(parts) + tail
 
