@@ -29,7 +29,7 @@ a fit that does not converge or ends on a bound.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -377,13 +377,20 @@ def _folds(shots: Sequence[CalibrationShot], k: int) -> np.ndarray:
 
 
 def calibrate(shots: Sequence[CalibrationShot], fit: Sequence[str] | str = DEFAULT_FIT, *,
-              name: str = "profile", base: ModelParams | None = None, folds: int = FOLDS) -> CalibrationResult:
+              name: str = "profile", base: ModelParams | None = None, folds: int = FOLDS,
+              progress: Callable[[float, str], None] | None = None) -> CalibrationResult:
     """Fit the named parameters (cl, cd, cm, magnus) to the shots' model errors; refuses what the data
-    cannot support (CalibrationRefused)."""
+    cannot support (CalibrationRefused). progress(fraction, what) is told each stage (for a UI)."""
+    def step(fraction: float, what: str) -> None:
+        if progress is not None:
+            progress(fraction, what)
+
     names = _parse_fit(fit)
     base = (base or ModelParams()).with_(magnus=False)
+    step(0.0, f"checking {len(shots)} shot(s)")
     usable, excluded = usable_shots(shots, base)
     check_design(usable, names)
+    step(0.05, f"fitting {len(usable)} shot(s)")
     problem = _Problem(usable, names, base)
     hands = [s.hand for s in usable]
     before = error_stats(_errors_base(usable, base), hands)
@@ -391,8 +398,10 @@ def calibrate(shots: Sequence[CalibrationShot], fit: Sequence[str] | str = DEFAU
     theta0 = _start(names, base)
     _identifiability(_jacobian(problem, theta0), names)  # refuse a hopeless design before fitting
     first = _solve(problem, theta0, 2.0)
+    step(0.3, "robust re-fit")
     f_scale = max(0.3, 2.0 * _robust_sd(first.fun))
     res = _solve(problem, first.x, f_scale)
+    step(0.45, "intervals")
     if not res.success or res.status <= 0:
         raise CalibrationRefused("no_convergence",
                                  f"the fit did not converge ({res.message.rstrip('.')}; "
@@ -423,7 +432,11 @@ def calibrate(shots: Sequence[CalibrationShot], fit: Sequence[str] | str = DEFAU
         corr = cov / np.outer(se, se)
     d1 = r.reshape(-1, 2)
     after = error_stats(d1, hands)
-    cv = _cross_validate(usable, names, base, f_scale, folds, theta) if folds >= 2 else math.nan
+    step(0.55, "cross-validation")
+    cv = (_cross_validate(usable, names, base, f_scale, folds, theta,
+                          lambda f: step(0.55 + 0.45 * f / folds, f"cross-validation fold {f} of {folds}"))
+          if folds >= 2 else math.nan)
+    step(1.0, "done")
 
     values = {"cl_scale": base.cl_scale, "cd_scale": base.cd_scale, "cm_scale": base.cm_scale,
               "magnus": "magnus" in names, "magnus_k": base.magnus_k}
@@ -451,7 +464,7 @@ def _errors_base(shots, base) -> np.ndarray:
     return d
 
 
-def _cross_validate(shots, names, base, f_scale, k, start) -> float:
+def _cross_validate(shots, names, base, f_scale, k, start, done=None) -> float:
     """Mean planar error (cm) of each shot predicted by the fit on the other folds (each fold's fit
     starts from `start`, the full fit, and converges to the fold's own optimum)."""
     fold = _folds(shots, k)
@@ -465,6 +478,8 @@ def _cross_validate(shots, names, base, f_scale, k, start) -> float:
         res = _solve(sub, start, f_scale)
         d, _ = model_errors([shots[i] for i in test], lambda rho: _params(base, names, res.x, rho))
         err[test] = np.hypot(d[:, 0], d[:, 1])
+        if done is not None:
+            done(f + 1)
     return float(np.nanmean(err))
 
 

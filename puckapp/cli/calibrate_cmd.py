@@ -46,45 +46,40 @@ def _fit_list(text: str) -> tuple[str, ...]:
 
 @store_errors
 def run_calibrate(args: argparse.Namespace) -> int:
-    from puckapp.analysis.calibrate import calibrate
-    from puckapp.store.profiles import add_profile, calibration_shots, find_profile
+    from puckapp.store import get_session
+    from puckapp.store.profiles import calibrate_profile, calibration_shots, find_profile
 
-    with open_store_from_args(args, create=False) as store:
+    with open_store_from_args(args, create=False) as store:  # read-only until there is a result
         existing = find_profile(store, args.name) if not store.ephemeral else None
         if existing is not None and not args.replace:
             raise PuckappError(f"a model profile named '{existing.name}' already exists (choose another "
                                f"--name, or --replace it)")
+        for sid in args.session:
+            get_session(store, sid)
         shots, skipped = calibration_shots(store, args.session)
     if not args.json:
         sys.stderr.write(f"calibrating on {len(shots)} shot(s) with a measured position from session(s) "
                          f"{', '.join(map(str, dict.fromkeys(args.session)))}"
                          f" ({len(skipped)} left out); fitting {','.join(args.fit)} ...\n")
         sys.stderr.flush()
-    result = calibrate(shots, args.fit, name=args.name)
-    fit = result.to_json()
-    fit["skipped"] = skipped
-    from puckapp.store import apply_session_model
-    from puckapp.store.profiles import sessions_using
-
     with open_store_from_args(args) as store:
-        profile = add_profile(store, args.name, result.parameters, fit=fit,
-                              session_ids=result.session_ids or tuple(dict.fromkeys(args.session)),
-                              n_shots=result.n_shots, notes=args.notes or "", replace=args.replace)
-        # A replaced profile keeps its id: the sessions that use it get the new calibration now.
-        rerun = {sid: apply_session_model(store, sid, why=f"model profile '{profile.name}' was re-fitted")
-                 for sid in sessions_using(store, profile.id)}
+        outcome = calibrate_profile(store, args.session, args.name, fit=args.fit, notes=args.notes or "",
+                                    replace=args.replace)
+    profile, fit, rerun = outcome.profile, outcome.fit, outcome.reanalysed
     if args.json:
         _print_json({**fit, "profile_id": profile.id, "created_at": profile.created_at,
                      "sessions": list(profile.session_ids),
                      "reanalysed": {str(k): v for k, v in rerun.items()}})
         return 0
-    print(describe_fit(profile.name, fit, profile.session_ids, profile.created_at))
+    from puckapp.display import printable
+
+    print(printable(describe_fit(profile.name, fit, profile.session_ids, profile.created_at)))
     if rerun:
         print(f"  re-analysed {sum(rerun.values())} shot(s) of session(s) {', '.join(map(str, rerun))}, "
               "which use this profile")
     else:
-        print(f"  use it: puckapp session edit ID --profile {_quoted(profile.name)}   (or rerun --profile, "
-              "fmu build --profile)")
+        print(printable(f"  use it: puckapp session edit ID --profile {_quoted(profile.name)}   (or rerun "
+                        "--profile, fmu build --profile)"))
     return 0
 
 

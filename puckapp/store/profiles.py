@@ -244,6 +244,51 @@ def calibration_shots(store: Store, session_ids: Iterable[int], *, player: str |
     return out, skipped
 
 
-__all__ = ["DEFAULT_MODEL", "PARAMETER_KEYS", "Profile", "add_profile", "calibration_shots", "delete_profile",
+@dataclass(frozen=True)
+class CalibrationOutcome:
+    """A stored calibration: the profile, the calibrate JSON (plus `skipped`), and the shots
+    re-analysed per session that already used a profile of that name (a re-fit)."""
+
+    profile: Profile
+    fit: dict[str, Any] = field(hash=False)
+    reanalysed: dict[int, int] = field(default_factory=dict, hash=False)
+    replaced: bool = False
+
+
+def calibrate_profile(store: Store, session_ids: Iterable[int], name: str, *, fit=None, notes: str = "",
+                      replace: bool = False, progress=None) -> CalibrationOutcome:
+    """Calibrate the model to these sessions' validation shots and store the result as profile
+    `name`: the one path `puckapp calibrate` and the TUI share.
+
+    The name is checked before any fitting; a refusal (CalibrationRefused, with its reason) stores
+    nothing. A replaced profile keeps its id, and the ok shots of the sessions that use it are
+    re-analysed with the new parameters (`reanalysed`). progress(fraction, what) follows the fit.
+    """
+    from puckapp.analysis.calibrate import DEFAULT_FIT, calibrate
+    from puckapp.store.corrections import apply_session_model
+
+    name = check_name(name, "profile name")
+    if is_default_name(name):
+        raise PuckappError(f"'{name}' names the shipped model (no profile); choose another profile name")
+    existing = find_profile(store, name)
+    if existing is not None and not replace:
+        raise PuckappError(f"a model profile named '{existing.name}' already exists (choose another "
+                           f"name, or replace it)")
+    ids = tuple(dict.fromkeys(int(i) for i in session_ids))
+    if not ids:
+        raise PuckappError("choose at least one session with validation shots")
+    shots, skipped = calibration_shots(store, ids)
+    result = calibrate(shots, fit or DEFAULT_FIT, name=name, progress=progress)
+    stats = result.to_json()
+    stats["skipped"] = skipped
+    profile = add_profile(store, name, result.parameters, fit=stats, session_ids=result.session_ids or ids,
+                          n_shots=result.n_shots, notes=notes or "", replace=replace)
+    rerun = {sid: apply_session_model(store, sid, why=f"model profile '{profile.name}' was re-fitted")
+             for sid in sessions_using(store, profile.id)}
+    return CalibrationOutcome(profile, stats, rerun, existing is not None)
+
+
+__all__ = ["CalibrationOutcome", "DEFAULT_MODEL", "PARAMETER_KEYS", "Profile", "add_profile", "calibrate_profile",
+           "calibration_shots", "delete_profile",
            "find_profile", "get_profile", "is_default_name", "list_profiles", "profile_summary",
            "resolve_profile", "sessions_using"]

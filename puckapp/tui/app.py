@@ -181,6 +181,20 @@ class PuckApp(App):
                 refresh()
         self.background(job, done, what="re-run the model", group="rerun", exclusive=True)
 
+    def action_rerun_sessions(self) -> None:
+        """Re-fly every stored shot with its session's model (profile or default; no re-import)."""
+        def job() -> int:
+            from puckapp.store.importer import rerun_model
+            with self.core.fresh() as store:
+                return rerun_model(store, None)
+
+        def done(n: int) -> None:
+            self.notify(f"Re-ran the model on {n} shot(s), each with its session's model", markup=False)
+            refresh = getattr(self.screen, "reload", None)
+            if callable(refresh):
+                refresh()
+        self.background(job, done, what="re-run the model", group="rerun", exclusive=True)
+
     def action_help(self) -> None:
         if not isinstance(self.screen, HelpModal):
             from puckapp.tui.help import UNITS, help_rows

@@ -36,6 +36,7 @@ def sections():
     from puckapp.tui.components.files import FilePicker
     from puckapp.tui.components.modals import ChoiceModal, ConfirmModal, HelpModal, PlayerModal
     from puckapp.tui.components.target_editor import TargetEditor
+    from puckapp.tui.screens.calibrate import CalibrateScreen
     from puckapp.tui.screens.importing import ImportScreen
     from puckapp.tui.screens.players import PlayersScreen
     from puckapp.tui.screens.reports import ReportsScreen
@@ -47,6 +48,7 @@ def sections():
 
     return [("everywhere", PuckApp), ("Players", PlayersScreen), ("Sessions", SessionsScreen),
             ("Session form", SessionForm), ("Session form, target row", TargetEditor),
+            ("Calibrate", CalibrateScreen),
             ("Import", ImportScreen), ("Import, files", FilePicker), ("Watch", WatchScreen),
             ("Shots", ShotsScreen), ("Shot view", ShotScreen), ("Reports", ReportsScreen),
             ("Player dialog", PlayerModal), ("Reassign dialog", MoveModal), ("Dialogs", ChoiceModal), ("Questions", ConfirmModal),

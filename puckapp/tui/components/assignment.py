@@ -43,6 +43,16 @@ class Assignment:
         return Complete(int(self.session_id), str(self.player), str(self.shot_type), str(self.target))  # type: ignore[arg-type]
 
 
+def model_hint(assignment: "Assignment", sessions: dict) -> str:
+    """Which model the chosen session's shots are computed with (markup): its profile or the default."""
+    session = sessions.get(assignment.session_id) if assignment.session_id is not None else None
+    if session is None:
+        return ""
+    if session.profile:
+        return f"model: profile [b]{markup_safe(session.profile)}[/] [dim](the session's)[/]"
+    return "model: default [dim](the session has no profile)[/]"
+
+
 class ShotAssignment(Vertical):
     """Four selects; the target choices follow the session. Posts Changed on any change."""
 

@@ -11,7 +11,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Button, Footer, ProgressBar, Static
 
 from puckapp.store import last_batch, list_players, list_sessions, undo_import
-from puckapp.tui.components.assignment import ShotAssignment
+from puckapp.tui.components.assignment import ShotAssignment, model_hint
 from puckapp.tui.components.files import FilePicker
 from puckapp.tui.components.modals import ConfirmModal
 from puckapp.tui.components.nav import NavBar
@@ -75,6 +75,7 @@ class ImportScreen(MainScreen):
             yield FilePicker(self.papp.folder_for("import_folder"), id="picker")
             with Vertical(id="import-side"):
                 yield ShotAssignment(id="import-assign")
+                yield Static("", id="import-model", classes="hint")
                 with Horizontal(classes="buttons"):
                     yield Button("Import (ctrl+r)", variant="primary", id="run-import", compact=True)
                     yield ProgressBar(total=1, show_eta=False, id="import-progress")
@@ -94,6 +95,10 @@ class ImportScreen(MainScreen):
         if not sessions or not players:
             need = " and ".join(n for n, v in (("a player", players), ("a session", sessions)) if not v)
             self.query_one("#import-status", Static).update(f"[yellow]First add {need} (keys 1 and 2).[/]")
+
+    def on_shot_assignment_changed(self, event: ShotAssignment.Changed) -> None:
+        self.query_one("#import-model", Static).update(
+            model_hint(event.assignment, self.query_one(ShotAssignment).sessions))
 
     def on_file_picker_changed(self, event: FilePicker.Changed) -> None:
         if event.paths:

@@ -13,7 +13,7 @@ from pathlib import Path
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
-from textual.widgets import Button, Footer, Input, Label, OptionList, Static
+from textual.widgets import Button, Footer, Input, Label, OptionList, Select, Static
 from textual.widgets.option_list import Option
 
 from puckapp.store import Session, SessionEdit, TargetChange, create_session, edit_session
@@ -25,7 +25,9 @@ from puckapp.tui.components.target_editor import TargetEditor, TargetEntry
 from puckapp.tui.components.target_sketch import SketchTarget, TargetSketch
 from puckapp.tui.core import fmt
 from puckapp.tui.screens.base import MainScreen
-from puckapp.tui.text import markup_safe
+from puckapp.tui.text import markup_safe, plain
+
+DEFAULT_MODEL = "default"  # the model select's value for "no profile"
 
 
 def sketch_targets(targets) -> list[SketchTarget]:
@@ -41,11 +43,12 @@ class SessionForm(GuardedForm, MainScreen):
                 Binding("ctrl+k", "toggle_sketch", "Show/hide sketch")]
 
     def __init__(self, today: str, *, session: Session | None = None, like: Session | None = None,
-                 shots_at: dict[int, int] | None = None, reference_m=None) -> None:
+                 shots_at: dict[int, int] | None = None, reference_m=None, profiles=()) -> None:
         super().__init__()
         self.today = today
         self.session = session  # editing this one
         self.like = like
+        self.profiles = {p.id: p for p in profiles}  # the model profiles to choose from
         self.shots_at = shots_at or {}
         self.reference_m: tuple[float, float, float] | None = reference_m
         self._marker_info: dict = {}
@@ -76,6 +79,15 @@ class SessionForm(GuardedForm, MainScreen):
                         yield Label("Facility")
                         yield TextField(src.facility if src else "", placeholder="e.g. off-ice lab",
                                         id="s-facility")
+                with Horizontal(classes="row"):
+                    with Vertical(classes="field"):
+                        yield Label("Model profile")
+                        yield Select(self._model_options(), value=self._initial_model(), allow_blank=False,
+                                     id="s-profile", compact=True)
+                    with Vertical(classes="field wide"):
+                        yield Label("")
+                        yield Static(self._model_hint(self._initial_model()), id="s-profile-hint",
+                                     classes="hint")
                 yield AirConditions(id="s-air")
                 yield Static("[b]Reference marker[/] — the still marker the targets are measured from "
                              "(Appendix C)", classes="form-heading")
@@ -108,6 +120,35 @@ class SessionForm(GuardedForm, MainScreen):
                     yield Button("Cancel (esc)", id="s-cancel", compact=True)
             yield TargetSketch(id="s-sketch")
         yield Footer()
+
+    # ------------------------------------------------------------------ model profile
+    def _model_options(self) -> list:
+        return [("default model", DEFAULT_MODEL)] + [(plain(f"profile {p.name}"), p.id)
+                                                     for p in self.profiles.values()]
+
+    def _initial_model(self):
+        src = self.session or self.like
+        pid = src.profile_id if src is not None else None
+        return pid if pid in self.profiles else DEFAULT_MODEL
+
+    def _model_hint(self, value) -> str:
+        p = self.profiles.get(value) if isinstance(value, int) else None
+        if p is None:
+            return ("the shipped model: no calibration" if self.profiles else
+                    "no profiles yet: calibrate on validation shots (Sessions, k)")
+        fit = p.fit or {}
+        mae = (f" · MAE {fit['mae_after_cm']:.2f} cm, cross-validated {fit['cv_mae_cm']:.2f} cm"
+               if isinstance(fit.get("mae_after_cm"), float) and isinstance(fit.get("cv_mae_cm"), float) else "")
+        return markup_safe(p.summary() + mae)
+
+    def chosen_profile(self):
+        """The Profile chosen in the model select, or None for the default model."""
+        value = self.query_one("#s-profile", Select).value
+        return self.profiles.get(value) if isinstance(value, int) else None
+
+    def on_select_changed(self, event: Select.Changed) -> None:
+        if event.select.id == "s-profile":
+            self.query_one("#s-profile-hint", Static).update(self._model_hint(event.value))
 
     def on_mount(self) -> None:
         src = self.session or self.like
@@ -189,6 +230,7 @@ class SessionForm(GuardedForm, MainScreen):
             return
         value = {k: self.query_one(f"#{k}", Input).value.strip() for k in ("s-date", "s-facility", "s-ref", "s-notes")}
         app = self.papp
+        profile = self.chosen_profile()
         if self.session is None:
             from puckapp.physics import air_density
 
@@ -202,7 +244,7 @@ class SessionForm(GuardedForm, MainScreen):
                                  else None),
                     density_fn=air_density if cond.temperature_c is not None else None,
                     reference_marker=value["s-ref"] or None, notes=value["s-notes"],
-                    targets=[e.spec for e in entries], like=like)
+                    targets=[e.spec for e in entries], like=like, profile=profile.id if profile else None)
             app.background(job, self.dismiss, what="new session")
             return
         edit = self._edit(value, cond, entries)
@@ -235,9 +277,14 @@ class SessionForm(GuardedForm, MainScreen):
                 changes.append(TargetChange(t.name, new_name=e.spec.name, offset=tuple(e.spec.offset),
                                             diameter_m=e.spec.diameter_m, height_m=e.spec.height_m))
         removed = tuple(t.name for t in s.targets if t.id not in kept)
+        profile = self.chosen_profile()
+        model = {}
+        if (profile.id if profile else None) != s.profile_id:
+            model["profile"] = profile.name if profile else "default"
         return SessionEdit(date=value["s-date"] if value["s-date"] != s.date else None,
                            facility=value["s-facility"] if value["s-facility"] != s.facility else None,
                            reference_marker=(value["s-ref"] if value["s-ref"] != (s.reference_marker or "")
                                              else None),
                            notes=value["s-notes"] if value["s-notes"] != s.notes else None,
-                           add_targets=tuple(added), edit_targets=tuple(changes), remove_targets=removed, **air)
+                           add_targets=tuple(added), edit_targets=tuple(changes), remove_targets=removed, **air,
+                           **model)

@@ -25,12 +25,21 @@ def density_text(s: Session) -> str:
     return f"{rho:.4f} kg/m³" + (" (default: no air conditions)" if default else "")
 
 
-def describe(s: Session) -> str:
+def model_text(s: Session, profiles: dict | None = None) -> str:
+    """The session's model in markup: its profile with its parameters, or the default model."""
+    if s.profile_id is None:
+        return "model: default [dim](no profile; e sets one, k calibrates)[/]"
+    p = (profiles or {}).get(s.profile_id)
+    return "model: profile " + markup_safe(p.summary() if p is not None else f"'{s.profile}'")
+
+
+def describe(s: Session, profiles: dict | None = None) -> str:
     head = f"[b]Session {s.id}[/] {s.date}" + (f" at {markup_safe(s.facility)}" if s.facility else "")
     lines = [head + f" · {s.n_shots} shot(s) · reference marker {markup_safe(s.reference_marker or '–')}"]
     air = (f"air {s.temperature_c:g} °C, {s.humidity_pct:g} % RH, {s.pressure_pa:g} Pa → "
            if s.temperature_c is not None else "")
     lines.append(f"{air}air density {density_text(s)}")
+    lines.append(model_text(s, profiles))
     for t in s.targets:
         c = ", ".join(f"{v:+.2f}" for v in t.offset)
         lines.append(f"  {markup_safe(t.name)}: c = ({c}) m, ⌀ {100 * t.diameter_m:.1f} cm, height {100 * t.height_m:.0f} cm")
@@ -50,18 +59,20 @@ class SessionsScreen(MainScreen):
     AUTO_FOCUS = "#sessions"
     BINDINGS = [Binding("enter", "open", "Open its shots"), Binding("n", "new", "New session"),
                 Binding("c", "copy", "New like this"), Binding("e", "edit", "Edit"),
-                Binding("d", "delete", "Delete"), Binding("r", "reload", "Reload")]
+                Binding("k", "calibrate", "Calibrate"), Binding("d", "delete", "Delete"),
+                Binding("r", "reload", "Reload")]
 
     def __init__(self) -> None:
         super().__init__()
         self.sessions: list[Session] = []
+        self.profiles: dict = {}  # id -> Profile
         self._filled = False
 
     def compose(self) -> ComposeResult:
         yield NavBar(self.MODE)
         yield Static("Sessions   [dim]enter opens its shots[/]", classes="screen-title")
         table = DataTable(id="sessions", cursor_type="row", zebra_stripes=True)
-        table.add_columns("id", "date", "facility", "ρ kg/m³", "targets", "shots")
+        table.add_columns("id", "date", "shots", "model", "ρ kg/m³", "targets", "facility")
         yield table
         with Horizontal(id="session-detail"):
             yield Static("No sessions yet: press [b]n[/] to create one.", id="session-info")
@@ -69,12 +80,17 @@ class SessionsScreen(MainScreen):
         yield Footer()
 
     def reload(self) -> None:
-        self.papp.background(lambda: self.papp.core.run(list_sessions), self._fill, what="sessions")
+        from puckapp.store.profiles import list_profiles
+
+        self.papp.background(lambda: (self.papp.core.run(list_sessions), self.papp.core.run(list_profiles)),
+                             self._fill, what="sessions")
 
     def action_reload(self) -> None:
         self.reload()
 
-    def _fill(self, sessions: list[Session]) -> None:
+    def _fill(self, result) -> None:
+        sessions, profiles = result
+        self.profiles = {p.id: p for p in profiles}
         self.sessions = sessions
         table = self.query_one("#sessions", DataTable)
         row = table.cursor_row
@@ -85,8 +101,9 @@ class SessionsScreen(MainScreen):
         table.clear()
         for s in sessions:
             rho, default = effective_density(s)
-            table.add_row(str(s.id), s.date, markup_safe(s.facility), f"{rho:.4f}" + ("*" if default else ""),
-                          markup_safe(", ".join(t.name for t in s.targets)), str(s.n_shots), key=str(s.id))
+            table.add_row(str(s.id), s.date, str(s.n_shots), markup_safe(s.profile or "default"),
+                          f"{rho:.4f}" + ("*" if default else ""), markup_safe(", ".join(t.name for t in s.targets)),
+                          markup_safe(s.facility), key=str(s.id))
         if sessions:
             row = min(max(row, 0), len(sessions) - 1)
             table.move_cursor(row=row)
@@ -96,7 +113,7 @@ class SessionsScreen(MainScreen):
             self.query_one(TargetSketch).show([])
 
     def _show(self, s: Session) -> None:
-        self.query_one("#session-info", Static).update(describe(s))
+        self.query_one("#session-info", Static).update(describe(s, self.profiles))
         self.query_one(TargetSketch).show(sketch_targets(s.targets))
 
         def job():
@@ -140,15 +157,25 @@ class SessionsScreen(MainScreen):
         self._filled = False
         self.reload()
 
+    def _profiles(self) -> list:
+        return sorted(self.profiles.values(), key=lambda p: p.name.casefold())
+
     def action_new(self) -> None:
-        self.app.push_screen(SessionForm(self.papp.today), self._created)
+        self.app.push_screen(SessionForm(self.papp.today, profiles=self._profiles()), self._created)
 
     def action_copy(self) -> None:
         s = self.selected()
         if s is None:
             self.app.notify("No session to copy: press n for a new one", severity="warning")
             return
-        self.app.push_screen(SessionForm(self.papp.today, like=s), self._created)
+        self.app.push_screen(SessionForm(self.papp.today, like=s, profiles=self._profiles()), self._created)
+
+    def action_calibrate(self) -> None:
+        """Calibrate the model to validation shots, starting from the highlighted session."""
+        from puckapp.tui.screens.calibrate import CalibrateScreen
+
+        s = self.selected()
+        self.app.push_screen(CalibrateScreen({s.id} if s is not None else set()), lambda _: self.reload())
 
     def action_edit(self) -> None:
         s = self.selected()
@@ -173,13 +200,16 @@ class SessionsScreen(MainScreen):
                 if not res.changed:
                     self.app.notify(f"Session {s.id}: nothing changed", markup=False)
                 else:
-                    self.app.notify(f"Saved session {s.id}: " + "; ".join(res.changed)
-                                    + (f". Re-analysed {res.reanalysed} shot(s) with the new setup."
-                                       if res.reanalysed else ". No shot's prediction changed."),
+                    model = (f"the model profile '{res.session.profile}'" if res.session.profile
+                             else "the default model")
+                    how = (f"Re-analysed {res.reanalysed} shot(s) with {model}." if res.profile_changed else
+                           f"Re-analysed {res.reanalysed} shot(s) with the new setup." if res.reanalysed
+                           else "No shot's prediction changed.")
+                    self.app.notify(f"Saved session {s.id}: " + "; ".join(res.changed) + ". " + how,
                                     markup=False, timeout=10)
                 self.reload()
-            self.app.push_screen(SessionForm(self.papp.today, session=s, shots_at=shots_at, reference_m=ref),
-                                 saved)
+            self.app.push_screen(SessionForm(self.papp.today, session=s, shots_at=shots_at, reference_m=ref,
+                                             profiles=self._profiles()), saved)
         self.papp.background(job, open_form, what="edit session")
 
     def action_delete(self) -> None:

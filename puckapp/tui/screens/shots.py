@@ -15,7 +15,7 @@ from puckapp.store.players import name_sort_key
 from puckapp.tui.components.fit_table import Col, FitTable
 from puckapp.tui.components.nav import NavBar, TitleBar
 from puckapp.tui.components.outcomes import STATUS_STYLE
-from puckapp.tui.components.target_face import Mark, TargetFace
+from puckapp.tui.components.target_face import Mark, Sigma, TargetFace
 from puckapp.tui.components.trajectory import TrajectoryView
 from puckapp.tui.core import fmt, impact_cm, radial_cm, shot_flight
 from puckapp.tui.screens.base import MainScreen
@@ -284,6 +284,32 @@ class ShotsScreen(MainScreen):
         ask_undo(self, self.reload)
 
 
+def shot_sigma(shot: Shot) -> Sigma | None:
+    """The 1 sigma ellipse of a shot's predicted impact (cm), if it has one."""
+    p = shot.prediction or {}
+    xz = impact_cm(shot)
+    sx, sz, corr = p.get("sigma_x_cm"), p.get("sigma_z_cm"), p.get("corr")
+    if xz is None or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (sx, sz)):
+        return None
+    if not (sx > 0 and sz > 0):
+        return None
+    return Sigma(xz[0], xz[1], float(sx), float(sz), float(corr) if isinstance(corr, (int, float)) else 0.0)
+
+
+def model_label(options: dict | None) -> str:
+    """The model a shot was computed with, for the shot view."""
+    o = options or {}
+    if o.get("profile"):
+        from puckapp.store.profiles import profile_summary
+
+        return "profile " + profile_summary(str(o["profile"]), o, None, None)
+    if not o:
+        return "–"
+    from puckapp.store.importer import ModelOptions
+
+    return ModelOptions.from_json(o).label()
+
+
 def load_shot_view(core, shot_id: int):
     """The shot, its session, the other ok shots at its target, and its flown trajectory."""
     shot = core.run(get_shot, shot_id)
@@ -300,7 +326,7 @@ class ShotScreen(MainScreen):
 
     BINDINGS = [Binding("escape,backspace", "back", "Back"), Binding("m", "move", "Reassign"),
                 Binding("x", "exclude", "Exclude"), Binding("i", "include", "Include"),
-                Binding("d", "delete", "Delete")]
+                Binding("d", "delete", "Delete"), Binding("z", "zoom", "Zoom on 1σ")]
 
     def __init__(self, shot_id: int) -> None:
         super().__init__()
@@ -308,8 +334,8 @@ class ShotScreen(MainScreen):
         self.shot: Shot | None = None
 
     def compose(self) -> ComposeResult:
-        yield TitleBar(f"Shot {self.shot_id}   [dim]esc back · m reassign · x exclude · i include · d delete[/]",
-                       id="shot-title")
+        yield TitleBar(f"Shot {self.shot_id}   [dim]esc back · m reassign · x exclude · i include · d delete · "
+                       "z zoom on 1σ[/]", id="shot-title")
         yield Static("loading…", id="shot-info")
         with Horizontal(id="shot-body"):
             yield TrajectoryView(id="shot-trajectory")
@@ -342,6 +368,11 @@ class ShotScreen(MainScreen):
         if self.shot is not None:
             ask_delete(self, self.shot, lambda: self.dismiss(None))
 
+    def action_zoom(self) -> None:
+        if not self.query_one(TargetFace).toggle_zoom():
+            self.app.notify("This shot has no 1σ ellipse to zoom on (no per-shot uncertainty stored)",
+                            severity="warning")
+
     def _show(self, result) -> None:
         shot, session, others, flight = result
         self.shot = shot
@@ -354,22 +385,31 @@ class ShotScreen(MainScreen):
                  f"launch {fmt(launch.get('speed_mps'))} m/s, spin {fmt(launch.get('spin_rps'))} rev/s, "
                  f"AoA {fmt(launch.get('aoa_deg'))}°, elevation {fmt(launch.get('elevation_deg'))}°, "
                  f"azimuth {fmt(launch.get('azimuth_deg'))}°"]
+        sigma = shot_sigma(shot)
         if xz is not None:
             lines.append(f"impact x {xz[0]:+.1f} cm, z {xz[1]:+.1f} cm, radial {fmt(radial_cm(shot))} cm, "
                          f"flight {fmt(pred.get('time_s'), '.3f')} s"
+                         + (f", [magenta]1σ ±{sigma.sx_cm:.2f} × {sigma.sz_cm:.2f} cm[/]" if sigma else "")
                          + (" [red](hit the ice first)[/]" if pred.get("hit_ice") else ""))
         style = STATUS_STYLE.get(shot.status, "")
         status = f"[{style}]{shot.status}[/]" if style else shot.status
+        model = f" · model: {markup_safe(model_label(shot.model_options))}"
         if shot.excluded_by_staff:
             lines.append(f"status {status}: [b]excluded by staff[/]: {markup_safe(shot.manual_exclusion or '')}"
                          " (i includes it again)")
         if shot.exclusions:
             lines.append(f"status {status}: " + markup_safe("; ".join(shot.exclusions)))
         elif not shot.excluded_by_staff:
-            lines.append(f"status {status}")
+            lines.append(f"status {status}{model}")
+        if shot.exclusions or shot.excluded_by_staff:
+            lines.append(model[3:])
+        measured = None
         if shot.measured and shot.measured.get("x_cm") is not None:
             m = shot.measured
-            lines.append(f"measured x {m['x_cm']:+.1f} cm, z {m['z_cm']:+.1f} cm")
+            err = (f" (model error {m['error_x_cm']:+.2f}, {m['error_z_cm']:+.2f} cm)"
+                   if m.get("error_x_cm") is not None and m.get("error_z_cm") is not None else "")
+            lines.append(f"measured x {m['x_cm']:+.1f} cm, z {m['z_cm']:+.1f} cm{err}")
+            measured = (float(m["x_cm"]), float(m["z_cm"]))  # from the target centre, as the impact
         self.query_one("#shot-info", Static).update("\n".join(lines))
         traj = self.query_one(TrajectoryView)
         centre = pred.get("target_centre_m")
@@ -383,4 +423,5 @@ class ShotScreen(MainScreen):
             marks.append(Mark(xz[0], xz[1], shot.id, shot.shot_type))
         face = self.query_one(TargetFace)
         face.show(marks, diameter_m=target.diameter_m if target else None, height_m=target.height_m if target else None,
-                  highlight=shot.id, caption=f"shot {shot.id} highlighted, {shot.player}'s others at {shot.target}")
+                  highlight=shot.id, caption=f"shot {shot.id} highlighted, {shot.player}'s others at {shot.target}",
+                  sigma=sigma, measured=measured)

@@ -19,7 +19,7 @@ from textual.widgets import Button, Footer, Input, Label, Static
 from puckapp.errors import PuckappError
 from puckapp.store import get_session, get_shot
 from puckapp.store.watch import AssignmentBox, FolderWatcher, check_settle, find_backlog, watch_loop
-from puckapp.tui.components.assignment import ShotAssignment
+from puckapp.tui.components.assignment import ShotAssignment, model_hint
 from puckapp.tui.components.fields import TextField
 from puckapp.tui.components.modals import ConfirmModal
 from puckapp.tui.components.nav import NavBar
@@ -66,6 +66,7 @@ class WatchScreen(MainScreen):
                         yield Label("Settle s")
                         yield TextField(f"{float(settle):g}", placeholder="e.g. 1", id="watch-settle")
                 yield ShotAssignment(id="watch-assign")
+                yield Static("", id="watch-model", classes="hint")
                 with Horizontal(classes="buttons"):
                     yield Button("Start watching (ctrl+r)", variant="success", id="watch-toggle", compact=True)
                     yield Button("Pause (p)", id="watch-pause", compact=True, disabled=True)
@@ -87,6 +88,8 @@ class WatchScreen(MainScreen):
         self.query_one(ShotAssignment).set_choices(*result)
 
     def on_shot_assignment_changed(self, event: ShotAssignment.Changed) -> None:
+        self.query_one("#watch-model", Static).update(
+            model_hint(event.assignment, self.query_one(ShotAssignment).sessions))
         if self.state not in ("on", "paused"):
             return
         new = event.assignment.complete()
