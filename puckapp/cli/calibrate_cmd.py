@@ -47,8 +47,9 @@ def _fit_list(text: str) -> tuple[str, ...]:
 @store_errors
 def run_calibrate(args: argparse.Namespace) -> int:
     from puckapp.store import get_session
-    from puckapp.store.profiles import calibrate_profile, calibration_shots, find_profile
+    from puckapp.store.profiles import calibrate_profile, calibration_shots, check_profile_name, find_profile
 
+    check_profile_name(args.name)
     with open_store_from_args(args, create=False) as store:  # read-only until there is a result
         existing = find_profile(store, args.name) if not store.ephemeral else None
         if existing is not None and not args.replace:

@@ -80,6 +80,14 @@ def is_default_name(name: str | None) -> bool:
     return name is None or not str(name).strip() or str(name).strip().casefold() == DEFAULT_MODEL
 
 
+def check_profile_name(name: str) -> str:
+    """A profile's name: one line, not empty, and not 'default' (which means the shipped model)."""
+    name = check_name(name, "profile name")
+    if is_default_name(name):
+        raise PuckappError(f"'{name}' names the shipped model (no profile); choose another profile name")
+    return name
+
+
 def resolve_profile(store: Store, name: str | int | None) -> Profile | None:
     """The profile a name stands for, None for the default model ('default', '' or None); an
     unknown name is a PuckappError listing the known ones."""
@@ -147,9 +155,7 @@ def add_profile(store: Store, name: str, parameters: dict[str, Any], *, fit: dic
 
     A replaced profile keeps its id, so the sessions that use it use the new parameters from now on
     (`apply_session_model` re-runs their shots)."""
-    name = check_name(name, "profile name")
-    if is_default_name(name):
-        raise PuckappError(f"'{name}' names the shipped model (no profile); choose another profile name")
+    name = check_profile_name(name)
     params = _check_parameters(parameters)
     fit_text = to_json(fit or {}, "profile fit statistics")
     sessions_text = to_json([int(i) for i in session_ids], "profile sessions")
@@ -267,9 +273,7 @@ def calibrate_profile(store: Store, session_ids: Iterable[int], name: str, *, fi
     from puckapp.analysis.calibrate import DEFAULT_FIT, calibrate
     from puckapp.store.corrections import apply_session_model
 
-    name = check_name(name, "profile name")
-    if is_default_name(name):
-        raise PuckappError(f"'{name}' names the shipped model (no profile); choose another profile name")
+    name = check_profile_name(name)
     existing = find_profile(store, name)
     if existing is not None and not replace:
         raise PuckappError(f"a model profile named '{existing.name}' already exists (choose another "

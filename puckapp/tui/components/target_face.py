@@ -129,6 +129,9 @@ class TargetFace(Widget):
             c.text(self.measured[0], self.measured[1], "o", MEASURED)
         ordered = sorted(self.marks, key=lambda m: m.shot_id == self.highlight)
         for m in ordered:
+            inside = view.x0 <= m.x_cm <= view.x1 and view.y0 <= m.z_cm <= view.y1
+            if zoomed and not inside:
+                continue  # zoomed in: the other shots are off this window, not piled on its edge
             x = max(view.x0, min(view.x1, m.x_cm))
             z = max(view.y0, min(view.y1, m.z_cm))
             is_new = self.highlight is not None and m.shot_id == self.highlight

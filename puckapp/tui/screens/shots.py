@@ -335,7 +335,7 @@ class ShotScreen(MainScreen):
 
     def compose(self) -> ComposeResult:
         yield TitleBar(f"Shot {self.shot_id}   [dim]esc back · m reassign · x exclude · i include · d delete · "
-                       "z zoom on 1σ[/]", id="shot-title")
+                       "z 1σ zoom[/]", id="shot-title")
         yield Static("loading…", id="shot-info")
         with Horizontal(id="shot-body"):
             yield TrajectoryView(id="shot-trajectory")

@@ -1,0 +1,167 @@
+"""Model profiles in the TUI: picking one on the session (its shots re-analysed, the session's model
+shown on Import), and calibrating from the Sessions screen with progress, the result table, and a
+refusal said in full with nothing stored."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+from textual.widgets import Input, ProgressBar, Select, SelectionList, Static
+
+from puckapp.store import get_session, list_shots
+from puckapp.store.profiles import add_profile, list_profiles
+from tests.conftest import PROFILE
+from tests.tui.conftest import idle, make_app, needs_import, until
+
+
+def _text(widget) -> str:
+    """What a widget shows, as plain text (a Rich table rendered the way the screen draws it)."""
+    from rich.console import Console, ConsoleRenderable
+
+    content = getattr(widget, "content", None)
+    if isinstance(content, ConsoleRenderable) and not hasattr(content, "plain"):
+        console = Console(width=max(widget.size.width, 40), record=True, file=open("/dev/null", "w"))
+        console.print(content)
+        return console.export_text()
+    r = widget.render()
+    return getattr(r, "plain", str(r))
+
+
+def screen_name(app) -> str:
+    return app.screen.__class__.__name__
+
+
+@pytest.fixture
+def study_core(small_study_template, tmp_path):
+    """A Core on a copy of the small validation study (sessions A and B, 12 measured shots each)."""
+    from puckapp.tui.core import Core
+
+    template, ids, _ = small_study_template
+    shutil.copytree(template, tmp_path / "data")
+    c = Core.open(tmp_path / "data")
+    yield c, ids
+    c.close()
+
+
+@needs_import
+async def test_picking_a_profile_on_the_session_reanalyses_its_shots(imported, tmp_path):
+    add_profile(imported.store, "rink", PROFILE, session_ids=[1], n_shots=12)
+    before = {s.id: s.prediction["x_cm"] for s in list_shots(imported.store, 1) if s.status == "ok"}
+    app = make_app(imported, tmp_path)
+    async with app.run_test(size=(200, 50)) as pilot:
+        await pilot.press("2")
+        await idle(app, pilot)
+        assert "model: default" in _text(app.screen.query_one("#session-info"))
+        await pilot.press("e")
+        await until(pilot, lambda: screen_name(app) == "SessionForm")
+        form = app.screen
+        model = form.query_one("#s-profile", Select)
+        model.focus()
+        await pilot.press("enter", "down", "enter")  # open the list, the profile below "default model"
+        await pilot.pause()
+        assert model.value == form.chosen_profile().id
+        assert "Magnus k 0.200" in _text(form.query_one("#s-profile-hint"))
+        await pilot.press("ctrl+s")
+        await until(pilot, lambda: screen_name(app) == "SessionsScreen", timeout=60)
+        await idle(app, pilot)
+        assert "model: profile 'rink'" in _text(app.screen.query_one("#session-info"))
+        # the Import screen says which model the chosen session's shots get
+        await pilot.press("3")
+        await idle(app, pilot)
+        app.screen.query_one("ShotAssignment").select(session_id=1)
+        await pilot.pause()
+        assert "profile rink" in _text(app.screen.query_one("#import-model"))
+    assert get_session(imported.store, 1).profile == "rink"
+    shots = [s for s in list_shots(imported.store, 1) if s.status == "ok"]
+    assert len(shots) == len(before) and all(s.model_options["profile"] == "rink" for s in shots)
+    assert all(s.prediction["x_cm"] != before[s.id] for s in shots)
+
+
+async def test_calibrating_from_the_sessions_screen_shows_progress_and_the_result(study_core, tmp_path):
+    core, ids = study_core
+    app = make_app(core, tmp_path)
+    seen: list[float] = []
+    async with app.run_test(size=(200, 50)) as pilot:
+        await pilot.press("2")
+        await idle(app, pilot)
+        table = app.screen.query_one("#sessions")
+        table.move_cursor(row=[s.id for s in app.screen.sessions].index(ids["A"]))
+        await pilot.press("k")
+        await until(pilot, lambda: screen_name(app) == "CalibrateScreen")
+        await idle(app, pilot)
+        screen = app.screen
+        assert screen.query_one("#cal-sessions", SelectionList).selected == [ids["A"]]
+        await pilot.press("tab", *"Rink 2")  # typed into the name: "2" and "k" stay text on a form
+        await pilot.pause()
+        assert screen.query_one("#cal-name", Input).value == "Rink 2" and screen_name(app) == "CalibrateScreen"
+        bar = screen.query_one("#cal-progress", ProgressBar)
+        await pilot.press("ctrl+r")
+
+        def progressed() -> bool:
+            seen.append(bar.progress)
+            return not screen.running
+        await until(pilot, progressed, timeout=120, step=0.05)
+        await idle(app, pilot)
+        status = _text(screen.query_one("#cal-status"))
+        result = _text(screen.query_one("#cal-result", Static))
+        assert "Stored model profile 'Rink 2'" in status and "MAE" in status
+        for label in ("C_L scale", "Magnus k", "MAE before", "MAE after", "CV MAE", "x bias L", "95 % interval"):
+            assert label in result, label
+        assert bar.progress == 100 and any(0 < p < 100 for p in seen)  # it moved while the fit ran
+        assert screen.query_one("#cal-profiles").row_count == 1
+        await pilot.press("escape")
+        await until(pilot, lambda: screen_name(app) == "SessionsScreen")
+    (p,) = list_profiles(core.store)
+    assert p.name == "Rink 2" and p.session_ids == (ids["A"],) and p.parameters["magnus"] is True
+    assert p.fit["mae_after_cm"] < p.fit["mae_before_cm"]
+    assert f"{p.fit['cv_mae_cm']:.2f} cm" in result
+
+
+@needs_import
+async def test_a_refused_calibration_says_why_and_stores_nothing(imported, tmp_path):
+    app = make_app(imported, tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.press("2", "k")
+        await until(pilot, lambda: screen_name(app) == "CalibrateScreen")
+        await idle(app, pilot)
+        screen = app.screen
+        await pilot.press("ctrl+r")  # no name yet: said, nothing run
+        await pilot.pause()
+        assert "Type a name" in _text(screen.query_one("#cal-status"))
+        screen.query_one("#cal-name", Input).value = "demo"
+        await pilot.press("ctrl+r")
+        await until(pilot, lambda: "Refused" in _text(screen.query_one("#cal-status")), timeout=60)
+        status = " ".join(_text(screen.query_one("#cal-status")).split())
+        # the demo store holds one left-handed player: the Magnus k cannot be told from an offset
+        assert "cannot identify the Magnus k: it needs left- and right-handed shots" in status
+        assert "found 10 left and 0 right" in status and "Nothing was stored." in status
+        assert not screen.running and screen.query_one("#cal-name", Input).disabled is False
+    assert list_profiles(imported.store) == []
+
+
+SIZES = [pytest.param((80, 24), id="80x24"), pytest.param((200, 50), id="200x50")]
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_calibrate_screen_after_a_fit(snap_compare, study_core, tmp_path, monkeypatch, size):
+    core, ids = study_core
+    monkeypatch.setattr("puckapp.store.profiles.utc_now", lambda: "2026-12-20T10:00:00+00:00")
+
+    async def run_before(pilot):
+        app = pilot.app
+        await pilot.press("2")
+        await idle(app, pilot)
+        app.screen.query_one("#sessions").move_cursor(row=[s.id for s in app.screen.sessions].index(ids["A"]))
+        await pilot.press("k")
+        await until(pilot, lambda: screen_name(app) == "CalibrateScreen")
+        await idle(app, pilot)
+        app.screen.query_one("#cal-name", Input).value = "Rink 2"
+        await pilot.press("ctrl+r")
+        await until(pilot, lambda: not app.screen.running and "Stored" in _text(app.screen.query_one("#cal-status")),
+                    timeout=120)
+        await idle(app, pilot)
+        app.clear_notifications()
+        app.screen.query_one("#cal-name", Input).focus()
+        await pilot.pause()
+    assert snap_compare(make_app(core, tmp_path), terminal_size=size, run_before=run_before)
