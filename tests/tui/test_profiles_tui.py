@@ -165,3 +165,34 @@ def test_calibrate_screen_after_a_fit(snap_compare, study_core, tmp_path, monkey
         app.screen.query_one("#cal-name", Input).focus()
         await pilot.pause()
     assert snap_compare(make_app(core, tmp_path), terminal_size=size, run_before=run_before)
+
+
+@needs_import
+async def test_the_shot_view_draws_the_1_sigma_ellipse_and_zooms_on_it(imported, tmp_path):
+    from puckapp.tui.components.target_face import TargetFace
+
+    app = make_app(imported, tmp_path)
+    async with app.run_test(size=(120, 40)) as pilot:
+        await pilot.press("5")
+        await idle(app, pilot)
+        await pilot.press("enter")
+        await until(pilot, lambda: screen_name(app) == "ShotScreen")
+        await idle(app, pilot)
+        face = app.screen.query_one(TargetFace)
+        shot = app.screen.shot
+        sx, sz = shot.prediction["sigma_x_cm"], shot.prediction["sigma_z_cm"]
+        assert face.sigma is not None and (face.sigma.sx_cm, face.sigma.sz_cm) == (sx, sz)
+        assert f"1σ ±{sx:.2f}×{sz:.2f} cm" in face.render().plain
+        assert f"1σ ±{sx:.2f} × {sz:.2f} cm" in _text(app.screen.query_one("#shot-info"))
+        await pilot.press("z")
+        await pilot.pause()
+        zoomed = face.render().plain
+        assert face.zoom and "zoom" in zoomed and "o measured" in zoomed
+        picture = zoomed.rsplit("\n", 1)[0]
+        assert "X" in picture and "o" in picture  # the shot and its measured position, ellipse around
+        # 2 sigma and M fit the window, which is a few cm wide: the ellipse spans several dots
+        width = float(zoomed.split("zoom ")[1].split(" cm")[0])
+        assert 2.0 <= width <= 10 * max(sx, sz) + 2 * abs(shot.measured["error_x_cm"]) + 3
+        await pilot.press("z")
+        await pilot.pause()
+        assert not face.zoom and "net 183×122 cm" in face.render().plain
