@@ -78,46 +78,6 @@ async def test_picking_a_profile_on_the_session_reanalyses_its_shots(imported, t
     assert all(s.prediction["x_cm"] != before[s.id] for s in shots)
 
 
-async def test_calibrating_from_the_sessions_screen_shows_progress_and_the_result(study_core, tmp_path):
-    core, ids = study_core
-    app = make_app(core, tmp_path)
-    seen: list[float] = []
-    async with app.run_test(size=(200, 50)) as pilot:
-        await pilot.press("2")
-        await idle(app, pilot)
-        table = app.screen.query_one("#sessions")
-        table.move_cursor(row=[s.id for s in app.screen.sessions].index(ids["A"]))
-        await pilot.press("k")
-        await until(pilot, lambda: screen_name(app) == "CalibrateScreen")
-        await idle(app, pilot)
-        screen = app.screen
-        assert screen.query_one("#cal-sessions", SelectionList).selected == [ids["A"]]
-        await pilot.press("tab", *"Rink 2")  # typed into the name: "2" and "k" stay text on a form
-        await pilot.pause()
-        assert screen.query_one("#cal-name", Input).value == "Rink 2" and screen_name(app) == "CalibrateScreen"
-        bar = screen.query_one("#cal-progress", ProgressBar)
-        await pilot.press("ctrl+r")
-
-        def progressed() -> bool:
-            seen.append(bar.progress)
-            return not screen.running
-        await until(pilot, progressed, timeout=120, step=0.05)
-        await idle(app, pilot)
-        status = _text(screen.query_one("#cal-status"))
-        result = _text(screen.query_one("#cal-result", Static))
-        assert "Stored model profile 'Rink 2'" in status and "MAE" in status
-        for label in ("C_L scale", "Magnus k", "MAE before", "MAE after", "CV MAE", "x bias L", "95 % interval"):
-            assert label in result, label
-        assert bar.progress == 100 and any(0 < p < 100 for p in seen)  # it moved while the fit ran
-        assert screen.query_one("#cal-profiles").row_count == 1
-        await pilot.press("escape")
-        await until(pilot, lambda: screen_name(app) == "SessionsScreen")
-    (p,) = list_profiles(core.store)
-    assert p.name == "Rink 2" and p.session_ids == (ids["A"],) and p.parameters["magnus"] is True
-    assert p.fit["mae_after_cm"] < p.fit["mae_before_cm"]
-    assert f"{p.fit['cv_mae_cm']:.2f} cm" in result
-
-
 @needs_import
 async def test_a_refused_calibration_says_why_and_stores_nothing(imported, tmp_path):
     app = make_app(imported, tmp_path)
@@ -144,9 +104,14 @@ SIZES = [pytest.param((80, 24), id="80x24"), pytest.param((200, 50), id="200x50"
 
 
 @pytest.mark.parametrize("size", SIZES)
-def test_calibrate_screen_after_a_fit(snap_compare, study_core, tmp_path, monkeypatch, size):
+def test_calibrating_from_the_sessions_screen_shows_progress_and_the_result(snap_compare, study_core, tmp_path,
+                                                                            monkeypatch, size):
+    """k on Sessions, the name typed ("2" and "k" stay text on a form), ctrl+r: the fit runs in a
+    worker with a moving progress bar, the result table and the stored profile appear (snapshot)."""
     core, ids = study_core
     monkeypatch.setattr("puckapp.store.profiles.utc_now", lambda: "2026-12-20T10:00:00+00:00")
+    seen: list[float] = []
+    shown: dict[str, str] = {}
 
     async def run_before(pilot):
         app = pilot.app
@@ -156,15 +121,35 @@ def test_calibrate_screen_after_a_fit(snap_compare, study_core, tmp_path, monkey
         await pilot.press("k")
         await until(pilot, lambda: screen_name(app) == "CalibrateScreen")
         await idle(app, pilot)
-        app.screen.query_one("#cal-name", Input).value = "Rink 2"
+        screen = app.screen
+        assert screen.query_one("#cal-sessions", SelectionList).selected == [ids["A"]]
+        await pilot.press("tab", *"Rink 2k")
+        await pilot.press("backspace")
+        await pilot.pause()
+        assert screen.query_one("#cal-name", Input).value == "Rink 2" and screen_name(app) == "CalibrateScreen"
+        bar = screen.query_one("#cal-progress", ProgressBar)
         await pilot.press("ctrl+r")
-        await until(pilot, lambda: not app.screen.running and "Stored" in _text(app.screen.query_one("#cal-status")),
-                    timeout=120)
+
+        def finished() -> bool:
+            seen.append(bar.progress)
+            return not screen.running and "Stored" in _text(screen.query_one("#cal-status"))
+        await until(pilot, finished, timeout=120, step=0.05)
         await idle(app, pilot)
+        shown["status"] = _text(screen.query_one("#cal-status"))
+        shown["result"] = _text(screen.query_one("#cal-result", Static))
+        shown["profiles"] = str(screen.query_one("#cal-profiles").row_count)
         app.clear_notifications()
-        app.screen.query_one("#cal-name", Input).focus()
         await pilot.pause()
     assert snap_compare(make_app(core, tmp_path), terminal_size=size, run_before=run_before)
+    assert "Stored model profile 'Rink 2'" in shown["status"] and "MAE" in shown["status"]
+    for label in ("C_L scale", "Magnus k", "MAE before", "MAE after", "CV MAE", "x bias L", "95 % interval"):
+        assert label in shown["result"], label
+    assert seen[-1] == 100 and any(0 < p < 100 for p in seen)  # it moved while the fit ran
+    assert shown["profiles"] == "1"
+    (p,) = list_profiles(core.store)
+    assert p.name == "Rink 2" and p.session_ids == (ids["A"],) and p.parameters["magnus"] is True
+    assert p.fit["mae_after_cm"] < p.fit["mae_before_cm"]
+    assert f"{p.fit['cv_mae_cm']:.2f} cm" in shown["result"]
 
 
 @needs_import
