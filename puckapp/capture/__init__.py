@@ -5,8 +5,9 @@ from puckapp.capture.analyze import (AnalysisOptions, LaunchSummary, ShotAnalysi
                                      analyze_loaded, predict, summarize)
 from puckapp.capture.c3d import read_c3d, write_c3d
 from puckapp.capture.io import detect_format, read_capture, write_capture
-from puckapp.capture.launch import (ExclusionThresholds, PhaseDefinition, PhaseFit, fit_phase, phase_rows,
-                                    reason_code, release_frame)
+from puckapp.capture.handedness import Handedness, resolve_handedness
+from puckapp.capture.launch import (ExclusionThresholds, PhaseDefinition, PhaseFit, Release, find_release,
+                                    fit_phase, late_window, phase_rows, reason_code, release_frame)
 from puckapp.capture.markerset import (THESIS_TRIANGLE, Identification, MarkerSet, identify_markers,
                                        load_marker_set, pair_distances)
 from puckapp.capture.processing import (ProcessingOptions, PuckTrack, fill_pose_gaps, lowpass,
@@ -21,7 +22,8 @@ __all__ = [
     "AnalysisOptions", "LaunchSummary", "ShotAnalysis", "analyze_capture", "analyze_loaded", "predict",
     "summarize", "read_c3d", "write_c3d", "detect_format", "read_capture", "write_capture",
     "ExclusionThresholds", "PhaseDefinition", "PhaseFit", "fit_phase", "phase_rows", "reason_code",
-    "release_frame", "THESIS_TRIANGLE", "Identification", "MarkerSet", "identify_markers",
+    "release_frame", "Release", "find_release", "late_window", "Handedness", "resolve_handedness",
+    "THESIS_TRIANGLE", "Identification", "MarkerSet", "identify_markers",
     "load_marker_set", "pair_distances", "ProcessingOptions", "PuckTrack", "fill_pose_gaps", "lowpass",
     "rigid_body_poses", "track_puck", "read_qtm_tsv", "write_qtm_tsv", "SynthCapture", "SynthTruth",
     "shot_launch", "synthesize_shot", "write_formats", "Impact", "Reference", "find_reference",

@@ -16,8 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from puckapp.capture.io import read_capture
+from puckapp.capture.handedness import STATED, Handedness, resolve_handedness
 from puckapp.capture.launch import (ExclusionThresholds, PhaseDefinition, PhaseFit, check_coverage,
-                                    fit_phase, phase_rows, quality_reasons, reason_code, release_frame)
+                                    find_release, fit_phase, late_window, phase_rows, quality_reasons,
+                                    reason_code)
 from puckapp.capture.markerset import THESIS_TRIANGLE, MarkerSet, identify_markers
 from puckapp.capture.processing import ProcessingOptions, track_puck
 from puckapp.capture.target import Impact, find_reference, make_impact, plane_crossing, relative_cm
@@ -47,8 +49,12 @@ class AnalysisOptions:
     phase: PhaseDefinition = field(default_factory=PhaseDefinition)
     capture_volume_m: float = DEFAULT_VOLUME_M  # marker positions beyond +- this (any axis) are missing
     max_bytes: int = DEFAULT_MAX_BYTES  # capture files larger than this are refused before reading
+    marker_handedness: str = "auto"  # "auto": told from the pose before release; "as-given" | "mirrored"
+    late_window: bool = False  # fit a later fully tracked window when the initial flight phase is not
 
     def __post_init__(self) -> None:
+        if self.marker_handedness not in STATED:
+            raise PuckappError(f"marker handedness must be one of {', '.join(STATED)}, got {self.marker_handedness!r}")
         if not (math.isfinite(self.capture_volume_m) and self.capture_volume_m > 0):
             raise PuckappError(f"capture volume must be a positive number of metres, got {self.capture_volume_m!r}")
         off = tuple(float(c) for c in self.target_offset)
@@ -137,6 +143,8 @@ class ShotAnalysis:
     uncertainty: ImpactUncertainty | None = None  # 1 sigma impact ellipse from the marker noise
     launch_covariance: LaunchCovariance | None = None  # what it was propagated from
     notes: tuple[str, ...] = ()  # what reading and cleaning changed (a dropped cut row, outliers), one line each
+    handedness: Handedness | None = None  # marker set as given or its mirror image, and what decided it
+    late_window: dict | None = None  # set when a later window than the thesis's was fitted (late_window option)
 
     @property
     def reason_codes(self) -> tuple[str, ...]:
@@ -167,6 +175,8 @@ class ShotAnalysis:
             "phase_frames": list(self.phase_frames) if self.phase_frames else None,
             "uncertainty": self.launch_covariance.to_json() if self.launch_covariance else None,
             "notes": list(self.notes),
+            "marker_handedness": self.handedness.to_json() if self.handedness else None,
+            "late_window": self.late_window,
         }
 
     def _impact_json(self) -> dict | None:
@@ -266,37 +276,69 @@ def analyze_loaded(capture: Capture, options: AnalysisOptions, params: ModelPara
                   target_centre_m=centre, reference_marker=ref.label, puck_markers=ident.labels,
                   evaluate_at_m=eval_y, notes=notes)
 
-    release = release_frame(track, options.phase.release_tolerance_mps)
-    if release is None:
+    tol = options.phase.release_tolerance_mps
+    found = find_release(track, tol)
+    if found is None:
         return ShotAnalysis(status="excluded", reasons=(
             "insufficient data: the puck is never tracked (no two consecutive frames with a pose)",),
             release_frame=None, launch=None, impact=None, measured=None, error=None, **common)
+    # Frames before release: all before the release row, or, where the puck came into view already in
+    # flight (release not captured), those before it came into view.
+    before = found.row if found.captured else next((a for a, b in track.segments if a <= found.row < b), found.row)
+    hand = resolve_handedness(points, ms, track, before, ident.labels, params.puck, options.marker_handedness)
+    common["handedness"] = hand
+    if hand.mirrored:  # the markers are the set's mirror image: track the puck with that
+        ms = ms.mirrored()
+        track = track_puck(points, ms.body, capture.rate_hz, options.processing)
+        found = find_release(track, tol) or found
+        how = (f"from {hand.votes[1]} frame(s) before release, on the ice face up" if hand.decided_by ==
+               "pre-release pose" else "by the rigid-body fit" if hand.decided_by == "fit residual" else "as stated")
+        common["notes"] = notes + (f"the puck markers {', '.join(ident.labels)} are the mirror image of the marker "
+                                   f"set (told {how}); the puck is tracked with the mirror image",)
+    release = found.row
     rows = phase_rows(release, capture.rate_hz, options.phase)
     release_no = capture.first_frame + release
     phase_no = (capture.first_frame + rows[0], capture.first_frame + rows[1] - 1)
-    reasons = check_coverage(track, release, rows, ident.labels)  # name markers as the capture labels them
+    reasons = check_coverage(track, found, rows, ident.labels)  # name markers as the capture labels them
+    late = None
+    if reasons and options.late_window and hand.mirrored is not None:
+        later = late_window(track, rows)
+        if later is not None:
+            late = {"phase_frames": [capture.first_frame + later[0], capture.first_frame + later[1] - 1],
+                    "thesis_phase_frames": list(phase_no), "frames_late": later[0] - rows[0],
+                    "ms_late": (later[0] - rows[0]) / capture.rate_hz * 1e3, "instead_of": list(reasons)}
+            common["notes"] = common["notes"] + (
+                f"late window: the launch state is fitted over frames {late['phase_frames'][0]}-"
+                f"{late['phase_frames'][1]}, {late['frames_late']} frames ({late['ms_late']:.0f} ms) later than "
+                f"the thesis's initial flight phase (frames {phase_no[0]}-{phase_no[1]}), which the thesis "
+                f"would exclude: {'; '.join(reasons)}",)
+            rows, reasons = later, []
+            phase_no = (capture.first_frame + rows[0], capture.first_frame + rows[1] - 1)
+    if hand.mirrored is None:
+        reasons.append(hand.reason)
     if reasons:
         return ShotAnalysis(status="excluded", reasons=tuple(reasons), release_frame=release_no,
                             launch=None, impact=None, measured=None, error=None, phase_frames=phase_no,
                             **common)
-    fit = fit_phase(track, release, rows, params.gravity, points, ms.body)
+    body = ms.body
+    fit = fit_phase(track, release, rows, params.gravity, points, body)
     unflyable = _unflyable(fit)  # before the model sees it: an absurd fit is excluded, not flown
     if params.aero and not unflyable:
         acc, turn = phase_dynamics(LaunchState(fit.position, fit.velocity, fit.orientation, fit.omega),
                                    params)
-        fit = fit_phase(track, release, rows, params.gravity, points, ms.body, acceleration=acc,
+        fit = fit_phase(track, release, rows, params.gravity, points, body, acceleration=acc,
                         precession=turn)
         unflyable = _unflyable(fit)
     reasons += quality_reasons(fit, options.thresholds)
     if unflyable:
         return ShotAnalysis(status="excluded", reasons=tuple(reasons) + (f"measurement error: {unflyable}",),
                             release_frame=release_no, launch=None, impact=None, measured=None, error=None,
-                            phase_frames=phase_no, **common)
+                            phase_frames=phase_no, late_window=late, **common)
     state = LaunchState(fit.position, fit.velocity, fit.orientation, fit.omega)
     launch = summarize(state, params, fit.epoch_s, float(track.t[release]), fit)
     impact, at_eval = predict(state, centre, params, eval_y)
-    sigma, dof = marker_noise(points, ms.body, track, rows)
-    cov = (launch_covariance(points, ms.body, track, rows, fit.orientation, sigma, dof)
+    sigma, dof = marker_noise(points, body, track, rows)
+    cov = (launch_covariance(points, body, track, rows, fit.orientation, sigma, dof)
            if math.isfinite(sigma) else None)
     spread = (impact_uncertainty(state, cov, params, impact.plane_y_m)
               if cov is not None and impact.stopped_by == "plane" else None)
@@ -314,7 +356,7 @@ def analyze_loaded(capture: Capture, options: AnalysisOptions, params: ModelPara
     return ShotAnalysis(status="excluded" if reasons else "ok", reasons=tuple(reasons),
                         release_frame=release_no, launch=launch, impact=impact, measured=measured,
                         error=error, model_at_eval=model_at_eval, phase_frames=phase_no,
-                        uncertainty=spread, launch_covariance=cov, **common)
+                        uncertainty=spread, launch_covariance=cov, late_window=late, **common)
 
 
 __all__ = ["AnalysisOptions", "LaunchSummary", "ShotAnalysis", "analyze_capture", "analyze_loaded",

@@ -2,7 +2,8 @@
 
 Definitions (at capture rate f):
 - release: the frame of maximum filtered centre-of-mass speed (the first frame within
-  `release_tolerance_mps`, 0.2 m/s, of the maximum: see release_frame);
+  `release_tolerance_mps`, 0.2 m/s, of the maximum, and what a track gap right after release
+  changes: see find_release);
 - initial flight phase: frames release + L ... release + L + N - 1 with L = round(0.020 f) and
   N = max(round(0.054 f) + 1, 4): at 240 Hz L = 5 (20.8 ms) and N = 14 frames, whose first and last
   are 13 frame intervals = 54.2 ms apart (the thesis's "54 ms, 13 frames" read as 54 ms of flight
@@ -91,25 +92,116 @@ class PhaseFit:
     max_rotation_per_frame_deg: float
 
 
-def release_frame(track: PuckTrack, tolerance_mps: float = 0.2, edge_frames: int = 3) -> int | None:
-    """First row whose filtered speed is within tolerance_mps of the maximum (None: no speed at all).
+@dataclass(frozen=True)
+class Release:
+    """Where the release was found, and whether the capture saw it."""
 
-    tolerance 0 is the thesis's strict "frame of maximum speed". After release a lofted puck slows by
-    only 0.005-0.03 m/s a frame (gravity, drag), less than the speed noise (~0.05 m/s at 0.5 mm
+    row: int  # the release row (for a release not captured: the first row at flight speed)
+    captured: bool = True  # False: the puck reached its flight speed out of view
+    lost_after: tuple[int, int] | None = None  # [start, stop) rows of a track gap that starts at release
+
+
+def find_release(track: PuckTrack, tolerance_mps: float = 0.2, edge_frames: int = 3) -> Release | None:
+    """The release: the end of blade contact, where the puck's speed is highest (None: no speed at all).
+
+    The release row is the first row whose filtered speed is within tolerance_mps of the maximum.
+    Tolerance 0 is the thesis's strict "frame of maximum speed". After release a lofted puck slows
+    by only 0.005-0.03 m/s a frame (gravity, drag), less than the speed noise (~0.05 m/s at 0.5 mm
     marker noise), so the strict maximum wanders many frames late; the stick's acceleration before
     release is ~0.25 m/s a frame or more, so the first frame within 0.2 m/s of the maximum is the
     release frame or a frame next to it. The edge_frames first and last frames of each tracked
     segment are not searched (one-sided derivatives and filter padding make their speed unreliable).
+
+    Markers hidden right after release (by the stick, the shooter) end a segment there, and the
+    puck comes back into view in flight: the speed at release is then only in the segment's last
+    frames, which are not searched. So where a segment never reaches the flight speed of the next
+    one (that speed carried back across the gap, drag slows the puck meanwhile), and the next one
+    is in flight from its start, the segment before the gap decides: if it was still speeding up
+    and, carried on at its last rate, reaches the flight speed at most 2 frames after its end, the
+    release is in its last frames, where that line crosses the flight speed (the puck was lost at
+    release or just after). The rate comes from straight lines through the raw centre of mass over
+    its last 5 frames and the 5 before (the filter's padding bends the speed at a segment's end).
+    Otherwise the release happened out of view: not captured. A capture that starts with the puck
+    already in flight keeps the thesis's reading (release at the fastest frame).
     """
     speed = track.speed.copy()
-    for a, b in track.segments:  # one-sided derivatives and filter padding at segment ends
+    segs = track.segments
+    for a, b in segs:
         if b - a > 2 * edge_frames + 1:
             speed[a:a + edge_frames] = np.nan
             speed[b - edge_frames:b] = np.nan
     if not np.isfinite(speed).any():
         return None
-    top = np.nanmax(speed)
-    return int(np.flatnonzero(speed >= top - tolerance_mps)[0])
+    top = float(np.nanmax(speed))
+    with np.errstate(invalid="ignore"):
+        row = int(np.flatnonzero(speed >= top - tolerance_mps)[0])
+
+    def first_searchable(a: int, b: int) -> int:
+        return a + (edge_frames if b - a > 2 * edge_frames + 1 else 0)
+
+    for k in range(1, len(segs)):
+        (pa, pb), (a, b) = segs[k - 1], segs[k]
+        if pa > row:
+            break
+        first = first_searchable(a, b)
+        if not np.isfinite(speed[first]):
+            continue
+        flight = _flight_speed_back(track, speed, first, b - edge_frames, float(track.t[pb - 1]))
+        if not flight >= top - tolerance_mps:
+            continue  # not the fastest part of the capture
+        with np.errstate(invalid="ignore"):
+            seen = speed[pa:pb][np.isfinite(speed[pa:pb])]
+        if seen.size and seen.max() >= flight - tolerance_mps:
+            # The segment before the gap reaches the flight speed: the release was seen, there.
+            if row < pb:
+                return Release(row)
+            with np.errstate(invalid="ignore"):
+                return Release(pa + int(np.flatnonzero(speed[pa:pb] >= flight - tolerance_mps)[0]))
+        if speed[first] < _flight_speed_back(track, speed, first, b - edge_frames, float(track.t[first])) \
+                - 2 * tolerance_mps:
+            break  # the puck is seen speeding up after the gap: the release is there
+        if pb - pa >= 10:
+            last = pb - 1
+            v_end = _line_speed(track, pb - 5, pb)  # at last - 2
+            rate = (v_end - _line_speed(track, pb - 10, pb - 5)) / 5.0  # per frame
+            target = flight - tolerance_mps
+            if rate > 0 and v_end + 4.0 * rate >= target:
+                cross = last - 2 + (target - v_end) / rate  # where the line reaches the flight speed
+                return Release(int(min(last, max(last - edge_frames + 1, math.ceil(cross)))), True, (pb, a))
+        with np.errstate(invalid="ignore"):
+            hit = np.flatnonzero(speed[a:b] >= top - tolerance_mps)
+        return Release(a + int(hit[0]) if hit.size else first, captured=False)
+    k = next((i for i, (a, b) in enumerate(segs) if a <= row < b), None)
+    if k == 0 and segs[0][0] > 0 and row == first_searchable(*segs[0]):
+        return Release(row, captured=False)  # first seen at its fastest, after the capture began
+    return Release(row)
+
+
+def _flight_speed_back(track: PuckTrack, speed: np.ndarray, a: int, b: int, t: float, frames: int = 30) -> float:
+    """The flight speed of rows [a, a + frames) of one segment carried back to time t by a straight line
+    through it (drag slows the puck by ~0.03 m/s a frame; a line rising backwards in time is held flat)."""
+    rows = np.arange(a, min(b, a + frames))
+    v = speed[rows]
+    keep = np.isfinite(v)
+    if keep.sum() < 3:
+        return float(np.nanmax(v)) if keep.any() else math.nan
+    tt, v = track.t[rows][keep], v[keep]
+    slope, icpt = np.polyfit(tt - tt[0], v, 1)
+    return float(icpt + min(slope, 0.0) * (t - tt[0]))
+
+
+def _line_speed(track: PuckTrack, a: int, b: int) -> float:
+    """|slope| of a straight line through the raw centre of mass of rows [a, b) (m/s)."""
+    t = track.t[a:b]
+    design = np.column_stack([np.ones_like(t), t - t.mean()])
+    coef, *_ = np.linalg.lstsq(design, track.com_raw[a:b], rcond=None)
+    return float(np.linalg.norm(coef[1]))
+
+
+def release_frame(track: PuckTrack, tolerance_mps: float = 0.2, edge_frames: int = 3) -> int | None:
+    """The release row of find_release (None: the puck is never tracked)."""
+    r = find_release(track, tolerance_mps, edge_frames)
+    return None if r is None else r.row
 
 
 def phase_rows(release: int, rate_hz: float, phase: PhaseDefinition = PhaseDefinition()) -> tuple[int, int]:
@@ -117,15 +209,16 @@ def phase_rows(release: int, rate_hz: float, phase: PhaseDefinition = PhaseDefin
     return release + lag, release + lag + n
 
 
-def check_coverage(track: PuckTrack, release: int, rows: tuple[int, int], labels: tuple[str, ...]) -> list[str]:
-    """Insufficient-data reasons for this phase (empty when the phase is fully covered)."""
+def check_coverage(track: PuckTrack, release: int | Release, rows: tuple[int, int],
+                   labels: tuple[str, ...]) -> list[str]:
+    """Insufficient-data reasons for this phase (empty when the release was seen and the phase is covered)."""
+    rel = release if isinstance(release, Release) else Release(int(release))
     a, b = rows
     n = len(track.t)
     reasons = []
-    seg = next(((s, e) for s, e in track.segments if s <= release < e), None)
-    if seg is not None and seg[0] == release and release > 0:
-        reasons.append("insufficient data: release not captured (the speed is highest at the first "
-                       "frame the puck is seen)")
+    if not rel.captured:
+        reasons.append("insufficient data: release not captured (the puck comes into view already at its "
+                       "flight speed)")
     if b > n:
         last = int(np.flatnonzero(track.valid)[-1]) if track.valid.any() else -1
         reasons.append(f"insufficient data: the capture ends {(b - n) / _rate(track):.3f} s before the "
@@ -136,13 +229,33 @@ def check_coverage(track: PuckTrack, release: int, rows: tuple[int, int], labels
         miss = ~track.visible[a:b] & bad[:, None]
         names = [labels[j] for j in range(len(labels)) if miss[:, j].any()]
         if names:
+            lost = (f"; the puck is lost at release for {rel.lost_after[1] - rel.lost_after[0]} frames"
+                    if rel.lost_after else "")
             reasons.append(f"insufficient data: puck marker(s) {', '.join(names)} missing in "
                            f"{int(bad.sum())} of {b - a} frames of the initial flight phase "
-                           f"(gaps too long to fill)")
+                           f"(gaps too long to fill{lost})")
         else:
             reasons.append(f"insufficient data: no puck pose in {int(bad.sum())} frames of the "
                            f"initial flight phase")
     return reasons
+
+
+LATE_WINDOW_MAX_S = 0.25
+"""A later window (AnalysisOptions.late_window) must start within this of the initial flight phase."""
+
+
+def late_window(track: PuckTrack, rows: tuple[int, int], max_delay_s: float = LATE_WINDOW_MAX_S) -> tuple[int, int] | None:
+    """The first window of the phase's length, fully tracked, that starts at rows[0] or at most
+    max_delay_s later ([start, stop) rows), or None. Only used when staff ask for it: the thesis
+    excludes the shot instead."""
+    a, b = rows
+    n = b - a
+    ok = np.concatenate(([0], np.cumsum(track.valid.astype(np.int64))))
+    last = min(len(track.valid) - n, a + int(round(max_delay_s * _rate(track))))
+    for start in range(max(a, 0), last + 1):
+        if ok[start + n] - ok[start] == n:
+            return start, start + n
+    return None
 
 
 def _rate(track: PuckTrack) -> float:

@@ -103,6 +103,18 @@ class MarkerSet:
 
         return replace(self, labels=None if labels is None else tuple(labels))
 
+    def mirrored(self) -> "MarkerSet":
+        """The mirror image (body x -> -x): the same distances, the other handedness.
+
+        The centre of mass stays at the origin and Z' stays the face normal on the marker side, so a
+        puck whose markers were placed the other way round is described exactly by this set.
+        """
+        from dataclasses import replace
+
+        pos = tuple((-x, y, z) for x, y, z in self.positions)
+        return replace(self, positions=pos, source=f"{self.source} (mirror image)" if self.source
+                       else "mirror image")
+
 
 THESIS_TRIANGLE: Final[MarkerSet] = MarkerSet(
     names=("base_left", "base_right", "apex"),

@@ -48,6 +48,10 @@ def register(sub) -> None:
                         "identified from the inter-marker distances)")
     p.add_argument("--marker-tolerance", type=positive, metavar="MM",
                    help="distance tolerance when identifying puck markers, mm (default 3)")
+    p.add_argument("--marker-handedness", choices=["auto", "as-given", "mirrored"], default="auto",
+                   help="whether the puck's markers are the marker set or its mirror image (same "
+                        "distances, face normal flipped); auto (default) tells from the puck on the ice "
+                        "before release and excludes the shot where that cannot decide")
     p.add_argument("--evaluate-at", type=finite, metavar="Y_M",
                    help="y of the plane where measured and model positions are compared "
                         "(default: the target plane)")
@@ -58,6 +62,11 @@ def register(sub) -> None:
                    help="largest face-normal variation in the initial flight phase, deg (default 30)")
     g.add_argument("--max-gap-frames", type=_frames, default=3, metavar="N",
                    help="longest gap filled by interpolation, frames (default 3)")
+    g.add_argument("--late-window", action="store_true",
+                   help="when markers are missing in the initial flight phase (release + 20 ms, 54 ms), "
+                        "fit the first fully tracked window up to 0.25 s later instead of excluding the "
+                        "shot; the result says so (late_window in --json, a note). Off by default: the "
+                        "thesis excludes such shots as insufficient data")
     g = p.add_argument_group("input limits")
     g.add_argument("--capture-volume", type=positive, default=50.0, metavar="M",
                    help="marker positions farther than this from the origin on any axis are treated as "
@@ -87,7 +96,8 @@ def build_options(args: argparse.Namespace):
         thresholds=ExclusionThresholds(max_speed_change_mps=args.max_speed_change,
                                        max_wobble_deg=args.max_wobble),
         processing=ProcessingOptions(max_gap_frames=args.max_gap_frames),
-        capture_volume_m=args.capture_volume, max_bytes=int(args.max_file_mb * 2**20))
+        capture_volume_m=args.capture_volume, max_bytes=int(args.max_file_mb * 2**20),
+        marker_handedness=args.marker_handedness, late_window=args.late_window)
 
 
 def run(args: argparse.Namespace) -> int:
