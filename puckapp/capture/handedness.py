@@ -31,7 +31,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from puckapp.capture.markerset import MarkerSet
-from puckapp.capture.processing import PuckTrack, rigid_body_poses
+from puckapp.capture.processing import PuckTrack
 from puckapp.physics import Puck
 
 MIN_NORMAL_UP: Final[float] = 0.5
@@ -88,6 +88,23 @@ def on_ice(normal_z: np.ndarray, com_z: np.ndarray, puck: Puck, tol: float = ICE
         return (nz >= MIN_NORMAL_UP) & (z >= half * nz - tol) & (z <= rest + tol)
 
 
+def _mirror_pose(marker_set: MarkerSet) -> tuple[Rotation, np.ndarray]:
+    """The mirror image's pose relative to the set's own, for a planar set: (turn, shift) such that a
+    pose (R, c) of the set fits the same markers as the pose (R turn, c + R shift) of its mirror image.
+
+    With the markers' plane m.b = d (body frame) the reflection b -> (I - 2 m m^T) b + 2 d m fixes
+    every marker, so R b = R (I - 2 m m^T) S (S b) + 2 d R m with S the mirror (x -> -x): turn is the
+    proper rotation (I - 2 m m^T) S, shift is 2 d m (for the thesis triangle a half turn about Y'
+    and 40 mm along Z').
+    """
+    b = marker_set.body
+    c = b.mean(axis=0)
+    m = np.linalg.svd(b - c)[2][-1]
+    d = float(np.dot(m, c))
+    turn = (np.eye(3) - 2.0 * np.outer(m, m)) @ np.diag([-1.0, 1.0, 1.0])
+    return Rotation.from_matrix(turn), 2.0 * d * m
+
+
 def _residual(points: np.ndarray, body: np.ndarray) -> float:
     """Mean rigid-body fit residual (root sum of squares, m) over the frames with every marker seen."""
     full = np.flatnonzero(~np.isnan(points).any(axis=(1, 2)))
@@ -124,11 +141,12 @@ def resolve_handedness(points: np.ndarray, marker_set: MarkerSet, track: PuckTra
         return Handedness(None, "pre-release pose", reason=head + ", and the puck is not seen before release "
                           "to tell which (give --marker-handedness if the puck is known)")
     rows = rows[np.unique(np.linspace(0, len(rows) - 1, min(len(rows), MAX_FRAMES)).round().astype(int))]
-    nz_a = Rotation.from_quat(track.quat[rows]).apply([0.0, 0.0, 1.0])[:, 2]
-    ok_b, com_b, quat_b = rigid_body_poses(points[rows], mirror.body)
-    nz_b = np.full(len(rows), np.nan)
-    if ok_b.any():
-        nz_b[ok_b] = Rotation.from_quat(quat_b[ok_b]).apply([0.0, 0.0, 1.0])[:, 2]
+    rot_a = Rotation.from_quat(track.quat[rows])
+    nz_a = rot_a.apply([0.0, 0.0, 1.0])[:, 2]
+    turn, shift = _mirror_pose(marker_set)
+    nz_b = (rot_a * turn).apply([0.0, 0.0, 1.0])[:, 2]
+    com_b = track.com_raw[rows] + rot_a.apply(shift)
+    ok_b = np.isfinite(com_b).all(axis=1)
     a = int(on_ice(nz_a, track.com_raw[rows, 2], puck).sum())
     b = int(on_ice(nz_b, com_b[:, 2], puck).sum())
     votes = (a, b)

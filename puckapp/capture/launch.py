@@ -92,6 +92,12 @@ class PhaseFit:
     max_rotation_per_frame_deg: float
 
 
+MIN_SPEEDUP_MPS_PER_FRAME = 0.05
+"""A segment ending faster than this is being sped up by the stick (in flight the puck slows)."""
+MAX_DECELERATION_MPS2 = 30.0
+"""Drag and gravity slow a flying puck by less than this; a steeper fitted slope is noise."""
+
+
 @dataclass(frozen=True)
 class Release:
     """Where the release was found, and whether the capture saw it."""
@@ -144,9 +150,14 @@ def find_release(track: PuckTrack, tolerance_mps: float = 0.2, edge_frames: int 
         if pa > row:
             break
         first = first_searchable(a, b)
-        if not np.isfinite(speed[first]):
+        if pb - pa < 10 or not np.isfinite(speed[first]):
             continue
-        flight = _flight_speed_back(track, speed, first, b - edge_frames, float(track.t[pb - 1]))
+        last = pb - 1
+        v_end = _line_speed(track, pb - 5, pb)  # at last - 2
+        rate = (v_end - _line_speed(track, pb - 10, pb - 5)) / 5.0  # per frame
+        if not rate > MIN_SPEEDUP_MPS_PER_FRAME:
+            continue  # not lost while the stick was speeding it up
+        flight = _flight_speed_back(track, speed, first, b - edge_frames, float(track.t[last]))
         if not flight >= top - tolerance_mps:
             continue  # not the fastest part of the capture
         with np.errstate(invalid="ignore"):
@@ -160,34 +171,35 @@ def find_release(track: PuckTrack, tolerance_mps: float = 0.2, edge_frames: int 
         if speed[first] < _flight_speed_back(track, speed, first, b - edge_frames, float(track.t[first])) \
                 - 2 * tolerance_mps:
             break  # the puck is seen speeding up after the gap: the release is there
-        if pb - pa >= 10:
-            last = pb - 1
-            v_end = _line_speed(track, pb - 5, pb)  # at last - 2
-            rate = (v_end - _line_speed(track, pb - 10, pb - 5)) / 5.0  # per frame
-            target = flight - tolerance_mps
-            if rate > 0 and v_end + 4.0 * rate >= target:
-                cross = last - 2 + (target - v_end) / rate  # where the line reaches the flight speed
-                return Release(int(min(last, max(last - edge_frames + 1, math.ceil(cross)))), True, (pb, a))
+        target = flight - tolerance_mps
+        if v_end + 4.0 * rate >= target:
+            cross = last - 2 + (target - v_end) / rate  # where the line reaches the flight speed
+            return Release(int(min(last, max(last - edge_frames + 1, math.ceil(cross)))), True, (pb, a))
         with np.errstate(invalid="ignore"):
             hit = np.flatnonzero(speed[a:b] >= top - tolerance_mps)
         return Release(a + int(hit[0]) if hit.size else first, captured=False)
     k = next((i for i, (a, b) in enumerate(segs) if a <= row < b), None)
-    if k == 0 and segs[0][0] > 0 and row == first_searchable(*segs[0]):
-        return Release(row, captured=False)  # first seen at its fastest, after the capture began
+    if k is not None and segs[k][0] > 0:
+        first = first_searchable(*segs[k])
+        if speed[first] >= top - 2 * tolerance_mps:
+            return Release(row, captured=False)  # first seen in flight, after the capture began
     return Release(row)
 
 
 def _flight_speed_back(track: PuckTrack, speed: np.ndarray, a: int, b: int, t: float, frames: int = 30) -> float:
     """The flight speed of rows [a, a + frames) of one segment carried back to time t by a straight line
-    through it (drag slows the puck by ~0.03 m/s a frame; a line rising backwards in time is held flat)."""
+    through it (drag slows the puck by ~0.03 m/s a frame). A line rising backwards in time, or a
+    segment of fewer than 10 frames, is held flat; the slope is at most MAX_DECELERATION_MPS2."""
     rows = np.arange(a, min(b, a + frames))
     v = speed[rows]
     keep = np.isfinite(v)
     if keep.sum() < 3:
         return float(np.nanmax(v)) if keep.any() else math.nan
     tt, v = track.t[rows][keep], v[keep]
+    if keep.sum() < 10:  # too few frames for a slope: flat
+        return float(v.max())
     slope, icpt = np.polyfit(tt - tt[0], v, 1)
-    return float(icpt + min(slope, 0.0) * (t - tt[0]))
+    return float(icpt + min(max(slope, -MAX_DECELERATION_MPS2), 0.0) * (t - tt[0]))
 
 
 def _line_speed(track: PuckTrack, a: int, b: int) -> float:

@@ -403,3 +403,6 @@ def register(sub) -> None:
     add_data_argument(ld)
     ld.add_argument("--json", action="store_true", help="print a JSON summary")
     ld.set_defaults(func=run_study_load)
+    from puckapp.cli.study_coverage import register as register_coverage
+
+    register_coverage(ssub)

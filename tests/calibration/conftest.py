@@ -9,7 +9,7 @@ import pytest
 from puckapp.capture.study import StudySpec, make_study
 from puckapp.cli.main import main
 
-STUDY_SEED = 7
+STUDY_SEED = StudySpec().seed  # the default (2026): not a seed chosen after seeing results
 
 
 @pytest.fixture(scope="session")

@@ -146,13 +146,19 @@ def test_bad_fit_list_is_a_usage_error(loaded, capsys):
 
 
 def test_calibrating_on_a_brings_the_hold_out_session_within_its_targets(loaded, calibrated, study, capsys):
-    """The issue's done criterion, judged on session B, which the fit did not see.
+    """The issue's done criterion, judged on session B, which the fit did not see, of the default study.
 
     Truth: puckapp.capture.truth, with its own coefficient shapes, 1.25 x lift, 1.10 x drag,
     0.90 x pitch moment and a Magnus force. Its "true scales" are the pseudo-true parameters: what the
     same fit converges to on noise-free data (the true launch states and the true positions) of both
-    sessions; a truth with its own shapes has no other exact scale (docs/physics.md). Of 13 seeds we
-    tried, 12 cover the pseudo-true C_L scale and 12 the Magnus k; this is seed 7.
+    sessions; a truth with its own shapes has no other exact scale (docs/physics.md).
+
+    Interval coverage is a rate: a right 95 % interval misses 1 study in 20, so one study cannot
+    check it without choosing the seed. `puckapp study coverage` measures it over 20 seeds
+    (docs/physics.md quotes it); here the intervals' scale is checked on the default seed: each
+    pseudo-true value within 1.5 half-widths of the estimate (about 3 standard errors, which a
+    right interval misses with a probability of about 0.5 %; intervals too narrow by half would
+    miss it on a typical seed).
     """
     data, ids, _ = loaded
     rc, out, _ = run(capsys, "validate", "--session", ids["B"], "--data", data, "--json")
@@ -170,4 +176,30 @@ def test_calibrating_on_a_brings_the_hold_out_session_within_its_targets(loaded,
     reference = calibrate(truth_shots(study.manifest), "cl,magnus", folds=0).parameters
     for key in ("cl_scale", "magnus_k"):
         lo, hi = calibrated["ci95"][key]
-        assert lo <= reference[key] <= hi, (key, lo, reference[key], hi)
+        est, half = calibrated["parameters"][key], 0.5 * (hi - lo)
+        assert lo < est < hi and 0 < half < 0.1 * est
+        assert abs(reference[key] - est) <= 1.5 * half, (key, lo, reference[key], hi)
+
+
+def test_the_coverage_tool_judges_the_calibration_puckapp_stores(study, calibrated, loaded, capsys):
+    """`puckapp study coverage` runs this per seed: the same analysis and fit as import + calibrate,
+    the same hold-out MAE and biases as validate after rerun."""
+    from puckapp.analysis.coverage import CoverageSummary, study_trial
+    from puckapp.cli.study_coverage import trial_line
+
+    trial = study_trial(study.folder, study.manifest, "cl,magnus", seed=study.manifest["seed"])
+    assert trial.n_calibration == calibrated["n_shots"] == 24 and trial.n_holdout == 24
+    for key in ("cl_scale", "magnus_k"):
+        assert trial.parameters[key] == pytest.approx(calibrated["parameters"][key], rel=1e-6)
+        assert trial.ci95[key] == pytest.approx(tuple(calibrated["ci95"][key]), rel=1e-6)
+    reference = calibrate(truth_shots(study.manifest), "cl,magnus", folds=0).parameters
+    assert trial.reference == pytest.approx({k: reference[k] for k in trial.reference})
+    data, ids, _ = loaded
+    rc, out, _ = run(capsys, "validate", "--session", ids["B"], "--data", data, "--json")
+    v = json.loads(out)  # after the rerun with the profile (the test above), or before it
+    expect = trial.mae_after_cm if v["models"] == ["rink-2"] else trial.mae_before_cm
+    assert v["mae_total_cm"] == pytest.approx(expect, rel=1e-4)  # single flights there, one batch here
+    summary = CoverageSummary((trial,)).to_json()
+    assert summary["coverage"]["cl_scale"]["trials"] == 1 and summary["n_refused"] == 0
+    line = trial_line(trial)
+    assert f"seed {study.manifest['seed']}" in line and ("covered" in line or "MISSED" in line)
