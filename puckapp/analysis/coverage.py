@@ -131,14 +131,18 @@ def _holdout(shots: Sequence[CalibrationShot], params: ModelParams) -> tuple[flo
 
 
 def study_trial(folder: str | Path, manifest: dict, fit: Sequence[str] | str = DEFAULT_FIT, *,
-                seed: int | None = None, calibrate_on: str = "A", hold_out: str = "B") -> StudyTrial:
-    """Calibrate on one session of a study folder and judge it against the truth and the other session."""
+                seed: int | None = None, calibrate_on: str = "A", hold_out: str = "B",
+                reference: dict | None = None) -> StudyTrial:
+    """Calibrate on one session of a study folder and judge it against the truth and the other session.
+
+    reference: the pseudo-true parameters if already known (default: fitted to truth_shots here)."""
     names = _parse_fit(fit)
     keys = [PARAM_KEYS[n] for n in names]
     shots = study_shots(folder, manifest)
     if calibrate_on not in shots or hold_out not in shots:
         raise PuckappError(f"the study needs sessions {calibrate_on} and {hold_out}")
-    reference = calibrate(truth_shots(manifest), names, folds=0).parameters
+    if reference is None:
+        reference = calibrate(truth_shots(manifest), names, folds=0).parameters
     nan = {h: math.nan for h in ("L", "R")}
     try:
         result = calibrate(shots[calibrate_on], names, folds=0)

@@ -39,6 +39,12 @@ def calibrated(loaded):
     return json.loads(buf.getvalue())
 
 
+@pytest.fixture(scope="module")
+def reference(study):
+    """The study's pseudo-true C_L scale and Magnus k: the same fit on its noise-free data."""
+    return calibrate(truth_shots(study.manifest), "cl,magnus", folds=0).parameters
+
+
 def test_calibrate_json_has_exactly_the_contract_keys(calibrated):
     out = calibrated
     assert {"name", "n_shots", "parameters", "ci95", "mae_before_cm", "mae_after_cm", "cv_mae_cm"} <= set(out)
@@ -145,7 +151,7 @@ def test_bad_fit_list_is_a_usage_error(loaded, capsys):
     assert rc == 2 and "comma list" in err
 
 
-def test_calibrating_on_a_brings_the_hold_out_session_within_its_targets(loaded, calibrated, study, capsys):
+def test_calibrating_on_a_brings_the_hold_out_session_within_its_targets(loaded, calibrated, reference, capsys):
     """The issue's done criterion, judged on session B, which the fit did not see, of the default study.
 
     Truth: puckapp.capture.truth, with its own coefficient shapes, 1.25 x lift, 1.10 x drag,
@@ -154,11 +160,12 @@ def test_calibrating_on_a_brings_the_hold_out_session_within_its_targets(loaded,
     sessions; a truth with its own shapes has no other exact scale (docs/physics.md).
 
     Interval coverage is a rate: a right 95 % interval misses 1 study in 20, so one study cannot
-    check it without choosing the seed. `puckapp study coverage` measures it over 20 seeds
-    (docs/physics.md quotes it); here the intervals' scale is checked on the default seed: each
-    pseudo-true value within 1.5 half-widths of the estimate (about 3 standard errors, which a
-    right interval misses with a probability of about 0.5 %; intervals too narrow by half would
-    miss it on a typical seed).
+    check it without choosing the seed (this one's k interval misses, by 0.0002).
+    `puckapp study coverage --seeds 40` measures it (C_L 38 of 40, k 36 of 40; docs/physics.md).
+    Here the intervals' scale is checked on the default seed: each pseudo-true value within 1.5
+    half-widths of the estimate, about 3 standard errors, which a right interval misses with a
+    probability of about 0.5 % (it held on 39 of those 40 seeds); intervals too narrow by half
+    would miss it on a typical seed.
     """
     data, ids, _ = loaded
     rc, out, _ = run(capsys, "validate", "--session", ids["B"], "--data", data, "--json")
@@ -173,7 +180,6 @@ def test_calibrating_on_a_brings_the_hold_out_session_within_its_targets(loaded,
     assert abs(after["bias_x_cm"]["L"]) < 0.3 and abs(after["bias_x_cm"]["R"]) < 0.3
     # The thesis's pattern before: left-handed shots predicted to the right, right-handed to the left.
     assert before["bias_x_cm"]["L"] > 0.5 and before["bias_x_cm"]["R"] < -0.5
-    reference = calibrate(truth_shots(study.manifest), "cl,magnus", folds=0).parameters
     for key in ("cl_scale", "magnus_k"):
         lo, hi = calibrated["ci95"][key]
         est, half = calibrated["parameters"][key], 0.5 * (hi - lo)
@@ -181,19 +187,18 @@ def test_calibrating_on_a_brings_the_hold_out_session_within_its_targets(loaded,
         assert abs(reference[key] - est) <= 1.5 * half, (key, lo, reference[key], hi)
 
 
-def test_the_coverage_tool_judges_the_calibration_puckapp_stores(study, calibrated, loaded, capsys):
+def test_the_coverage_tool_judges_the_calibration_puckapp_stores(study, calibrated, loaded, reference, capsys):
     """`puckapp study coverage` runs this per seed: the same analysis and fit as import + calibrate,
     the same hold-out MAE and biases as validate after rerun."""
     from puckapp.analysis.coverage import CoverageSummary, study_trial
     from puckapp.cli.study_coverage import trial_line
 
-    trial = study_trial(study.folder, study.manifest, "cl,magnus", seed=study.manifest["seed"])
+    trial = study_trial(study.folder, study.manifest, "cl,magnus", seed=study.manifest["seed"], reference=reference)
     assert trial.n_calibration == calibrated["n_shots"] == 24 and trial.n_holdout == 24
     for key in ("cl_scale", "magnus_k"):
         assert trial.parameters[key] == pytest.approx(calibrated["parameters"][key], rel=1e-6)
         assert trial.ci95[key] == pytest.approx(tuple(calibrated["ci95"][key]), rel=1e-6)
-    reference = calibrate(truth_shots(study.manifest), "cl,magnus", folds=0).parameters
-    assert trial.reference == pytest.approx({k: reference[k] for k in trial.reference})
+    assert trial.reference == {k: reference[k] for k in ("cl_scale", "magnus_k")}
     data, ids, _ = loaded
     rc, out, _ = run(capsys, "validate", "--session", ids["B"], "--data", data, "--json")
     v = json.loads(out)  # after the rerun with the profile (the test above), or before it
