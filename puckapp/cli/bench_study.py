@@ -62,7 +62,25 @@ def _mirror_spin(launch):
     return LaunchState(launch.position, launch.velocity, launch.orientation, tuple(-w for w in launch.omega))
 
 
-def bench_study(args=None) -> dict:
+def bench_study(args=None, *, n_players: int = 9, per_player: int = 40) -> dict:
+    """The 360-shot study, measured in a fresh Python process so that its peak memory is its own.
+
+    In this process the earlier bench sections (2000-shot batches, the FMU) would set the peak.
+    """
+    import json
+    import subprocess
+    import sys
+
+    code = ("import json; from puckapp.cli.bench_study import measure_study; "
+            f"print(json.dumps(measure_study({int(n_players)}, {int(per_player)})))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    if proc.returncode != 0:
+        tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+        raise RuntimeError(f"the study bench's process failed: {tail}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def measure_study(n_players: int = 9, per_player: int = 40) -> dict:
     """Import a 360-shot study into a fresh store and write all nine reports, timed end to end.
 
     The reference is the floor under it measured in the same run: reading the 360 files alone.
@@ -75,7 +93,7 @@ def bench_study(args=None) -> dict:
     with tempfile.TemporaryDirectory(prefix="puckapp-bench-") as tmp:
         tmp = Path(tmp)
         (tmp / "caps").mkdir()
-        rows = make_study(tmp / "caps")
+        rows = make_study(tmp / "caps", n_players, per_player)
         t0 = time.perf_counter()
         for r in rows:
             read_capture(r["path"])
