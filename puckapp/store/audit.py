@@ -2,7 +2,8 @@
 transaction as the change itself, so the log and the data can never disagree.
 
 Actions are dotted names: shot.import, shot.move, shot.exclude, shot.include, shot.delete,
-shot.replace, import.undo, session.new, session.edit, session.delete. `details` holds the values
+shot.replace, import.undo, session.new, session.edit, session.model, session.delete, player.add,
+player.edit, player.delete, profile.new, profile.replace, profile.delete, and doctor's repairs. `details` holds the values
 before and after, as JSON.
 """
 

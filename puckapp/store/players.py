@@ -74,6 +74,9 @@ def add_player(store: Store, name: str, hand: str, notes: str = "") -> Player:
         cur = conn.execute("INSERT INTO players (name, hand, notes, created_at, name_key) VALUES (?, ?, ?, ?, ?)",
                            (name, hand, notes, utc_now(), name_key(name)))
         player_id = int(cur.lastrowid)  # type: ignore[arg-type]
+        from puckapp.store import audit
+        audit.record(conn, "player.add", "player", [player_id], f"added player {name} (shoots {hand})",
+                     {"name": name, "hand": hand, "notes": notes})
     return get_player(store, player_id)
 
 

@@ -256,3 +256,20 @@ def test_exclusion_reasons_name_the_markers_as_the_capture_labels_them(store):
     named = reason.split("puck marker(s) ", 1)[1].split(" missing", 1)[0].split(", ")
     assert named and all(n in labels for n in named), (named, labels)
     assert "base_" not in reason and "apex" not in reason
+
+
+def test_adding_editing_and_deleting_a_player_are_all_audited(tmp_path):
+    """Every change to the players is in the log, a new player included (a misspelt name can be traced)."""
+    with open_store(tmp_path / "data") as store:
+        p = add_player(store, "Zoë Ng", "L", notes="new this week")
+        entry = list_audit(store, entity="player", entity_id=p.id)[0]
+        assert entry.action == "player.add" and "Zoë Ng" in entry.summary
+        assert entry.details == {"name": "Zoë Ng", "hand": "L", "notes": "new this week"}
+        with pytest.raises(PuckappError):
+            add_player(store, "ZOË NG", "R")  # refused: nothing logged for it
+        from puckapp.store.players import delete_player, edit_player
+
+        edit_player(store, p.id, name="Zoe Ng")
+        delete_player(store, p.id)
+        actions = [e.action for e in list_audit(store, entity="player", entity_id=p.id)]
+        assert actions == ["player.delete", "player.edit", "player.add"]
