@@ -47,13 +47,13 @@ def _fit_list(text: str) -> tuple[str, ...]:
 @store_errors
 def run_calibrate(args: argparse.Namespace) -> int:
     from puckapp.store import get_session
-    from puckapp.store.profiles import calibrate_profile, calibration_shots, check_profile_name, find_profile
+    from puckapp.store.profiles import calibrate_profile, calibration_shots, check_profile_name, stored_name
 
     check_profile_name(args.name)
     with open_store_from_args(args, create=False) as store:  # read-only until there is a result
-        existing = find_profile(store, args.name) if not store.ephemeral else None
+        existing = stored_name(store, args.name) if not store.ephemeral else None
         if existing is not None and not args.replace:
-            raise PuckappError(f"a model profile named '{existing.name}' already exists (choose another "
+            raise PuckappError(f"a model profile named '{existing}' already exists (choose another "
                                f"--name, or --replace it)")
         for sid in args.session:
             get_session(store, sid)
@@ -74,7 +74,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
         return 0
     from puckapp.display import printable
 
-    print(printable(describe_fit(profile.name, fit, profile.session_ids, profile.created_at)))
+    for line in describe_fit(profile.name, fit, profile.session_ids, profile.created_at).splitlines():
+        print(printable(line))
     if rerun:
         print(f"  re-analysed {sum(rerun.values())} shot(s) of session(s) {', '.join(map(str, rerun))}, "
               "which use this profile")
@@ -164,7 +165,8 @@ def run_profile_show(args: argparse.Namespace) -> int:
         _print_json({**profile.to_dict(), "used_by": used})
         return 0
     if profile.fit.get("parameters"):
-        print(printable(describe_fit(profile.name, profile.fit, profile.session_ids, profile.created_at)))
+        for line in describe_fit(profile.name, profile.fit, profile.session_ids, profile.created_at).splitlines():
+            print(printable(line))
     else:
         print(printable(f"model profile {profile.summary()}"))
     print("  the model of session(s) " + ", ".join(map(str, used)) if used

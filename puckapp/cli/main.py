@@ -106,6 +106,13 @@ def _main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("puckapp: interrupted\n")
         return 130
+    except BrokenPipeError:  # `puckapp audit | head`: the reader has gone; stop quietly, as a C tool would
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())  # so that the exit's flush has somewhere to go
+        except (OSError, ValueError):
+            pass
+        return 141
     except Exception as exc:  # never a traceback for users; PUCKAPP_DEBUG=1 shows it
         if os.environ.get("PUCKAPP_DEBUG"):
             raise

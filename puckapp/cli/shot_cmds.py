@@ -254,7 +254,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--yes", action="store_true", help="do not ask")
 
     a = _leaf(subparsers, "audit", "the log of changes to the stored data", _audit,
-              "What changed and when: imports, moves, exclusions, deletions, session edits; newest first.")
+              "What changed and when: imports, moves, exclusions, deletions, session and player edits, profiles, repairs; newest first.")
     a.add_argument("--shot", type=int, metavar="ID", help="only changes of this shot")
     a.add_argument("--session", type=int, metavar="ID", help="only changes of this session")
     a.add_argument("--limit", type=int, default=50, metavar="N", help="at most N entries (default 50)")

@@ -59,5 +59,25 @@ def list_audit(store: Store, *, entity: str | None = None, entity_id: int | None
            + (" WHERE " + " AND ".join(where) if where else "") + " ORDER BY id DESC")
     if limit is not None:
         sql += f" LIMIT {max(int(limit), 0)}"
-    return [AuditEntry(r[0], r[1], r[2], r[3], tuple(from_json(r[4], [])), r[5], from_json(r[6], {}))
+    return [AuditEntry(r[0], r[1], r[2], r[3], _ids(r[4]), r[5], _details(r[6]))
             for r in store.conn.execute(sql, params)]
+
+
+def _ids(text: str | None) -> tuple[int, ...]:
+    """The entry's ids; none if the stored list is damaged (the summary still says what changed)."""
+    try:
+        value = from_json(text, [])
+    except (TypeError, ValueError):
+        return ()
+    if not isinstance(value, list):
+        return ()
+    return tuple(int(v) for v in value if isinstance(v, int) and not isinstance(v, bool))
+
+
+def _details(text: str | None) -> dict[str, Any]:
+    """The entry's details; a damaged one is kept as its raw text under "damaged", never an error."""
+    try:
+        value = from_json(text, {})
+    except (TypeError, ValueError):
+        return {"damaged": str(text)[:2000]}
+    return value if isinstance(value, dict) else {"damaged": str(text)[:2000]}

@@ -1,8 +1,8 @@
 """Check a store for damage and repair what can be repaired (`puckapp doctor`).
 
 Checks: the database file (present, not empty beside stored captures, SQLite at all), PRAGMA
-integrity_check, PRAGMA foreign_key_check, the schema version and layout, the JSON of every shot
-row, every shot's capture copy (present, sha256 as stored), capture copies no shot refers to, temp
+integrity_check, PRAGMA foreign_key_check, the schema version and layout, the JSON of every shot,
+audit-log, settings and profile row, every shot's capture copy (present, sha256 as stored), capture copies no shot refers to, temp
 files of interrupted imports, and player names that only Unicode case folding tells apart.
 
 Repairs (repair_store):
@@ -11,6 +11,8 @@ Repairs (repair_store):
   beside it as puckapp.sqlite3.damaged-<time> (nothing is deleted);
 - a shot row whose JSON cannot be read is re-analysed from its stored capture with its session's
   target and its stored (or, if those are damaged too, the default) model options;
+- a damaged audit entry or profile statistics column is emptied (the rest of the row is kept), a
+  damaged remembered setting is forgotten; a profile whose parameters are lost is reported;
 - temp files of interrupted imports are removed.
 What cannot be repaired (a missing or changed capture, a lost database, rows pointing at deleted
 players) is reported, and left for a person to decide.
@@ -33,6 +35,13 @@ from puckapp.store.schema import LATEST_VERSION, name_key
 
 _JSON = (("launch_json", dict), ("prediction_json", (dict, type(None))), ("measured_json", (dict, type(None))),
          ("exclusions_json", list), ("model_options_json", dict), ("extra_json", dict))
+# The JSON columns of the other tables, and how a damaged one is repaired: "reset" to the column's
+# empty value (an audit entry keeps its summary line, a profile its parameters), "forget" the row (a
+# remembered setting), or None: a person must decide (a profile's lost parameters).
+_OTHER_JSON = (("audit_log", "id", "summary", (("entity_ids_json", list, "reset"), ("details_json", dict, "reset"))),
+               ("settings", "key", "key", (("value_json", object, "forget"),)),
+               ("profiles", "id", "name", (("parameters_json", dict, None), ("fit_json", dict, "reset"),
+                                           ("sessions_json", list, "reset"))))
 _FIRST_TABLES = ("players", "sessions", "targets", "shots")  # reported first; every table is copied
 TEMP_PREFIX = ".incoming-"
 
@@ -46,9 +55,13 @@ class Finding:
     message: str
     shot_id: int | None = None
     repairable: bool = False
+    table: str | None = None  # for a damaged row of another table than shots: which, and its id
+    row_id: int | str | None = None  # a settings row's id is its key
 
     def to_json(self) -> dict:
-        return {"kind": self.kind, "message": self.message, "shot_id": self.shot_id, "repairable": self.repairable}
+        return {"kind": self.kind, "message": self.message, "shot_id": self.shot_id, "repairable": self.repairable,
+                "table": self.table or ("shots" if self.shot_id is not None else None),
+                "row_id": self.row_id if self.row_id is not None else self.shot_id}
 
 
 @dataclass(frozen=True)
@@ -200,7 +213,71 @@ def _check_rows(conn: sqlite3.Connection, path: Path, counts: dict, checks: list
         out.append(Finding("integrity", f"reading the shots stopped after {n} row(s) ({exc})", repairable=True))
     counts["shots"] = n
     checks.append("shot JSON")
+    return out + _check_other_json(conn, checks)
+
+
+def _check_other_json(conn: sqlite3.Connection, checks: list[str]) -> list[Finding]:
+    """Damaged JSON in the audit log, the remembered settings and the model profiles."""
+    out: list[Finding] = []
+    for table, key, label, columns in _OTHER_JSON:
+        try:
+            names = {r[1] for r in conn.execute(f"PRAGMA table_info({table})")}
+            if not names:
+                continue  # an older schema without this table
+            cols = ", ".join(c for c, _, _ in columns)
+            for row in conn.execute(f"SELECT {key}, {label}, {cols} FROM {table}"):
+                for (column, kind, how), text in zip(columns, row[2:]):
+                    problem = _decode_problem(text, kind)
+                    if problem:
+                        what = {"audit_log": f"audit entry {row[0]}", "settings": f"remembered setting {row[0]!r}",
+                                "profiles": f"model profile {row[0]} '{row[1]}'"}[table]
+                        fix = {"reset": " (repair empties it; the rest of the row is kept)",
+                               "forget": " (repair forgets it)",
+                               None: "; re-calibrate it (puckapp calibrate ... --replace) or set its sessions to "
+                                     "another profile and delete it"}[how]
+                        out.append(Finding("json", f"{what}: stored {column} {problem}{fix}", repairable=how is not None,
+                                           table=table, row_id=row[0]))
+                        break
+        except sqlite3.DatabaseError as exc:
+            out.append(Finding("integrity", f"reading {table} failed ({exc})", repairable=True))
+    checks.append("audit log, settings and profile JSON")
     return out
+
+
+def _repair_other(path: Path, finding: Finding) -> str:
+    """Empty a damaged audit entry's or profile's JSON column, or forget a damaged setting."""
+    table = finding.table
+    spec = next(t for t in _OTHER_JSON if t[0] == table)
+    _, key, label, columns = spec
+    conn = sqlite3.connect(str(path / DB_FILENAME), isolation_level=None, timeout=30)
+    try:
+        conn.execute("BEGIN IMMEDIATE")
+        if table == "settings":
+            setting = str(finding.row_id)
+            conn.execute("DELETE FROM settings WHERE key = ?", (setting,))
+            done = f"forgot the remembered setting '{setting}' (its stored value could not be read)"
+        else:
+            row = conn.execute(f"SELECT {', '.join(c for c, _, _ in columns)} FROM {table} WHERE {key} = ?",
+                               (finding.row_id,)).fetchone()
+            reset = [c for (c, kind, how), text in zip(columns, row or ()) if how == "reset" and _decode_problem(text, kind)]
+            for column in reset:
+                empty = "[]" if dict(((c, k) for c, k, _ in columns))[column] is list else "{}"
+                if table == "audit_log" and column == "details_json":
+                    raw = row[[c for c, _, _ in columns].index(column)]
+                    empty = json.dumps({"damaged": str(raw)[:2000]})
+                conn.execute(f"UPDATE {table} SET {column} = ? WHERE {key} = ?", (empty, finding.row_id))
+            what = "audit entry" if table == "audit_log" else "model profile"
+            done = f"{what} {finding.row_id}: emptied its damaged {', '.join(reset) or 'columns'}"
+        _audit(conn, "doctor.repair", table.rstrip("s") if table != "audit_log" else "audit",
+               [finding.row_id] if isinstance(finding.row_id, int) else [], f"doctor {done}")
+        conn.execute("COMMIT")
+    except BaseException:
+        if conn.in_transaction:
+            conn.execute("ROLLBACK")
+        raise
+    finally:
+        conn.close()
+    return done
 
 
 def _check_files(path: Path, counts: dict, checks: list[str]) -> list[Finding]:
@@ -254,6 +331,8 @@ def repair_store(data_dir: str | os.PathLike[str], *, progress=None) -> DoctorRe
             repaired.append(_reanalyse(path, f.shot_id))
             if progress is not None:
                 progress(repaired[-1])
+        elif f.kind == "json" and f.repairable and f.table is not None:
+            repaired.append(_repair_other(path, f))
         elif f.kind == "temp_file":
             try:
                 (path / f.message.split(":", 1)[0]).unlink()

@@ -104,10 +104,39 @@ def sessions_using(store: Store, profile_id: int) -> list[int]:
         "SELECT id FROM sessions WHERE profile_id = ? ORDER BY id", (int(profile_id),))]
 
 
+class DamagedProfile(PuckappError):
+    """A stored profile row whose JSON cannot be read: lists leave it out (a warning names it), and
+    using it is a one-line error; `puckapp doctor` says what can be repaired."""
+
+    def __init__(self, profile_id: int, name: str, column: str, detail: str) -> None:
+        self.profile_id = profile_id
+        super().__init__(f"model profile {profile_id} '{name}' is damaged: its stored {column} {detail}; "
+                         "run `puckapp doctor` (re-calibrate it with `puckapp calibrate ... --replace` "
+                         "if its parameters are lost)")
+
+
+_PROFILE_JSON = ((2, "parameters_json", dict), (3, "fit_json", dict), (4, "sessions_json", list))
+
+
 def _row(r: tuple) -> Profile:
-    return Profile(id=int(r[0]), name=r[1], parameters=from_json(r[2], {}), fit=from_json(r[3], {}),
-                   session_ids=tuple(int(i) for i in from_json(r[4], [])), n_shots=int(r[5]),
-                   notes=r[6], created_at=r[7])
+    values: dict[str, Any] = {}
+    for i, column, kind in _PROFILE_JSON:
+        try:
+            value = from_json(r[i], kind())
+        except (TypeError, ValueError) as exc:
+            raise DamagedProfile(int(r[0]), r[1], column, f"is not valid JSON ({str(exc).splitlines()[0][:80]})") \
+                from None
+        if not isinstance(value, kind) or (column == "sessions_json"
+                                           and not all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
+            raise DamagedProfile(int(r[0]), r[1], column, f"holds {type(value).__name__} data puckapp did not store")
+        values[column] = value
+    if not isinstance(values["parameters_json"].get("magnus", False), bool) or any(
+            not isinstance(values["parameters_json"].get(k, 1.0), (int, float))
+            or isinstance(values["parameters_json"].get(k, 1.0), bool)
+            for k in ("cl_scale", "cd_scale", "cm_scale", "magnus_k")):
+        raise DamagedProfile(int(r[0]), r[1], "parameters_json", "holds values that are not numbers")
+    return Profile(id=int(r[0]), name=r[1], parameters=values["parameters_json"], fit=values["fit_json"],
+                   session_ids=tuple(values["sessions_json"]), n_shots=int(r[5]), notes=r[6], created_at=r[7])
 
 
 def _check_parameters(parameters: dict[str, Any]) -> dict[str, Any]:
@@ -121,6 +150,12 @@ def _check_parameters(parameters: dict[str, Any]) -> dict[str, Any]:
             raise PuckappError(f"profile parameter {k} must be a finite number >= 0, got {v!r}")
         out[k] = float(v)
     return out
+
+
+def stored_name(store: Store, name: str) -> str | None:
+    """The stored name of the profile called name, damaged or not; None if there is none."""
+    row = store.conn.execute("SELECT name FROM profiles WHERE name = ?", (name.strip(),)).fetchone()
+    return None if row is None else str(row[0])
 
 
 def find_profile(store: Store, name: str) -> Profile | None:
@@ -144,8 +179,18 @@ def get_profile(store: Store, name: str | int) -> Profile:
 
 
 def list_profiles(store: Store) -> list[Profile]:
-    """All profiles, newest first."""
-    return [_row(r) for r in store.conn.execute(_SELECT + " ORDER BY created_at DESC, id DESC")]
+    """All profiles, newest first; a damaged one is left out with a warning naming it."""
+    import warnings
+
+    from puckapp.errors import PuckappWarning
+
+    out = []
+    for r in store.conn.execute(_SELECT + " ORDER BY created_at DESC, id DESC").fetchall():
+        try:
+            out.append(_row(r))
+        except DamagedProfile as exc:
+            warnings.warn(PuckappWarning(str(exc)), stacklevel=2)
+    return out
 
 
 def add_profile(store: Store, name: str, parameters: dict[str, Any], *, fit: dict[str, Any] | None = None,
@@ -160,18 +205,22 @@ def add_profile(store: Store, name: str, parameters: dict[str, Any], *, fit: dic
     fit_text = to_json(fit or {}, "profile fit statistics")
     sessions_text = to_json([int(i) for i in session_ids], "profile sessions")
     with store.transaction() as conn:
-        existing = find_profile(store, name)
-        if existing is not None:
+        damaged_id: int | None = None
+        try:
+            existing = find_profile(store, name)
+        except DamagedProfile as exc:  # replacing is how a damaged profile's parameters come back
+            existing, damaged_id = None, exc.profile_id
+        if existing is not None or damaged_id is not None:
             if not replace:
-                raise PuckappError(f"a model profile named '{existing.name}' already exists "
+                raise PuckappError(f"a model profile named '{existing.name if existing else name}' already exists "
                                    f"(choose another --name, or --replace it)")
         values = (name, to_json(params, "profile parameters"), fit_text, sessions_text, int(n_shots),
                   notes or "", utc_now())
         try:
-            if existing is not None:
+            if existing is not None or damaged_id is not None:
+                profile_id = existing.id if existing is not None else int(damaged_id)  # type: ignore[arg-type]
                 conn.execute("UPDATE profiles SET name = ?, parameters_json = ?, fit_json = ?, sessions_json = ?,"
-                             " n_shots = ?, notes = ?, created_at = ? WHERE id = ?", (*values, existing.id))
-                profile_id = existing.id
+                             " n_shots = ?, notes = ?, created_at = ? WHERE id = ?", (*values, profile_id))
             else:
                 cur = conn.execute(
                     "INSERT INTO profiles (name, parameters_json, fit_json, sessions_json, n_shots, notes,"
@@ -181,8 +230,10 @@ def add_profile(store: Store, name: str, parameters: dict[str, Any], *, fit: dic
             raise PuckappError(f"cannot store model profile '{name}': {exc}") from None
         stored = get_profile(store, profile_id)
         using = sessions_using(store, profile_id)
-        audit.record(conn, "profile.replace" if existing is not None else "profile.new", "profile", [profile_id],
-                     f"{'replaced' if existing is not None else 'stored'} model profile {stored.summary()}"
+        replaced = existing is not None or damaged_id is not None
+        audit.record(conn, "profile.replace" if replaced else "profile.new", "profile", [profile_id],
+                     f"{'replaced' if replaced else 'stored'} model profile {stored.summary()}"
+                     + (" (the stored one was damaged)" if damaged_id is not None else "")
                      + (f" (the model of session(s) {', '.join(map(str, using))})" if using else ""),
                      {"after": stored.to_dict(), "before": existing.to_dict() if existing else None})
     return stored
@@ -194,7 +245,12 @@ def delete_profile(store: Store, name: str | int) -> Profile:
     Refused while a session uses it: its imports and watch mode would silently fall back to the
     default model. Set those sessions' model first (session edit --profile)."""
     with store.transaction() as conn:
-        profile = get_profile(store, name)
+        try:
+            profile = get_profile(store, name)
+        except DamagedProfile as exc:  # a damaged profile can still be deleted: it names itself
+            r = conn.execute(_SELECT + " WHERE id = ?", (exc.profile_id,)).fetchone()
+            profile = Profile(id=exc.profile_id, name=r[1], parameters={}, fit={"damaged": True}, session_ids=(),
+                              n_shots=int(r[5]), notes=r[6], created_at=r[7])
         using = sessions_using(store, profile.id)
         if using:
             ids = ", ".join(map(str, using))
@@ -274,9 +330,9 @@ def calibrate_profile(store: Store, session_ids: Iterable[int], name: str, *, fi
     from puckapp.store.corrections import apply_session_model
 
     name = check_profile_name(name)
-    existing = find_profile(store, name)
+    existing = stored_name(store, name)
     if existing is not None and not replace:
-        raise PuckappError(f"a model profile named '{existing.name}' already exists (choose another "
+        raise PuckappError(f"a model profile named '{existing}' already exists (choose another "
                            f"name, or replace it)")
     ids = tuple(dict.fromkeys(int(i) for i in session_ids))
     if not ids:
@@ -295,4 +351,4 @@ def calibrate_profile(store: Store, session_ids: Iterable[int], name: str, *, fi
 __all__ = ["CalibrationOutcome", "DEFAULT_MODEL", "PARAMETER_KEYS", "Profile", "add_profile", "calibrate_profile",
            "calibration_shots", "delete_profile",
            "find_profile", "get_profile", "is_default_name", "list_profiles", "profile_summary",
-           "resolve_profile", "sessions_using"]
+           "resolve_profile", "sessions_using", "stored_name"]

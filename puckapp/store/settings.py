@@ -20,14 +20,27 @@ def _check(key: str) -> str:
     return key
 
 
+_DAMAGED = object()
+
+
+def _value(text: str | None) -> Any:
+    """A stored value, or _DAMAGED: a remembered choice that cannot be read is as if never made."""
+    try:
+        return from_json(text, _DAMAGED)
+    except (TypeError, ValueError):
+        return _DAMAGED
+
+
 def get_setting(store: Store, key: str, default: Any = None) -> Any:
     row = store.conn.execute("SELECT value_json FROM settings WHERE key = ?", (_check(key),)).fetchone()
-    return default if row is None else from_json(row[0])
+    value = _DAMAGED if row is None else _value(row[0])
+    return default if value is _DAMAGED else value
 
 
 def all_settings(store: Store) -> dict[str, Any]:
-    return {k: from_json(v) for k, v in store.conn.execute("SELECT key, value_json FROM settings")
-            if k in KEYS}
+    rows = store.conn.execute("SELECT key, value_json FROM settings").fetchall()
+    values = {k: _value(v) for k, v in rows if k in KEYS}
+    return {k: v for k, v in values.items() if v is not _DAMAGED}
 
 
 def set_settings(store: Store, values: Mapping[str, Any]) -> None:

@@ -122,16 +122,29 @@ class SessionForm(GuardedForm, MainScreen):
         yield Footer()
 
     # ------------------------------------------------------------------ model profile
+    def _unreadable_profile(self) -> tuple[int, str] | None:
+        """(id, name) of the session's profile when it is not among the readable ones (damaged)."""
+        src = self.session or self.like
+        pid = src.profile_id if src is not None else None
+        if pid is None or pid in self.profiles:
+            return None
+        return pid, (getattr(src, "profile", None) or f"#{pid}")
+
     def _model_options(self) -> list:
+        unreadable = self._unreadable_profile()
+        extra = [(plain(f"profile {unreadable[1]} (unreadable)"), unreadable[0])] if unreadable else []
         return [("default model", DEFAULT_MODEL)] + [(plain(f"profile {p.name}"), p.id)
-                                                     for p in self.profiles.values()]
+                                                     for p in self.profiles.values()] + extra
 
     def _initial_model(self):
         src = self.session or self.like
         pid = src.profile_id if src is not None else None
-        return pid if pid in self.profiles else DEFAULT_MODEL
+        return pid if pid in self.profiles or (pid is not None and self._unreadable_profile()) else DEFAULT_MODEL
 
     def _model_hint(self, value) -> str:
+        unreadable = self._unreadable_profile()
+        if unreadable and value == unreadable[0]:
+            return "its stored data cannot be read: run `puckapp doctor`; saving keeps it as the model"
         p = self.profiles.get(value) if isinstance(value, int) else None
         if p is None:
             return ("the shipped model: no calibration" if self.profiles else
@@ -142,9 +155,14 @@ class SessionForm(GuardedForm, MainScreen):
         return markup_safe(p.summary() + mae)
 
     def chosen_profile(self):
-        """The Profile chosen in the model select, or None for the default model."""
+        """The Profile chosen in the model select, or None for the default model (or an unreadable one)."""
         value = self.query_one("#s-profile", Select).value
         return self.profiles.get(value) if isinstance(value, int) else None
+
+    def chosen_profile_id(self) -> int | None:
+        """The id chosen in the model select (an unreadable profile's too), or None for the default model."""
+        value = self.query_one("#s-profile", Select).value
+        return value if isinstance(value, int) else None
 
     def on_select_changed(self, event: Select.Changed) -> None:
         if event.select.id == "s-profile":
@@ -230,7 +248,7 @@ class SessionForm(GuardedForm, MainScreen):
             return
         value = {k: self.query_one(f"#{k}", Input).value.strip() for k in ("s-date", "s-facility", "s-ref", "s-notes")}
         app = self.papp
-        profile = self.chosen_profile()
+        profile_id = self.chosen_profile_id()
         if self.session is None:
             from puckapp.physics import air_density
 
@@ -244,7 +262,7 @@ class SessionForm(GuardedForm, MainScreen):
                                  else None),
                     density_fn=air_density if cond.temperature_c is not None else None,
                     reference_marker=value["s-ref"] or None, notes=value["s-notes"],
-                    targets=[e.spec for e in entries], like=like, profile=profile.id if profile else None)
+                    targets=[e.spec for e in entries], like=like, profile=profile_id)
             app.background(job, self.dismiss, what="new session")
             return
         edit = self._edit(value, cond, entries)
@@ -277,9 +295,9 @@ class SessionForm(GuardedForm, MainScreen):
                 changes.append(TargetChange(t.name, new_name=e.spec.name, offset=tuple(e.spec.offset),
                                             diameter_m=e.spec.diameter_m, height_m=e.spec.height_m))
         removed = tuple(t.name for t in s.targets if t.id not in kept)
-        profile = self.chosen_profile()
+        profile, pid = self.chosen_profile(), self.chosen_profile_id()
         model = {}
-        if (profile.id if profile else None) != s.profile_id:
+        if pid != s.profile_id:
             model["profile"] = profile.name if profile else "default"
         return SessionEdit(date=value["s-date"] if value["s-date"] != s.date else None,
                            facility=value["s-facility"] if value["s-facility"] != s.facility else None,
