@@ -345,3 +345,63 @@ async def test_undo_the_last_import_from_the_import_screen(seeded, tmp_path, cap
         await pilot.press("y")
         await idle(app, pilot)
         assert list_shots(seeded.store) == []
+
+
+@needs_import
+async def test_marked_shots_are_reassigned_excluded_and_deleted_together(imported, tmp_path):
+    """A watch started under the wrong player: mark the run of shots and fix them in one go."""
+    add_player(imported.store, "Sam Okafor", "R")
+    shots = list_shots(imported.store)
+    slap = {s.id for s in shots if s.shot_type == "slap"}
+    app = make_app(imported, tmp_path)
+    async with app.run_test(size=(120, 34)) as pilot:
+        await pilot.press("5")
+        await idle(app, pilot)
+        screen = app.screen
+        table = screen.query_one("#shots")
+        ids = [int(str(table.value(i, "id")).lstrip("✓")) for i in range(table.row_count)]
+        start = len(ids) - 3  # the last three rows: wrist and slap shots, so the types are mixed
+        table.move_cursor(row=start)
+        await pilot.press("space", "space", "space")
+        await pilot.pause()
+        chosen = ids[start:]
+        assert screen.marked == set(chosen) and chosen[-1] in slap
+        assert all(str(table.value(ids.index(i), "id")).startswith("✓") for i in chosen)
+        assert "3 marked" in _text(screen.query_one("#shots-summary"))
+        await pilot.press("m")
+        await until(pilot, lambda: screen_name(app) == "MoveModal")
+        await idle(app, pilot)
+        assert "3 shots" in _text(app.screen.query_one(".dialog-title"))
+        app.screen.query_one("#a-player", Select).value = "Sam Okafor"
+        await pilot.pause()
+        await pilot.press("ctrl+s")
+        await until(pilot, lambda: screen_name(app) == "ShotsScreen", timeout=20)
+        await idle(app, pilot)
+        after = {s.id: s for s in list_shots(imported.store)}
+        assert all(after[i].player == "Sam Okafor" for i in chosen)
+        assert all(after[i].player == "Alex Tremblay" for i in ids if i not in chosen)
+        # each kept its own shot type: only the player was changed in the dialog
+        assert {after[i].shot_type for i in chosen} == {s.shot_type for s in shots if s.id in chosen}
+        assert screen.marked == set()  # a change clears the marks
+        # a marks every shot shown (here: the filter shows Sam's), x excludes them with one reason
+        screen.query_one("#f-player", Select).value = "Sam Okafor"
+        await idle(app, pilot)
+        await pilot.press("a")
+        await pilot.pause()
+        assert screen.marked == set(chosen)
+        await pilot.press("x")
+        await until(pilot, lambda: screen_name(app) == "ChoiceModal")
+        await pilot.press(*"wrong player")
+        await pilot.press("ctrl+s")
+        await until(pilot, lambda: screen_name(app) == "ShotsScreen")
+        await idle(app, pilot)
+        assert {get_shot(imported.store, i).manual_exclusion for i in chosen} == {"wrong player"}
+        # and d deletes the marked ones, after asking
+        await pilot.press("a")
+        await pilot.press("d")
+        await until(pilot, lambda: screen_name(app) == "ConfirmModal")
+        await pilot.press("y")
+        await until(pilot, lambda: screen_name(app) == "ShotsScreen")
+        await idle(app, pilot)
+        assert not set(chosen) & {s.id for s in list_shots(imported.store)}
+        assert len(list_shots(imported.store)) == len(ids) - 3

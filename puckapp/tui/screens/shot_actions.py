@@ -1,5 +1,6 @@
-"""Correcting one shot from the TUI (Shots table and shot view): reassign, exclude / include by
-hand, delete. Each dialog saves itself and stays open with the error if the store refuses."""
+"""Correcting shots from the TUI (the Shots table's marked shots, or the one highlighted, and the
+shot view): reassign, exclude / include by hand, delete. Each change is one store transaction for
+all the shots; each dialog saves itself and stays open with the error if the store refuses."""
 
 from __future__ import annotations
 
@@ -25,27 +26,54 @@ from puckapp.tui.components.modals import ChoiceModal, ConfirmModal, GuardedForm
 from puckapp.tui.text import markup_safe
 
 Done = Callable[[], None]
+Shots = Shot | list[Shot]
+
+
+def _listed(shots: Shots) -> list[Shot]:
+    return [shots] if isinstance(shots, Shot) else list(shots)
+
+
+def shots_label(shots: list[Shot], limit: int = 8) -> str:
+    """"shot 12 (02.csv)" for one, "3 shots (12, 13, 15)" for several (ids cut after `limit`)."""
+    if len(shots) == 1:
+        return f"shot {shots[0].id} ({shots[0].original_name})"
+    ids = ", ".join(str(s.id) for s in shots[:limit]) + (", …" if len(shots) > limit else "")
+    return f"{len(shots)} shots ({ids})"
+
+
+_FIELDS = (("session_id", "session"), ("player", "player"), ("shot_type", "shot type"), ("target", "target"))
 
 
 class MoveModal(SavingDialog, GuardedForm, ModalScreen[object]):
-    """Reassign a shot: session, player, shot type, target (another session or target re-analyses it)."""
+    """Reassign shots: session, player, shot type, target (another session or target re-analyses them).
+
+    With several shots the dialog starts from the first one's assignment, and only what is changed
+    in it is applied: a field the shots differ in is kept per shot unless it is changed."""
 
     BINDINGS = [Binding("escape", "cancel", "Cancel"), Binding("ctrl+s", "save", "Move")]
     error_id = "move-error"
 
-    def __init__(self, shot: Shot, sessions, players, save) -> None:
+    def __init__(self, shots: Shots, sessions, players, save) -> None:
         super().__init__()
-        self.shot = shot
+        self.shots = _listed(shots)
+        self.shot = self.shots[0]
         self.sessions = sessions
         self.players = players
         self.save_fn = save
 
+    def mixed(self) -> list[str]:
+        """The fields the shots differ in (named for people)."""
+        return [label for key, label in _FIELDS if len({getattr(s, key) for s in self.shots}) > 1]
+
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog"):
-            yield Label(f"Reassign shot {self.shot.id} ({markup_safe(self.shot.original_name)})", classes="dialog-title",
-                        markup=False)
+            yield Label(f"Reassign {shots_label(self.shots)}", classes="dialog-title", markup=False)
             yield ShotAssignment(id="move-assign", remember=False)
-            yield Static("A new session or target re-analyses the shot from its stored capture.", classes="hint")
+            mixed = self.mixed()
+            if mixed:
+                yield Static(f"The shots differ in {', '.join(mixed)}: each keeps its own unless you change it here.",
+                             classes="hint", markup=False)
+            yield Static("A new session or target re-analyses a shot from its stored capture.", classes="hint")
             yield Static("", id="move-error", classes="error-text")
             with Horizontal(classes="buttons"):
                 yield Button("Move (ctrl+s)", variant="primary", id="ok", compact=True)
@@ -70,7 +98,7 @@ class MoveModal(SavingDialog, GuardedForm, ModalScreen[object]):
         if a.missing:
             self.show_error("Choose the " + ", ".join(a.missing))
             return
-        s = self.shot
+        s = self.shot  # the dialog started from the first shot's assignment: apply what was changed
         change = {k: v for k, v, old in (("player", a.player, s.player), ("session_id", a.session_id, s.session_id),
                                          ("shot_type", a.shot_type, s.shot_type), ("target", a.target, s.target))
                   if v != old}
@@ -78,16 +106,21 @@ class MoveModal(SavingDialog, GuardedForm, ModalScreen[object]):
             self.dismiss(None)
             return
         if "session_id" in change:
-            change["target"] = a.target  # the target of the new session, even if it has the same name
+            if "target" in self.mixed() and a.target == s.target:
+                change.pop("target", None)  # each shot keeps its target's name, which the new session must have
+            else:
+                change["target"] = a.target  # the target of the new session, even if it has the same name
         self.submit(change)
 
 
-def ask_move(screen, shot: Shot, done: Done) -> None:
+def ask_move(screen, shots: Shots, done: Done) -> None:
     app = screen.papp
+    shots = _listed(shots)
+    ids = [s.id for s in shots]
 
     def save(change: dict):
         with app.core.fresh() as store:
-            return move_shots(store, [shot.id], **change)
+            return move_shots(store, ids, **change)
 
     def moved(res) -> None:
         if res is not None:
@@ -95,49 +128,81 @@ def ask_move(screen, shot: Shot, done: Done) -> None:
             done()
 
     def got(choices) -> None:
-        app.push_screen(MoveModal(shot, choices[0], choices[1], save), moved)
+        app.push_screen(MoveModal(shots, choices[0], choices[1], save), moved)
     app.background(lambda: (app.core.run(list_sessions), app.core.run(list_players)), got, what="reassign")
 
 
-def ask_exclude(screen, shot: Shot, done: Done) -> None:
+def ask_exclude(screen, shots: Shots, done: Done) -> None:
     app = screen.papp
-    if shot.status == "error":
-        app.notify(f"Shot {shot.id} could not be analysed; delete it instead", severity="warning")
+    shots = _listed(shots)
+    errors = [s for s in shots if s.status == "error"]
+    todo = [s for s in shots if s.status != "error"]
+    if errors:
+        app.notify(f"{shots_label(errors).capitalize()} could not be analysed: delete "
+                   f"{'it' if len(errors) == 1 else 'them'} instead" + (
+                       f"; the other {len(todo)} can be excluded" if todo else ""),
+                   severity="warning", markup=False)
+    if not todo:
         return
+    ids = [s.id for s in todo]
 
     def save(values: dict):
-        return app.core.run(exclude_shots, [shot.id], values["reason"])
+        return app.core.run(exclude_shots, ids, values["reason"])
 
     def excluded(res) -> None:
         if res:
-            app.notify(f"Shot {shot.id} excluded by staff: {res[0].manual_exclusion}", markup=False)
+            app.notify(f"{shots_label(res).capitalize()} excluded by staff: {res[0].manual_exclusion}", markup=False)
             done()
+    reasons = {s.manual_exclusion or "" for s in todo}
     app.push_screen(ChoiceModal(
-        f"Exclude shot {shot.id} ({markup_safe(shot.original_name)}) by hand",
+        f"Exclude {markup_safe(shots_label(todo))} by hand",
         [("reason", "Reason (kept with the shot; reports count it as excluded by staff)", "text",
-          "e.g. stick touched the puck markers", shot.manual_exclusion or "")],
+          "e.g. stick touched the puck markers", reasons.pop() if len(reasons) == 1 else "")],
         ok="Exclude", check=lambda v: None if v["reason"] else "Give a reason", save=save), excluded)
 
 
-def include(screen, shot: Shot, done: Done) -> None:
+def include(screen, shots: Shots, done: Done) -> None:
     app = screen.papp
-    if not shot.excluded_by_staff:
-        why = ("it was excluded automatically: " + "; ".join(shot.exclusions)) if shot.exclusions else (
-            "it is not excluded")
-        app.notify(f"Shot {shot.id} is not excluded by staff ({why})", severity="warning", markup=False)
+    shots = _listed(shots)
+    todo = [s for s in shots if s.excluded_by_staff]
+    if len(todo) < len(shots):
+        if len(shots) == 1:
+            shot = shots[0]
+            why = ("it was excluded automatically: " + "; ".join(shot.exclusions)) if shot.exclusions else (
+                "it is not excluded")
+            app.notify(f"Shot {shot.id} is not excluded by staff ({why})", severity="warning", markup=False)
+        else:
+            app.notify(f"{len(shots) - len(todo)} of the {len(shots)} marked shots are not excluded by staff"
+                       + (f"; including the other {len(todo)}" if todo else ""), severity="warning", markup=False)
+    if not todo:
         return
-    app.background(lambda: app.core.run(include_shots, [shot.id]),
-                   lambda res: (app.notify(f"Shot {shot.id} included again ({res[0].status})", markup=False), done()),
-                   what="include shot")
+    ids = [s.id for s in todo]
+
+    def included(res) -> None:
+        text = (f"Shot {res[0].id} included again ({res[0].status})" if len(res) == 1 else
+                f"{len(res)} shots included again: " + ", ".join(f"{r.id} {r.status}" for r in res[:8])
+                + (", …" if len(res) > 8 else ""))
+        app.notify(text, markup=False)
+        done()
+    app.background(lambda: app.core.run(include_shots, ids), included, what="include shot")
 
 
-def ask_delete(screen, shot: Shot, done: Done) -> None:
+def ask_delete(screen, shots: Shots, done: Done) -> None:
     app = screen.papp
+    shots = _listed(shots)
+    ids = [s.id for s in shots]
 
     def answer(yes: bool | None) -> None:
         if yes:
-            app.background(lambda: app.core.run(delete_shots, [shot.id]),
-                           lambda _: (app.notify(f"Deleted shot {shot.id} ({shot.original_name})", markup=False),
-                                      done()), what="delete shot")
-    app.push_screen(ConfirmModal(f"Delete shot {shot.id} ({shot.player}, {shot.original_name}) and its stored "
-                                 "capture? This cannot be undone (the audit log keeps a record)."), answer)
+            app.background(lambda: app.core.run(delete_shots, ids),
+                           lambda _: (app.notify(f"Deleted {shots_label(shots)}", markup=False), done()),
+                           what="delete shot")
+    if len(shots) == 1:
+        shot = shots[0]
+        question = (f"Delete shot {shot.id} ({shot.player}, {shot.original_name}) and its stored "
+                    "capture? This cannot be undone (the audit log keeps a record).")
+    else:
+        players = sorted({s.player for s in shots})
+        question = (f"Delete {shots_label(shots)} of {', '.join(players[:4])}{', …' if len(players) > 4 else ''} "
+                    "and their stored captures? This cannot be undone (the audit log keeps a record).")
+    app.push_screen(ConfirmModal(question), answer)

@@ -94,6 +94,7 @@ class ShotsScreen(MainScreen):
     MODE = "shots"
     AUTO_FOCUS = "#shots"
     BINDINGS = [Binding("enter", "open", "Open shot", show=True, priority=False),
+                Binding("space", "mark", "Mark"), Binding("a", "mark_all", "Mark all shown / none", show=False),
                 Binding("s", "sort", "Sort by next column"), Binding("m", "move", "Reassign"),
                 Binding("x", "exclude", "Exclude"), Binding("i", "include", "Include"),
                 Binding("d", "delete", "Delete"), Binding("ctrl+z", "undo", "Undo last import", show=False),
@@ -105,6 +106,7 @@ class ShotsScreen(MainScreen):
         self.shots: list[Shot] = []
         self.session_id: int | None = None
         self._want_session: int | None = None
+        self.marked: set[int] = set()  # shot ids the actions apply to (else the highlighted shot)
 
     def compose(self) -> ComposeResult:
         yield NavBar(self.MODE)
@@ -121,7 +123,7 @@ class ShotsScreen(MainScreen):
                          id="f-status", compact=True)
         yield ShotsTable(id="shots")
         yield Static("", id="shots-summary", classes="hint")
-        yield Static("r, x, z: cm from the target centre (x right +, z up +) · s sorts",
+        yield Static("r x z: cm from target centre (x right+, z up+) · s sorts · space marks · a all",
                      classes="hint", id="shots-legend")
         yield Footer()
 
@@ -175,7 +177,10 @@ class ShotsScreen(MainScreen):
                              group="shots-load", exclusive=True)
 
     def _loaded(self, shots: list[Shot]) -> None:
+        if shots and self.all_shots and shots[0].session_id != self.all_shots[0].session_id:
+            self.marked.clear()  # marks belong to the session they were made in
         self.all_shots = shots
+        self.marked &= {s.id for s in shots}
         players = sorted({s.player for s in shots}, key=name_sort_key)
         targets = sorted({s.target for s in shots}, key=str.casefold)
         for sel_id, label, names in (("#f-player", "all players", players), ("#f-target", "all targets", targets)):
@@ -207,8 +212,14 @@ class ShotsScreen(MainScreen):
         shown = [s for s in self.all_shots if keep(s)]
         shown.sort(key=SORT_KEYS[table.sort_key], reverse=table.sort_reverse)
         self.shots = shown
-        table.set_rows([(str(s.id), shot_values(s)) for s in shown])
+        table.set_rows([(str(s.id), self._values(s)) for s in shown])
         self._summary()
+
+    def _values(self, s: Shot) -> dict:
+        values = shot_values(s)
+        if s.id in self.marked:
+            values["id"] = Text("✓" + values["id"], style="bold")
+        return values
 
     def _summary(self, current: Shot | None = None) -> None:
         n_ok = sum(s.status == "ok" for s in self.shots)
@@ -217,6 +228,7 @@ class ShotsScreen(MainScreen):
             text = "No shots in this session yet: import captures (3) or watch a folder (4)."
         else:
             text = (f"{len(self.shots)} of {total} shot(s), {n_ok} ok"
+                    + (f" · [b]{len(self.marked)} marked[/] (m x i d act on them)" if self.marked else "")
                     + (f" · shot {current.id}: {markup_safe(current.original_name)}"
                        + (f" — {markup_safe('; '.join(current.reasons))}" if current.reasons else " — ok")
                        if current is not None else "")
@@ -261,12 +273,45 @@ class ShotsScreen(MainScreen):
         if shot is not None:
             self.app.push_screen(ShotScreen(shot.id))
 
-    def _with_current(self, fn) -> None:
+    def action_mark(self) -> None:
+        """Mark or unmark the highlighted shot, and move down (so space, space, space marks a run)."""
         shot = self.current()
         if shot is None:
+            return
+        self.marked ^= {shot.id}
+        table = self.query_one("#shots", ShotsTable)
+        row = table.cursor_row
+        self._apply()
+        table.move_cursor(row=min(row + 1, len(self.shots) - 1))
+
+    def action_mark_all(self) -> None:
+        """Mark every shot shown (the filters choose which), or clear the marks if they all are."""
+        shown = {s.id for s in self.shots}
+        self.marked = set() if shown and shown <= self.marked else self.marked | shown
+        table = self.query_one("#shots", ShotsTable)
+        row = table.cursor_row
+        self._apply()
+        table.move_cursor(row=row)
+
+    def chosen(self) -> list[Shot]:
+        """The marked shots (in the table's order, hidden ones too), else the highlighted one."""
+        if self.marked:
+            order = {s.id: i for i, s in enumerate(self.shots)}
+            return sorted((s for s in self.all_shots if s.id in self.marked),
+                          key=lambda s: (order.get(s.id, len(order)), s.id))
+        shot = self.current()
+        return [shot] if shot is not None else []
+
+    def _after_change(self) -> None:
+        self.marked.clear()
+        self.reload()
+
+    def _with_current(self, fn) -> None:
+        shots = self.chosen()
+        if not shots:
             self.app.notify("No shot selected", severity="warning")
             return
-        fn(self, shot, self.reload)
+        fn(self, shots, self._after_change)
 
     def action_move(self) -> None:
         self._with_current(ask_move)
