@@ -23,7 +23,8 @@ def register(sub) -> None:
                        description="Build a fresh database in a temporary data directory from "
                                    "sessions/demo/ (synthetic captures of two players, wrist and slap, "
                                    "near and far, two sessions), import every capture and write each "
-                                   "player's PDF accuracy report and staff report.")
+                                   "player's PDF accuracy report and staff report, and each session's "
+                                   "summary of every player on it.")
     p.add_argument("--out", metavar="FILE.pdf",
                    help="the first player's report (the others beside it, under their default "
                         "names); default reports/<name>_p<id>_<sessions>[_staff].pdf")
@@ -49,9 +50,10 @@ def load_manifest(folder: Path) -> dict:
 
 
 def run_demo(folder: Path, data_dir: Path, out: Path | None = None) -> dict:
-    """Create players and sessions, import all captures, write each player's report and staff report."""
+    """Create players and sessions, import all captures, write each player's report and staff report,
+    and each session's summary."""
     from puckapp.physics import air_density
-    from puckapp.report.build import write_player_report
+    from puckapp.report.build import write_player_report, write_session_report
     from puckapp.store import TargetSpec, add_player, create_session, open_store
     from puckapp.store.importer import import_captures
 
@@ -87,6 +89,10 @@ def run_demo(folder: Path, data_dir: Path, out: Path | None = None) -> dict:
             summary["reports"][p["name"]] = {"pdf": str(res.path), "staff_pdf": str(staff.path),
                                              "n_shots": res.n_shots,
                                              "cells": [c.to_json() for c in res.cells]}
+        summary["session_summaries"] = {
+            str(sess["id"]): str(write_session_report(store, sess["id"],
+                                                      directory=out.parent if out is not None else None).path)
+            for sess in summary["sessions"]}
     summary["import_s"] = t_import
     summary["total_s"] = time.perf_counter() - t0
     return summary
@@ -115,6 +121,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {c['shot_type']:5s} {c['target']:4s}  n={c['n']:2d}  left-right {number_text(c['mean_lr_cm'], 1, 6, True)} cm"
                   f"  vertical {number_text(c['mean_vertical_cm'], 1, 6, True)} cm  radial {number_text(c['mean_radial_cm'], 1, 5)} cm"
                   f"  grouping {number_text(c['grouping_cm'], 1, 5)} cm  on target {number_text(c['on_target_pct'], 0, 3)} %")
+    for sid, path in summary.get("session_summaries", {}).items():
+        print(f"\nsession {sid} summary (every player, for staff) -> {path}")
     if summary["data_dir"]:
         print(f"\nDatabase kept in {summary['data_dir']} (open it with: puckapp tui --data {summary['data_dir']})")
     return 0

@@ -1,4 +1,5 @@
-"""`puckapp report`: a player's PDF accuracy report (player or staff), or just its metrics."""
+"""`puckapp report`: a player's PDF accuracy report (player or staff), a session's summary of every
+player on it (--summary), or just their metrics."""
 
 from __future__ import annotations
 
@@ -18,13 +19,18 @@ def register(sub) -> None:
                     "the target faces, the per-condition table and the trend; --staff adds the "
                     "staff pages (shots left out and why, study averages, model validation, "
                     "Bland-Altman, Fig. 6). Default file: reports/<name>_p<id>_<sessions>"
-                    "[_staff].pdf. An existing file is replaced only by the same report.")
-    q.add_argument("--player", required=True, metavar="NAME")
+                    "[_staff].pdf. --session ID --summary instead writes the session summary, a "
+                    "staff report of every player on the session (a table of players, the pooled "
+                    "faces and tables, exclusions, validation): reports/Session_s<id>_<date>_summary.pdf. "
+                    "An existing file is replaced only by the same report.")
+    q.add_argument("--player", metavar="NAME", help="the player (required unless --summary)")
     q.add_argument("--session", type=int, metavar="ID")
     q.add_argument("--from", dest="date_from", metavar="YYYY-MM-DD", help="first session date")
     q.add_argument("--to", dest="date_to", metavar="YYYY-MM-DD", help="last session date")
     q.add_argument("--staff", action="store_true",
                    help="the staff report: the player's pages plus validation and study pages")
+    q.add_argument("--summary", action="store_true",
+                   help="with --session: the session summary of every player on it (a staff report)")
     q.add_argument("--out", metavar="FILE.pdf|DIR/", help="PDF path, or a folder for the default name")
     q.add_argument("--page-size", choices=["A4", "letter"], default="A4")
     q.add_argument("--no-pdf", action="store_true", help="print the metrics only")
@@ -39,6 +45,10 @@ def run_report(args: argparse.Namespace) -> int:
 
     if args.session is not None and (args.date_from or args.date_to):
         raise PuckappError("give --session or --from/--to, not both")
+    if args.summary:
+        return _run_summary(args)
+    if not args.player:
+        raise PuckappError("give --player NAME (or --session ID --summary for every player of a session)")
     with open_store_from_args(args, create=False) as store:
         res = write_player_report(store, args.player, args.session, args.out, date_from=args.date_from,
                                   date_to=args.date_to, write_pdf=not args.no_pdf,
@@ -67,6 +77,41 @@ def run_report(args: argparse.Namespace) -> int:
               f"vertical {number_text(c.mean_vertical_cm, 1, 6, True)} cm  radial {number_text(c.mean_radial_cm, 1, 5)} cm  "
               f"grouping {number_text(c.grouping_cm, 1, 5)} cm  speed {number_text(c.mean_speed_mps, 1, 4)} m/s  "
               f"on target {number_text(c.on_target_pct, 0, 3)} %")
+    return 0
+
+
+def _run_summary(args: argparse.Namespace) -> int:
+    """report --session ID --summary: the session's staff summary of every player on it."""
+    import dataclasses
+
+    from puckapp.report.build import write_session_report
+
+    if args.session is None or args.date_from or args.date_to:
+        raise PuckappError("--summary covers one session: give --session ID")
+    if args.player:
+        raise PuckappError("--summary covers every player of the session: leave out --player "
+                           "(or leave out --summary for that player's report)")
+    with open_store_from_args(args, create=False) as store:
+        res = write_session_report(store, args.session, args.out, page_size=args.page_size,
+                                   write_pdf=not args.no_pdf)
+    if args.json:
+        def num(v):
+            return v if not isinstance(v, float) or v == v else None
+        print(json.dumps({"session": args.session, "pdf": str(res.path) if res.path else None,
+                          "n_shots": res.n_shots, "n_excluded": res.n_excluded, "replaced": res.replaced,
+                          "players": [{k: num(v) for k, v in dataclasses.asdict(r).items()} for r in res.rows]}))
+        return 0
+    if res.path:
+        print(f"session summary {'replaced (same report, regenerated):' if res.replaced else 'written to'} "
+              f"{res.path}")
+    print(f"  {res.n_shots} analysed shot(s) of {len(res.rows)} player(s)"
+          + (f"; {res.n_excluded} not analysed (listed in the PDF)" if res.n_excluded else ""))
+    from puckapp.display import printable
+
+    for r in res.rows:
+        print(printable(f"  {r.name[:24]:24s} n={r.n_ok:3d}  on target {number_text(r.on_target_pct, 0, 3)} %  "
+                        f"mean r {number_text(r.mean_radial_cm, 1, 5)} cm  RMS r {number_text(r.rms_radial_cm, 1, 5)} cm"
+                        f"  SD x {number_text(r.sd_lr_cm, 1, 5)}  z {number_text(r.sd_vertical_cm, 1, 5)} cm"))
     return 0
 
 

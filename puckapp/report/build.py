@@ -26,6 +26,17 @@ DEFAULT_REPORT_DIR = Path("reports")
 
 
 @dataclass(frozen=True)
+class SessionReportResult:
+    """The session summary: where the PDF went (None for metrics only), one row per player, counts."""
+
+    path: Path | None
+    rows: tuple = ()
+    n_shots: int = 0
+    n_excluded: int = 0
+    replaced: bool = False
+
+
+@dataclass(frozen=True)
 class ReportResult:
     """Where the PDF went (None when only metrics were asked for), the Appendix B cells and what
     was left out."""
@@ -283,3 +294,65 @@ def _check_overwrite(path: Path, identity: str, *, explicit: bool) -> bool:
         raise PuckappError(f"{path}: exists and is not a puckapp report; not overwritten: "
                            "remove it or name it with --out")
     return True
+
+
+def write_session_report(store, session_id: int, out: str | Path | None = None, *, page_size: str = "A4",
+                         directory: str | Path | None = None, write_pdf: bool = True) -> SessionReportResult:
+    """The session summary: a staff report of one session with every player on it (see session_pdf).
+
+    out: the PDF path (an existing folder puts the default name in it); default
+    <directory or reports>/Session_s<id>_<date>_summary.pdf. An existing file is replaced only by the
+    same report."""
+    from puckapp.report.naming import safe_component
+    from puckapp.report.session_pdf import player_row, write_session_pdf
+    from puckapp.store import get_session, list_players, list_shots
+    from puckapp.store.players import name_sort_key
+
+    session = get_session(store, session_id)
+    players = {p.id: p for p in list_players(store)}
+    shots = list_shots(store, session.id)
+    if not shots:
+        raise PuckappError(f"session {session.id} has no shots yet: nothing to report")
+    points = shot_points(store, session_ids=[session.id], shots=shots)
+    ids = sorted({s.player_id for s in shots},
+                 key=lambda i: (name_sort_key(players[i].name), i))
+    not_ok = [s for s in shots if s.status != "ok" or "x_cm" not in (s.prediction or {})]
+    rows = tuple(player_row(players[i].name, players[i].hand, [p for p in points if p.player == players[i].name],
+                            sum(s.player_id == i for s in not_ok)) for i in ids)
+    excluded = tuple((s.player, s.original_name, s.shot_type, s.target, s.status,
+                      "; ".join(_excluded(s, session).reasons) or "–") for s in not_ok)
+    if not write_pdf:
+        return SessionReportResult(None, rows, len(points), len(excluded))
+    label = f"s{session.id}_{session.date}"
+    name = f"Session_{safe_component(label)}_summary.pdf"
+    if out:
+        p = Path(out)
+        path = p / name if (p.is_dir() or str(out).endswith(("/", os.sep))) else p
+    else:
+        path = Path(directory or DEFAULT_REPORT_DIR) / name
+    identity = identity_text(0, label, "session")   # player 0: every player of the session
+    replaced = _check_overwrite(path, identity, explicit=bool(out) and not Path(out).is_dir())
+    targets = tuple(TargetSpec(t.name, t.diameter_m, t.height_m) for t in session.targets
+                    if any(p.target == t.name for p in points)) or tuple(
+        TargetSpec(t.name, t.diameter_m, t.height_m) for t in session.targets)
+    line = f"session {session.id}, {nice_date(session.date)}"
+    data = ReportData(player="", points=tuple(points), sessions=(session.date,), facility=clean(session.facility),
+                      air_conditions=tuple(a for a in (_air_line(session),) if a), targets=targets,
+                      study_points=tuple(points), model=model_text([s for s in shots if s.status == "ok"]),
+                      scope=line[0].upper() + line[1:], staff=True, page_size=page_size,
+                      title="Session Accuracy Report", keywords=identity)
+    if not path.parent.exists():
+        try:
+            path.parent.mkdir(parents=True)
+        except OSError as exc:
+            raise PuckappError(f"{path}: cannot create folder {path.parent}: {exc.strerror or exc}") from None
+    tmp = path.with_name(f".puckapp-report-{os.getpid()}-{uuid.uuid4().hex[:8]}.part")
+    try:
+        write_session_pdf(data, rows, excluded, tmp, session_line=line[0].upper() + line[1:], n_players=len(ids))
+        try:
+            tmp.replace(path)
+        except OSError as exc:
+            raise PuckappError(f"{path}: cannot write report: {exc.strerror or exc}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+    return SessionReportResult(path, rows, len(points), len(excluded), replaced)

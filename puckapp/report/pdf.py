@@ -36,7 +36,7 @@ from puckapp.report.charts import (
 from puckapp.report.headline import SMALL_N, headline_lines
 from puckapp.report.model import ReportData, TargetSpec
 from puckapp.report.text import (
-    DASH, FONT, FONT_BOLD, date_span, draw_text, ellipsize, fmt, fmt_p, hand_text, kmh, markup,
+    DASH, FONT, FONT_BOLD, date_span, draw_text, ellipsize, fmt, fmt_p, fmt_t, hand_text, kmh, markup,
     nice_date, plural, register_fonts, runs,
 )
 
@@ -504,7 +504,7 @@ def validation_section(v: ValidationSummary, width: float, frame_h: float,
             continue
         rows.append([_cap(t.label), t.axis.upper(), str(t.n),
                      mean_sd(t.mean_estimated_m, t.sd_estimated_m),
-                     mean_sd(t.mean_measured_m, t.sd_measured_m), fmt(t.t, 2),
+                     mean_sd(t.mean_measured_m, t.sd_measured_m), fmt_t(t.t),
                      str(t.df) if math.isfinite(t.t) else DASH, fmt_p(t.p)])
     out += [simple_table(rows, [w * 0.9, w * 0.6, w * 0.6, w * 1.6, w * 1.6, w * 0.9, w * 0.7,
                                 w * 1.1]), Spacer(1, 4)]
@@ -524,7 +524,7 @@ def validation_section(v: ValidationSummary, width: float, frame_h: float,
         rows = [["Axis", "Left n", "Left D (cm)", "Right n", "Right D (cm)", "t", "df", "p"]]
         for h in handedness:
             rows.append([h.axis.upper(), str(h.n_left), mean_sd(h.mean_left_m, h.sd_left_m),
-                         str(h.n_right), mean_sd(h.mean_right_m, h.sd_right_m), fmt(h.t, 2),
+                         str(h.n_right), mean_sd(h.mean_right_m, h.sd_right_m), fmt_t(h.t),
                          fmt(h.df, 1), fmt_p(h.p)])
         out += [simple_table(rows, [w * 0.6, w * 0.7, w * 1.6, w * 0.7, w * 1.6, w * 0.9,
                                     w * 0.7, w * 1.2])]

@@ -163,6 +163,13 @@ def fmt(v: float | int | None, nd: int = 1, *, sign: bool = False) -> str:
     return s
 
 
+def fmt_t(t: float) -> str:
+    """A t statistic: two decimals, and a bound past ±999 (zero-variance errors make t enormous)."""
+    if isinstance(t, (int, float)) and math.isfinite(t) and abs(t) >= 999.995:
+        return "> 999" if t > 0 else "< \u2212999"
+    return fmt(t, 2)
+
+
 def fmt_p(p: float) -> str:
     if not math.isfinite(p):
         return DASH

@@ -118,3 +118,11 @@ def test_header_wraps_a_long_name_and_the_footer_cuts_it(tmp_path):
     for i, p in enumerate(pages, 1):
         assert f"Page {i} of {len(pages)}" in p
         assert "\u2026" in p                               # the footer's cut
+
+
+def test_t_statistics_past_999_print_as_a_bound():
+    """Errors with no scatter (identical E − M) make t enormous; the cell says so in its own width."""
+    from puckapp.report.text import fmt_t
+
+    assert fmt_t(1.2e14) == "> 999" and fmt_t(-5e5) == "< \u2212999"
+    assert fmt_t(2.345) == "2.35" and fmt_t(-999.99) == "\u2212999.99" and fmt_t(float("nan")) == "\u2013"

@@ -55,3 +55,23 @@ async def test_export_writes_the_chosen_shots_in_the_chosen_format(imported, tmp
         df = read_export(path)
         assert sorted(df["shot_id"]) == sorted(s.id for s in list_shots(imported.store))
         assert f"Exported {len(df)} shot(s)" in _text(app.screen.query_one("#r-status", Static))
+
+
+@needs_import
+async def test_session_summary_needs_a_session_not_a_player(imported, tmp_path):
+    app = make_app(imported, tmp_path)
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.press("6")
+        await idle(app, pilot)
+        await pilot.press("u")  # all sessions chosen: refused with a notice, nothing written
+        await idle(app, pilot)
+        assert not (tmp_path / "reports").exists() or not list((tmp_path / "reports").glob("Session_*"))
+        app.screen.select(session_id=1)
+        await idle(app, pilot)
+        await pilot.press("u")
+        await idle(app, pilot)
+        path = app.screen.last_report
+        assert path.name == "Session_s1_2026-11-14_summary.pdf" and path.exists()
+        assert report_identity(path) == "puckapp-report player=0 scope=s1_2026-11-14 kind=session"
+        status = _text(app.screen.query_one("#r-status", Static))
+        assert "Session summary written" in status and "1 player(s)" in status

@@ -1,4 +1,5 @@
-"""Reports: a player's metrics in the app; the player or staff PDF and the shot export on demand."""
+"""Reports: a player's metrics in the app; the player or staff PDF, a session's summary of every
+player on it, and the shot export on demand."""
 
 from __future__ import annotations
 
@@ -46,6 +47,12 @@ def _write(store, player: str, session_id: int | None, folder: Path, staff: bool
     return write_player_report(store, player, session_id, directory=folder, staff=staff)
 
 
+def _write_summary(store, session_id: int, folder: Path):
+    from puckapp.report.build import write_session_report
+
+    return write_session_report(store, session_id, directory=folder)
+
+
 def _export(store, player: str | None, session_id: int | None, folder: Path, fmt_name: str):
     from puckapp.report.export import default_export_name, shots_frame, write_export
     from puckapp.store import get_player
@@ -60,6 +67,7 @@ class ReportsScreen(MainScreen):
     MODE = "reports"
     AUTO_FOCUS = "#r-metrics"  # not a select: g and r work at once (keys typed in a field stay text)
     BINDINGS = [Binding("g", "generate", "Player PDF"), Binding("s", "staff", "Staff PDF"),
+                Binding("u", "summary", "Session summary PDF"),
                 Binding("e", "export", "Export"), Binding("r", "reload", "Reload")]
 
     def compose(self) -> ComposeResult:
@@ -79,6 +87,7 @@ class ReportsScreen(MainScreen):
         with Horizontal(classes="buttons"):
             yield Button("Player PDF (g)", variant="primary", id="r-generate", compact=True)
             yield Button("Staff PDF (s)", id="r-staff", compact=True)
+            yield Button("Summary (u)", id="r-summary", compact=True)
             yield Button("Export (e)", id="r-export", compact=True)
             yield Select(EXPORT_FORMATS, value="csv", allow_blank=False, id="r-format", compact=True)
         yield Static("Choose a player to see the metrics.", id="r-status")
@@ -144,13 +153,15 @@ class ReportsScreen(MainScreen):
         n = sum(c.n for c in cells)
         self.query_one("#r-status", Static).update(
             f"{n} analysed shot(s) · quadrants: where the misses went, as seen by the shooter · "
-            "[b]g[/] player PDF · [b]s[/] staff PDF · [b]e[/] export the shots")
+            "[b]g[/] player PDF · [b]s[/] staff PDF · [b]u[/] session summary · [b]e[/] export the shots")
 
     def on_button_pressed(self, event: Button.Pressed) -> None:
         if event.button.id == "r-generate":
             self.action_generate()
         elif event.button.id == "r-staff":
             self.action_staff()
+        elif event.button.id == "r-summary":
+            self.action_summary()
         elif event.button.id == "r-export":
             self.action_export()
 
@@ -175,6 +186,31 @@ class ReportsScreen(MainScreen):
 
     def action_staff(self) -> None:
         self.action_generate(staff=True)
+
+    def action_summary(self) -> None:
+        """The chosen session's summary of every player on it (no player needs to be chosen)."""
+        _, session_id = self.selection()
+        if session_id is None:
+            self.app.notify("Choose a session for its summary (the summary covers one session)", severity="warning")
+            return
+        folder = self._folder()
+        self.papp.remember(reports_folder=str(folder.resolve()))
+        self.query_one("#r-status", Static).update("Writing the session summary…")
+        app = self.papp
+
+        def job():
+            with app.core.fresh() as store:
+                return _write_summary(store, session_id, folder)
+
+        def done(result) -> None:
+            self.last_report = result.path
+            verb = "replaced" if result.replaced else "written"
+            self.app.notify(f"Session summary {verb}: {result.path}", markup=False)
+            self.query_one("#r-status", Static).update(
+                f"[green]Session summary {verb}:[/] {markup_safe(str(result.path))} · "
+                f"{len(result.rows)} player(s), {result.n_shots} analysed shot(s)")
+        app.background(job, done, what="session summary",
+                       on_error=lambda: self.query_one("#r-status", Static).update("[red]No PDF written.[/]"))
 
     def _written(self, result) -> None:
         self.last_report = result.path
