@@ -80,8 +80,9 @@ def _median_time(fn, repeat: int = 3) -> float:
 
 
 def bench_report(args=None) -> dict:
-    """Median time of a 500-shot player report and staff report (store to PDF), and the floor."""
-    from puckapp.report.build import write_player_report
+    """Median time of a 500-shot player report and staff report (store to PDF), of the session
+    summary of the session holding most of them, and the floor."""
+    from puckapp.report.build import write_player_report, write_session_report
 
     with tempfile.TemporaryDirectory(prefix="puckapp-bench-report-") as tmp:
         tmp = Path(tmp)
@@ -94,8 +95,12 @@ def bench_report(args=None) -> dict:
                                                                 directory=out))
             t_staff = _median_time(lambda: write_player_report(store, "Bench Player",
                                                                directory=out, staff=True))
+            t_summary = _median_time(lambda: write_session_report(store, sessions[1], directory=out))
             n = write_player_report(store, "Bench Player", directory=out, write_pdf=False).n_shots
+            n_summary = write_session_report(store, sessions[1], write_pdf=False).n_shots
     return {"report_shots": n, "report_player_s": t_player, "report_staff_s": t_staff,
             "report_floor_s": t_floor, "report_player_over_floor": t_player / t_floor,
             "report_staff_over_floor": t_staff / t_floor,
+            "report_summary_shots": n_summary, "report_summary_s": t_summary,
+            "report_summary_over_floor": t_summary / t_floor,
             "report_under_1s": bool(max(t_player, t_staff) < BUDGET_S)}
