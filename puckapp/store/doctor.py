@@ -245,31 +245,35 @@ def _check_other_json(conn: sqlite3.Connection, checks: list[str]) -> list[Findi
 
 
 def _repair_other(path: Path, finding: Finding) -> str:
-    """Empty a damaged audit entry's or profile's JSON column, or forget a damaged setting."""
-    table = finding.table
-    spec = next(t for t in _OTHER_JSON if t[0] == table)
-    _, key, label, columns = spec
+    """Empty a damaged audit entry's or profile's JSON column, or forget a damaged setting.
+
+    A damaged audit entry keeps its summary line, and its details keep the raw text under "damaged"."""
+    table = str(finding.table)
+    _, key, _, columns = next(t for t in _OTHER_JSON if t[0] == table)
     conn = sqlite3.connect(str(path / DB_FILENAME), isolation_level=None, timeout=30)
     try:
         conn.execute("BEGIN IMMEDIATE")
         if table == "settings":
-            setting = str(finding.row_id)
-            conn.execute("DELETE FROM settings WHERE key = ?", (setting,))
-            done = f"forgot the remembered setting '{setting}' (its stored value could not be read)"
+            conn.execute("DELETE FROM settings WHERE key = ?", (str(finding.row_id),))
+            done = f"forgot the remembered setting '{finding.row_id}' (its stored value could not be read)"
+            entity = "setting"
         else:
             row = conn.execute(f"SELECT {', '.join(c for c, _, _ in columns)} FROM {table} WHERE {key} = ?",
-                               (finding.row_id,)).fetchone()
-            reset = [c for (c, kind, how), text in zip(columns, row or ()) if how == "reset" and _decode_problem(text, kind)]
-            for column in reset:
-                empty = "[]" if dict(((c, k) for c, k, _ in columns))[column] is list else "{}"
+                               (finding.row_id,)).fetchone() or ()
+            reset = []
+            for (column, kind, how), text in zip(columns, row):
+                if how != "reset" or not _decode_problem(text, kind):
+                    continue
+                empty = "[]" if kind is list else "{}"
                 if table == "audit_log" and column == "details_json":
-                    raw = row[[c for c, _, _ in columns].index(column)]
-                    empty = json.dumps({"damaged": str(raw)[:2000]})
+                    empty = json.dumps({"damaged": str(text)[:2000]})
                 conn.execute(f"UPDATE {table} SET {column} = ? WHERE {key} = ?", (empty, finding.row_id))
+                reset.append(column)
+            entity = "audit" if table == "audit_log" else "profile"
             what = "audit entry" if table == "audit_log" else "model profile"
             done = f"{what} {finding.row_id}: emptied its damaged {', '.join(reset) or 'columns'}"
-        _audit(conn, "doctor.repair", table.rstrip("s") if table != "audit_log" else "audit",
-               [finding.row_id] if isinstance(finding.row_id, int) else [], f"doctor {done}")
+        _audit(conn, "doctor.repair", entity, [finding.row_id] if isinstance(finding.row_id, int) else [],
+               f"doctor {done}")
         conn.execute("COMMIT")
     except BaseException:
         if conn.in_transaction:
