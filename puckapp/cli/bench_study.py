@@ -9,8 +9,18 @@ from pathlib import Path
 
 
 def _rss_mb() -> float:
-    """Peak resident set size of this process so far, MB (Linux reports KiB)."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    """Peak resident set size of this process so far, MB.
+
+    /proc's VmHWM, where there is one: ru_maxrss of a process started with vfork (as subprocess
+    does) starts at its parent's peak, so a child would report the bench's own memory."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux reports KiB
 
 
 def _reader_rss_mb() -> float:
