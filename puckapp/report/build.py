@@ -250,6 +250,12 @@ def write_player_report(store, player, session_id: int | None = None, out: str |
                       page_size=page_size, keywords=identity_text(who.id, label, kind))
     path = _target_path(out, directory, who, label, staff)
     replaced = _check_overwrite(path, data.keywords, explicit=bool(out) and not Path(out).is_dir())
+    _write_atomically(path, lambda tmp: write_report(data, tmp))
+    return ReportResult(path, cells, len(points), len(excluded), replaced, staff, message, excluded)
+
+
+def _write_atomically(path: Path, write) -> None:
+    """write(tmp) a PDF beside path, then rename it into place: a failed write leaves no half file."""
     if not path.parent.exists():
         try:
             path.parent.mkdir(parents=True)
@@ -257,14 +263,13 @@ def write_player_report(store, player, session_id: int | None = None, out: str |
             raise PuckappError(f"{path}: cannot create folder {path.parent}: {exc.strerror or exc}") from None
     tmp = path.with_name(f".puckapp-report-{os.getpid()}-{uuid.uuid4().hex[:8]}.part")
     try:
-        write_report(data, tmp)
+        write(tmp)
         try:
             tmp.replace(path)
         except OSError as exc:
             raise PuckappError(f"{path}: cannot write report: {exc.strerror or exc}") from None
     finally:
         tmp.unlink(missing_ok=True)
-    return ReportResult(path, cells, len(points), len(excluded), replaced, staff, message, excluded)
 
 
 def _target_path(out, directory, who, label: str, staff: bool) -> Path:
@@ -336,23 +341,12 @@ def write_session_report(store, session_id: int, out: str | Path | None = None, 
                     if any(p.target == t.name for p in points)) or tuple(
         TargetSpec(t.name, t.diameter_m, t.height_m) for t in session.targets)
     line = f"session {session.id}, {nice_date(session.date)}"
-    data = ReportData(player="", points=tuple(points), sessions=(session.date,), facility=clean(session.facility),
+    pooled = tuple(points)
+    data = ReportData(player="", points=pooled, sessions=(session.date,), facility=clean(session.facility),
                       air_conditions=tuple(a for a in (_air_line(session),) if a), targets=targets,
-                      study_points=tuple(points), model=model_text([s for s in shots if s.status == "ok"]),
+                      study_points=pooled, model=model_text([s for s in shots if s.status == "ok"]),
                       scope=line[0].upper() + line[1:], staff=True, page_size=page_size,
                       title="Session Accuracy Report", keywords=identity)
-    if not path.parent.exists():
-        try:
-            path.parent.mkdir(parents=True)
-        except OSError as exc:
-            raise PuckappError(f"{path}: cannot create folder {path.parent}: {exc.strerror or exc}") from None
-    tmp = path.with_name(f".puckapp-report-{os.getpid()}-{uuid.uuid4().hex[:8]}.part")
-    try:
-        write_session_pdf(data, rows, excluded, tmp, session_line=line[0].upper() + line[1:], n_players=len(ids))
-        try:
-            tmp.replace(path)
-        except OSError as exc:
-            raise PuckappError(f"{path}: cannot write report: {exc.strerror or exc}") from None
-    finally:
-        tmp.unlink(missing_ok=True)
+    _write_atomically(path, lambda tmp: write_session_pdf(data, rows, excluded, tmp, session_line=data.scope,
+                                                          n_players=len(ids)))
     return SessionReportResult(path, rows, len(points), len(excluded), replaced)

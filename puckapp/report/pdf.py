@@ -655,9 +655,8 @@ def write_report(data: ReportData, out_path: str | Path, *, compress: bool = Tru
             who = f"player {p.player!r} " if p.player else ""
             raise PuckappError(f"{path}: shot {i + 1} of {who}has no finite impact position "
                                f"(x={p.x_m}, z={p.z_m})")
-    margin_x, margin_top, margin_bottom = 16 * mm, 13 * mm, 16 * mm
-    width = size[0] - 2 * margin_x - 12                   # minus the frame's 6 pt padding
-    frame_h = size[1] - margin_top - margin_bottom - 12
+    width = size[0] - 2 * MARGIN_X - 12                   # minus the frame's 6 pt padding
+    frame_h = size[1] - MARGIN_TOP - MARGIN_BOTTOM - 12
 
     story: list = header_section(data, width)
     if not data.points:
@@ -677,18 +676,26 @@ def write_report(data: ReportData, out_path: str | Path, *, compress: bool = Tru
 
     scope = data.scope or date_span(data.resolved_sessions())
     kind = "staff report" if data.staff else "player report"
-    footer_text = f"{data.title} ({kind}) {DASH} {data.player} {DASH} {scope}"
+    return build_pdf(path, story, size, f"{data.title} ({kind}) {DASH} {data.player} {DASH} {scope}",
+                     title=f"{data.title}: {data.player}", subject=f"Shot accuracy of {data.player}",
+                     keywords=data.keywords, compress=compress)
 
+
+MARGIN_X, MARGIN_TOP, MARGIN_BOTTOM = 16 * mm, 13 * mm, 16 * mm
+
+
+def build_pdf(path: Path, story: list, size: tuple[float, float], footer_text: str, *, title: str,
+              subject: str, keywords: str, compress: bool = True) -> Path:
+    """Lay the story out on numbered pages with the report's margins, footer and embedded font."""
     class Numbered(_NumberedCanvas):
-        footer = (footer_text, margin_x, size[0] - margin_x, 8 * mm)
+        footer = (footer_text, MARGIN_X, size[0] - MARGIN_X, 8 * mm)
 
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         doc = SimpleDocTemplate(
-            str(path), pagesize=size, leftMargin=margin_x, rightMargin=margin_x,
-            topMargin=margin_top, bottomMargin=margin_bottom, title=f"{data.title}: {data.player}",
-            author="puckapp", subject=f"Shot accuracy of {data.player}", keywords=data.keywords,
-            creator="puckapp", pageCompression=1 if compress else 0, invariant=1,
+            str(path), pagesize=size, leftMargin=MARGIN_X, rightMargin=MARGIN_X,
+            topMargin=MARGIN_TOP, bottomMargin=MARGIN_BOTTOM, title=title, author="puckapp", subject=subject,
+            keywords=keywords, creator="puckapp", pageCompression=1 if compress else 0, invariant=1,
             initialFontName=FONT)   # no stray, non-embedded Helvetica on any page
         doc.build(story, canvasmaker=Numbered)
     except OSError as e:
@@ -773,17 +780,20 @@ def _staff_story(data: ReportData, width: float, frame_h: float) -> list:
     if data.study_points and len({p.player for p in data.study_points}) > 1:
         out += study_section(data, width)
     out += uncertainty_section(data, width)
+    return out + validation_story(data, width, frame_h)
+
+
+def validation_story(data: ReportData, width: float, frame_h: float, what: str = "report") -> list:
+    """Model validation of data.points (Tables 3-4, paired t), with the handedness test over
+    data.study_points, then Fig. 6 and D against sigma; or a line saying nothing was measured."""
     v = validate(data.points)
-    if v.n:
-        study_v = validate(data.study_points) if data.study_points else None
-        hand = study_v.handedness if study_v is not None and study_v.n else ()
-        if hand and not any(h.n_left and h.n_right for h in hand):
-            hand = ()
-        out += [CondPageBreak(frame_h * 0.45), *validation_section(v, width, frame_h, hand)]
-        out += measured_section(data, width, frame_h)
-        out += error_sigma_section(data, width)
-    else:
-        out += [P("Model validation", "h2"),
-                P("No shot of this report has a measured position on the target plane, so the "
+    if not v.n:
+        return [P("Model validation", "h2"),
+                P(f"No shot of this {what} has a measured position on the target plane, so the "
                   "model cannot be checked against the cameras here.", "small")]
-    return out
+    study_v = (v if data.study_points is data.points else validate(data.study_points)) if data.study_points else None
+    hand = study_v.handedness if study_v is not None and study_v.n else ()
+    if hand and not any(h.n_left and h.n_right for h in hand):
+        hand = ()
+    return [CondPageBreak(frame_h * 0.45), *validation_section(v, width, frame_h, hand),
+            *measured_section(data, width, frame_h), *error_sigma_section(data, width)]

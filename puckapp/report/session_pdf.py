@@ -10,19 +10,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from reportlab.lib.pagesizes import A4, letter
-from reportlab.lib.units import mm
-from reportlab.platypus import CondPageBreak, KeepTogether, SimpleDocTemplate, Spacer, Table
+from reportlab.platypus import CondPageBreak, KeepTogether, Spacer, Table
 
 from puckapp.analysis.accuracy import ShotPoint
-from puckapp.analysis.validation import validate
 from puckapp.errors import PuckappError
 from puckapp.report.model import ReportData
 from puckapp.report.pdf import (
-    BAND, P, _kv_table, _layout, _model_markup, _NumberedCanvas, _targets_text, error_sigma_section,
-    faces_section, measured_section, metrics_table, quadrant_table, simple_table, uncertainty_section,
-    validation_section,
+    BAND, MARGIN_BOTTOM, MARGIN_TOP, MARGIN_X, P, _kv_table, _layout, _model_markup, _targets_text, build_pdf,
+    faces_section, metrics_table, quadrant_table, simple_table, uncertainty_section, validation_story,
 )
-from puckapp.report.text import DASH, FONT, fmt, hand_text, markup, plural, register_fonts
+from puckapp.report.text import DASH, fmt, hand_text, markup, plural, register_fonts
 
 
 @dataclass(frozen=True)
@@ -100,9 +97,8 @@ def write_session_pdf(data: ReportData, rows: Sequence[PlayerRow],
     size = {"a4": A4, "letter": letter}.get(data.page_size.lower())
     if size is None:
         raise PuckappError(f"{path}: unknown page size {data.page_size!r} (use A4 or letter)")
-    margin_x, margin_top, margin_bottom = 16 * mm, 13 * mm, 16 * mm
-    width = size[0] - 2 * margin_x - 12
-    frame_h = size[1] - margin_top - margin_bottom - 12
+    width = size[0] - 2 * MARGIN_X - 12                   # minus the frame's 6 pt padding
+    frame_h = size[1] - MARGIN_TOP - MARGIN_BOTTOM - 12
 
     band = Table([[P(markup(data.title), "title"), P("Staff report", "kind")]], colWidths=[width * 0.7, width * 0.3])
     band.setStyle(_layout(0.0, ("VALIGN", (0, 0), (-1, -1), "BOTTOM"), ("LINEBELOW", (0, 0), (-1, 0), 1.4, BAND),
@@ -128,29 +124,8 @@ def write_session_pdf(data: ReportData, rows: Sequence[PlayerRow],
               Spacer(1, 2)]
     story += excluded_rows_section(excluded, width)
     if data.points:
-        story += uncertainty_section(data, width)
-        v = validate(data.points)
-        if v.n:
-            hand = v.handedness if any(h.n_left and h.n_right for h in v.handedness) else ()
-            story += [CondPageBreak(frame_h * 0.45), *validation_section(v, width, frame_h, hand)]
-            story += measured_section(data, width, frame_h)
-            story += error_sigma_section(data, width)
-        else:
-            story += [P("Model validation", "h2"),
-                      P("No shot of this session has a measured position on the target plane, so the "
-                        "model cannot be checked against the cameras here.", "small")]
+        story += uncertainty_section(data, width) + validation_story(data, width, frame_h, "session")
 
-    class Numbered(_NumberedCanvas):
-        footer = (f"{data.title} (staff report) \u2013 {session_line}", margin_x, size[0] - margin_x, 8 * mm)
-
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        doc = SimpleDocTemplate(
-            str(path), pagesize=size, leftMargin=margin_x, rightMargin=margin_x, topMargin=margin_top,
-            bottomMargin=margin_bottom, title=f"{data.title}: {session_line}", author="puckapp",
-            subject=f"Shot accuracy of {session_line}", keywords=data.keywords, creator="puckapp",
-            pageCompression=1, invariant=1, initialFontName=FONT)
-        doc.build(story, canvasmaker=Numbered)
-    except OSError as e:
-        raise PuckappError(f"{path}: cannot write report: {e.strerror or e}") from e
-    return path
+    return build_pdf(path, story, size, f"{data.title} (staff report) \u2013 {session_line}",
+                     title=f"{data.title}: {session_line}", subject=f"Shot accuracy of {session_line}",
+                     keywords=data.keywords)
