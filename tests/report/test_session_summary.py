@@ -89,3 +89,21 @@ def test_the_summary_replaces_itself_only_and_bad_choices_are_one_line(tmp_path,
                         (["--session", s1], "give --player"), (["--summary", "--session", 99], "no session 99")):
         rc, _, err = run(capsys, "report", *argv, "--data", data)
         assert rc == 2 and words in err and err.count("\n") == 1, (argv, err)
+
+
+def test_a_session_of_excluded_shots_only_or_of_none_at_all(tmp_path, capsys):
+    store, (s1, s2) = make_store(tmp_path, players=[("Alex Tremblay", "L"), ("Sam Okafor", "R")])
+    add_fake_shot(store, tmp_path, "Sam Okafor", s1, status="excluded", reasons=(REASON,))
+    store.close()
+    data = tmp_path / "data"
+    rc, out, err = run(capsys, "report", "--session", s1, "--summary", "--out", tmp_path / "s1.pdf", "--data", data,
+                       "--json")
+    assert rc == 0, err
+    summary = json.loads(out)
+    assert summary["n_shots"] == 0 and summary["n_excluded"] == 1
+    [row] = summary["players"]
+    assert row["name"] == "Sam Okafor" and row["n_ok"] == 0 and row["on_target_pct"] is None
+    text = pdf_text(tmp_path / "s1.pdf")
+    assert "0 analysed shots, 1 not analysed" in text and "base_right missing" in text
+    rc, _, err = run(capsys, "report", "--session", s2, "--summary", "--data", data)
+    assert rc == 2 and "has no shots yet" in err and err.count("\n") == 1
