@@ -13,7 +13,7 @@ from puckapp.errors import PuckappError
 
 def register(sub) -> None:
     q = sub.add_parser(
-        "report", help="write a player's PDF accuracy report (player or --staff)",
+        "report", help="write a player's PDF accuracy report (player or --staff), or a session's --summary",
         description="Write the Shot Accuracy Report of a player for one session, a date range, or "
                     "all sessions. The player report (1-2 pages) has a headline in plain words, "
                     "the target faces, the per-condition table and the trend; --staff adds the "
