@@ -323,19 +323,52 @@ def _warn(message: str) -> None:
     warnings.warn(PuckappWarning(message), stacklevel=3)
 
 
+class _Pending:
+    """The connection being opened, so that a failed open closes it."""
+
+    conn: sqlite3.Connection | None = None
+
+
+def _close(conn: sqlite3.Connection | None) -> None:
+    if conn is not None:
+        conn.close()
+
+
+@contextmanager
+def _opening(db_path: Path, path: Path) -> Iterator[_Pending]:
+    """Open a store's database: on any error close what was opened; SQLite's errors become one line
+    naming the file and what doctor can do."""
+    pending = _Pending()
+    try:
+        yield pending
+    except sqlite3.DatabaseError as exc:
+        _close(pending.conn)
+        raise PuckappError(f"database {db_path} is corrupt or not a puckapp database ({exc}); "
+                           f"{doctor_hint(path)}") from None
+    except BaseException:
+        _close(pending.conn)
+        raise
+
+
+def _check_layout(conn: sqlite3.Connection, db_path: Path, path: Path) -> None:
+    """PuckappError unless the tables and columns are those of the schema this puckapp writes."""
+    missing = schema_problems(conn)
+    if missing:
+        raise PuckappError(f"database {db_path} is not a puckapp database of a known layout ({missing[0]}); "
+                           f"{doctor_hint(path)}")
+
+
 def _open_read_only(path: Path, db_path: Path, busy_timeout_s: float) -> Store:
     """The database opened for reading only (read-only folder or file); migrated in memory if older."""
     uri = db_path.resolve().as_uri()
-    conn = None
-    try:
+    with _opening(db_path, path) as pending:
         try:
-            conn = _connect(f"{uri}?mode=ro", busy_timeout_s=busy_timeout_s, uri=True)
+            conn = pending.conn = _connect(f"{uri}?mode=ro", busy_timeout_s=busy_timeout_s, uri=True)
             conn.execute("SELECT count(*) FROM sqlite_master").fetchone()
         except sqlite3.OperationalError:
             # WAL needs its -shm file; in a read-only folder without one, read the file as it is.
-            if conn is not None:
-                conn.close()
-            conn = _connect(f"{uri}?immutable=1", busy_timeout_s=busy_timeout_s, uri=True)
+            _close(pending.conn)
+            conn = pending.conn = _connect(f"{uri}?immutable=1", busy_timeout_s=busy_timeout_s, uri=True)
             conn.execute("SELECT count(*) FROM sqlite_master").fetchone()
         problems = quick_check(conn)
         version = int(conn.execute("PRAGMA user_version").fetchone()[0])
@@ -348,22 +381,10 @@ def _open_read_only(path: Path, db_path: Path, busy_timeout_s: float) -> Store:
             mem = _connect(":memory:", busy_timeout_s=busy_timeout_s)
             conn.backup(mem)
             conn.close()
-            conn = mem
+            conn = pending.conn = mem
             migrate(conn, where=f"database {db_path}")
-        missing = schema_problems(conn)
-        if missing:
-            raise PuckappError(f"database {db_path} is not a puckapp database of a known layout ({missing[0]}); "
-                               f"{doctor_hint(path)}")
+        _check_layout(conn, db_path, path)
         conn.execute("PRAGMA query_only = ON")
-    except sqlite3.DatabaseError as exc:
-        if conn is not None:
-            conn.close()
-        raise PuckappError(f"database {db_path} is corrupt or not a puckapp database ({exc}); "
-                           f"{doctor_hint(path)}") from None
-    except BaseException:
-        if conn is not None:
-            conn.close()
-        raise
     if problems:
         _warn(f"database {db_path} is damaged ({problems[0]}); reading what can be read: {doctor_hint(path)}")
     return Store(conn, path, read_only=True, problems=tuple(problems))
@@ -402,10 +423,9 @@ def open_store(data_dir: str | os.PathLike[str] | None = None, *, create: bool =
     _prepare_dir(path, create_parents)
     if db_path.exists() and not os.access(db_path, os.R_OK | os.W_OK):
         raise PuckappError(f"database file {db_path} is not readable and writable")
-    conn = None
     problems: list[str] = []
-    try:
-        conn = _connect(str(db_path), busy_timeout_s=busy_timeout_s)
+    with _opening(db_path, path) as pending:
+        conn = pending.conn = _connect(str(db_path), busy_timeout_s=busy_timeout_s)
         if check and st is not None and st.st_size > 0:
             problems = quick_check(conn)
             if problems and create:
@@ -415,20 +435,9 @@ def open_store(data_dir: str | os.PathLike[str] | None = None, *, create: bool =
             raise PuckappError(f"database {db_path} could not be switched to WAL mode (got {mode})")
         if not problems:
             migrate(conn, where=f"database {db_path}")
-        missing = schema_problems(conn) if check else []
-        if missing:
-            raise PuckappError(f"database {db_path} is not a puckapp database of a known layout ({missing[0]}); "
-                               f"{doctor_hint(path)}")
+        if check:
+            _check_layout(conn, db_path, path)
         conn.execute("SELECT count(*) FROM players").fetchone()
-    except sqlite3.DatabaseError as exc:
-        if conn is not None:
-            conn.close()
-        raise PuckappError(f"database {db_path} is corrupt or not a puckapp database ({exc}); "
-                           f"{doctor_hint(path)}") from None
-    except BaseException:
-        if conn is not None:
-            conn.close()
-        raise
     if problems:
         conn.execute("PRAGMA query_only = ON")
         _warn(f"database {db_path} is damaged ({problems[0]}); reading what can be read: {doctor_hint(path)}")
