@@ -9,13 +9,13 @@ import argparse
 import functools
 import json
 import os
-import sqlite3
 import sys
 from collections.abc import Callable
 from typing import Any
 
 from puckapp.display import printable
 from puckapp.errors import PuckappError
+from puckapp.store.engine import StoreDamaged
 from puckapp.store import (
     DEFAULT_TARGET_DIAMETER_M,
     DEFAULT_TARGET_HEIGHT_M,
@@ -60,11 +60,9 @@ def store_errors(func: Handler) -> Handler:
     def wrapper(args: argparse.Namespace) -> int:
         try:
             return func(args)
-        except sqlite3.DatabaseError as exc:
+        except StoreDamaged as exc:
             where = resolve_data_dir(getattr(args, "data", None))
-            damaged = not isinstance(exc, sqlite3.OperationalError)  # "malformed", "not a database", ...
-            hint = f" (the database is damaged: run `puckapp doctor --data {where}`)" if damaged else ""
-            raise PuckappError(f"database in {where} failed: {exc}{hint}") from None
+            raise PuckappError(f"{exc} (the database is damaged: run `puckapp doctor --data {where}`)") from None
     return wrapper
 
 

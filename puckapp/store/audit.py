@@ -9,12 +9,12 @@ before and after, as JSON.
 
 from __future__ import annotations
 
-import sqlite3
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from puckapp.store.db import Store, from_json, to_json, utc_now
+from puckapp.store.engine import Connection, host_name
 
 
 @dataclass(frozen=True)
@@ -28,21 +28,23 @@ class AuditEntry:
     entity_ids: tuple[int, ...]
     summary: str
     details: dict[str, Any] = field(default_factory=dict, hash=False)
+    host: str | None = None  # the PC that made the change (None: recorded before schema v7)
 
     def to_dict(self) -> dict[str, Any]:
         return {"id": self.id, "at": self.at, "action": self.action, "entity": self.entity,
-                "entity_ids": list(self.entity_ids), "summary": self.summary, "details": self.details}
+                "entity_ids": list(self.entity_ids), "summary": self.summary, "details": self.details,
+                "host": self.host}
 
 
-def record(conn: sqlite3.Connection, action: str, entity: str, ids: Iterable[int], summary: str,
+def record(conn: Connection, action: str, entity: str, ids: Iterable[int], summary: str,
            details: Mapping[str, Any] | None = None) -> None:
     """Append an entry; must run inside the write transaction of the change it describes."""
     if not conn.in_transaction:
         raise RuntimeError("audit.record must run inside the change's transaction")
-    conn.execute("INSERT INTO audit_log (at, action, entity, entity_ids_json, summary, details_json)"
-                 " VALUES (?, ?, ?, ?, ?, ?)",
+    conn.execute("INSERT INTO audit_log (at, action, entity, entity_ids_json, summary, details_json, host)"
+                 " VALUES (?, ?, ?, ?, ?, ?, ?)",
                  (utc_now(), action, entity, to_json([int(i) for i in ids], "audit ids"), summary,
-                  to_json(dict(details or {}), "audit details")))
+                  to_json(dict(details or {}), "audit details"), host_name()))
 
 
 def list_audit(store: Store, *, entity: str | None = None, entity_id: int | None = None,
@@ -52,15 +54,25 @@ def list_audit(store: Store, *, entity: str | None = None, entity_id: int | None
     if entity is not None:
         where.append("entity = ?")
         params.append(entity)
-    if entity_id is not None:
+    by_id = entity_id is not None and store.is_pg  # PostgreSQL: filtered here (a damaged list never errors)
+    if entity_id is not None and not store.is_pg:
         where.append("EXISTS (SELECT 1 FROM json_each(entity_ids_json) WHERE value = ?)")
         params.append(int(entity_id))
-    sql = ("SELECT id, at, action, entity, entity_ids_json, summary, details_json FROM audit_log"
+    elif by_id:
+        where.append("entity_ids_json LIKE ?")  # a cheap pre-filter; the exact test is below
+        params.append(f"%{int(entity_id)}%")
+    sql = ("SELECT id, at, action, entity, entity_ids_json, summary, details_json, host FROM audit_log"
            + (" WHERE " + " AND ".join(where) if where else "") + " ORDER BY id DESC")
-    if limit is not None:
+    if limit is not None and not by_id:
         sql += f" LIMIT {max(int(limit), 0)}"
-    return [AuditEntry(r[0], r[1], r[2], r[3], _ids(r[4]), r[5], _details(r[6]))
-            for r in store.conn.execute(sql, params)]
+    out = [AuditEntry(r["id"], r["at"], r["action"], r["entity"], _ids(r["entity_ids_json"]), r["summary"],
+                      _details(r["details_json"]), r["host"])
+           for r in store.conn.execute(sql, params)]
+    if by_id:
+        out = [e for e in out if int(entity_id) in e.entity_ids]  # type: ignore[arg-type]
+        if limit is not None:
+            out = out[:max(int(limit), 0)]
+    return out
 
 
 def _ids(text: str | None) -> tuple[int, ...]:

@@ -28,9 +28,8 @@ class Batch:
 def new_batch(store: Store, source: str = "import") -> int:
     """Open a new batch (a row only; shots name it through add_shot(batch_id=...))."""
     with store.transaction() as conn:
-        cur = conn.execute("INSERT INTO import_batches (source, started_at) VALUES (?, ?)",
-                           (source if source in SOURCES else "import", utc_now()))
-        return int(cur.lastrowid)  # type: ignore[arg-type]
+        return int(conn.execute("INSERT INTO import_batches (source, started_at) VALUES (?, ?) RETURNING id",
+                                (source if source in SOURCES else "import", utc_now())).scalar())
 
 
 def get_batch(store: Store, batch_id: int) -> Batch | None:
@@ -38,9 +37,9 @@ def get_batch(store: Store, batch_id: int) -> Batch | None:
                              (int(batch_id),)).fetchone()
     if row is None:
         return None
-    ids = tuple(r[0] for r in store.conn.execute("SELECT id FROM shots WHERE batch_id = ? ORDER BY id",
-                                                 (row[0],)))
-    return Batch(row[0], row[1], row[2], row[3], ids)
+    ids = tuple(r["id"] for r in store.conn.execute("SELECT id FROM shots WHERE batch_id = ? ORDER BY id",
+                                                    (row["id"],)))
+    return Batch(row["id"], row["source"], row["started_at"], row["undone_at"], ids)
 
 
 def last_batch(store: Store) -> Batch | None:
@@ -48,4 +47,4 @@ def last_batch(store: Store) -> Batch | None:
     row = store.conn.execute("SELECT b.id FROM import_batches b WHERE b.undone_at IS NULL AND EXISTS "
                              "(SELECT 1 FROM shots s WHERE s.batch_id = b.id) ORDER BY b.id DESC LIMIT 1"
                              ).fetchone()
-    return None if row is None else get_batch(store, row[0])
+    return None if row is None else get_batch(store, row["id"])

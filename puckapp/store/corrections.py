@@ -396,8 +396,8 @@ def edit_session(store: Store, session_id: int, edit: SessionEdit, *,
     """
     with store.transaction() as conn:
         cur = get_session(store, session_id)
-        shots_at = dict(conn.execute("SELECT target_id, count(*) FROM shots WHERE session_id = ? "
-                                     "GROUP BY target_id", (cur.id,)).fetchall())
+        shots_at = {r["target_id"]: int(r["n"]) for r in conn.execute(
+            "SELECT target_id, count(*) AS n FROM shots WHERE session_id = ? GROUP BY target_id", (cur.id,))}
         day = check_date(edit.date) if edit.date is not None else cur.date
         facility = check_text(edit.facility, "facility", MAX_NAME_CHARS) if edit.facility is not None else cur.facility
         t, rh, p, rho = _new_air(cur, edit, density_fn)

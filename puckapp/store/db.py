@@ -27,6 +27,15 @@ from pathlib import Path
 from typing import Any
 
 from puckapp.errors import PuckappError
+from puckapp.store.engine import (
+    POSTGRESQL,
+    Connection,
+    PgConnection,
+    SqliteConnection,
+    StoreError,
+    display_url,
+    is_url,
+)
 from puckapp.store.schema import LATEST_VERSION, MIGRATIONS
 
 DB_FILENAME = "puckapp.sqlite3"
@@ -95,19 +104,43 @@ def from_json(text: str | None, default: Any = None) -> Any:
 
 
 class Store:
-    """An open puckapp database plus its data directory (where captures are copied).
+    """An open puckapp store: its connection (either engine, rows as dicts) plus a local data directory.
 
+    SQLite: the data directory holds the database and the capture copies. PostgreSQL: the database
+    holds everything (captures too); the local directory only caches capture files for reading.
     Use as a context manager or call close(). The connection is in autocommit mode; group writes
     with `transaction()`. One Store must not be used from two threads at the same time.
     """
 
-    def __init__(self, conn: sqlite3.Connection, data_dir: Path, *, ephemeral: bool = False,
-                 read_only: bool = False, problems: tuple[str, ...] = ()) -> None:
-        self.conn = conn
+    def __init__(self, conn: Connection | sqlite3.Connection, data_dir: Path, *, ephemeral: bool = False,
+                 read_only: bool = False, problems: tuple[str, ...] = (), url: str | None = None) -> None:
+        if isinstance(conn, sqlite3.Connection):
+            conn = SqliteConnection(conn, f"database {data_dir / DB_FILENAME}")
+        self.conn: Connection = conn
         self.data_dir = data_dir
+        self.url = url  # the PostgreSQL URI (no password), None for SQLite
         self.ephemeral = ephemeral  # True: read-only empty stand-in for a data dir that does not exist
         self.read_only = read_only or ephemeral  # True: opened for reading only (nothing can be written)
         self.problems = problems  # what quick_check found at open (read-only opens of a damaged store)
+
+    @property
+    def engine(self) -> str:
+        """'sqlite' or 'postgresql'."""
+        return self.conn.dialect
+
+    @property
+    def is_pg(self) -> bool:
+        return self.conn.dialect == POSTGRESQL
+
+    @property
+    def target(self) -> str:
+        """What open_store needs to open this store again (a data directory or the URI)."""
+        return self.url if self.url else str(self.data_dir)
+
+    @property
+    def where(self) -> str:
+        """The store as named in messages (the database file, or the URI without secrets)."""
+        return self.conn.where
 
     @property
     def db_path(self) -> Path:
@@ -118,15 +151,14 @@ class Store:
         return self.data_dir / CAPTURES_DIRNAME
 
     @contextmanager
-    def transaction(self) -> Iterator[sqlite3.Connection]:
-        """A write transaction (BEGIN IMMEDIATE); commits on success, rolls back on any exception.
-
-        Nested use joins the outer transaction.
+    def transaction(self) -> Iterator[Connection]:
+        """A write transaction (SQLite BEGIN IMMEDIATE, PostgreSQL BEGIN + the write lock); commits on
+        success, rolls back on any exception. Nested use joins the outer transaction.
         """
         if self.conn.in_transaction:
             yield self.conn
             return
-        self.conn.execute("BEGIN IMMEDIATE")
+        self.conn.begin()
         try:
             yield self.conn
         except BaseException:
@@ -136,7 +168,11 @@ class Store:
             self.conn.commit()
 
     def schema_version(self) -> int:
-        return int(self.conn.execute("PRAGMA user_version").fetchone()[0])
+        if self.is_pg:
+            from puckapp.store.schema_pg import pg_version
+
+            return pg_version(self.conn)  # type: ignore[arg-type]
+        return int(self.conn.execute("PRAGMA user_version").scalar())
 
     def close(self) -> None:
         self.conn.close()
@@ -148,12 +184,12 @@ class Store:
         self.close()
 
 
-def next_id(conn: sqlite3.Connection, table: str) -> int:
+def next_id(conn: Connection, table: str) -> int:
     """A fresh id for a new row of `table` ('shots' or 'sessions'), never one used before (inside
-    the caller's write transaction)."""
+    the caller's write transaction, which holds the store's write lock on either engine)."""
     row = conn.execute("SELECT value FROM id_high_water WHERE name = ?", (table,)).fetchone()
-    top = conn.execute(f"SELECT coalesce(max(id), 0) FROM {table}").fetchone()[0]
-    new = max(int(row[0]) if row else 0, int(top)) + 1
+    top = conn.execute(f"SELECT coalesce(max(id), 0) AS top FROM {table}").scalar()
+    new = max(int(row["value"]) if row else 0, int(top)) + 1
     conn.execute("INSERT INTO id_high_water (name, value) VALUES (?, ?) ON CONFLICT(name) DO UPDATE "
                  "SET value = excluded.value", (table, new))
     return new
@@ -392,8 +428,12 @@ def _open_read_only(path: Path, db_path: Path, busy_timeout_s: float) -> Store:
 
 def open_store(data_dir: str | os.PathLike[str] | None = None, *, create: bool = True,
                create_parents: bool = False,
-               busy_timeout_s: float = DEFAULT_BUSY_TIMEOUT_S, check: bool = True) -> Store:
+               busy_timeout_s: float = DEFAULT_BUSY_TIMEOUT_S, check: bool = True,
+               local_dir: str | os.PathLike[str] | None = None) -> Store:
     """Open (creating and migrating as needed) the database in `data_dir` (None: resolve_data_dir(None)).
+
+    `data_dir` may also be a PostgreSQL URI (postgresql://...): see open_pg_store (`local_dir` is then
+    the folder that caches capture files for reading).
 
     create=True (write commands): a missing data dir is made if its parent exists (or any missing
     parents if create_parents); a damaged database is refused. create=False (read-only commands):
@@ -403,6 +443,8 @@ def open_store(data_dir: str | os.PathLike[str] | None = None, *, create: bool =
     Raises PuckappError for an unusable directory, a corrupt / foreign / too-new database file, or a
     missing or empty database beside stored captures.
     """
+    if is_url(data_dir):
+        return open_pg_store(str(data_dir), create=create, local_dir=local_dir)
     path = resolve_data_dir(data_dir) if data_dir is None else Path(data_dir).expanduser()
     db_path = path / DB_FILENAME
     _check_path(db_path)
@@ -443,3 +485,38 @@ def open_store(data_dir: str | os.PathLike[str] | None = None, *, create: bool =
         _warn(f"database {db_path} is damaged ({problems[0]}); reading what can be read: {doctor_hint(path)}")
         return Store(conn, path, read_only=True, problems=tuple(problems))
     return Store(conn, path)
+
+
+def pg_cache_dir(url: str) -> Path:
+    """The per-user folder caching a PostgreSQL store's capture files for reading (one per server/db)."""
+    import hashlib
+
+    key = hashlib.sha256(display_url(url).encode()).hexdigest()[:16]
+    return Path(tempfile.gettempdir()) / f"puckapp-{os.getuid() if hasattr(os, 'getuid') else 'user'}" / key
+
+
+def open_pg_store(url: str, *, create: bool = True, local_dir: str | os.PathLike[str] | None = None,
+                  migrate_schema: bool = False) -> Store:
+    """Open a PostgreSQL store. Its schema must be at this puckapp's version (`puckapp store init`
+    creates or migrates it; migrate_schema=True does it here). create=False: opened for reading."""
+    from puckapp.store.schema_pg import migrate_pg, pg_version
+
+    conn = PgConnection(url)
+    try:
+        if migrate_schema:
+            migrate_pg(conn, LATEST_VERSION)
+        version = pg_version(conn)
+        if version == 0:
+            raise PuckappError(f"{conn.where} holds no puckapp store yet: run "
+                               f"`puckapp store init --store {display_url(url)}`")
+        if version > LATEST_VERSION:
+            raise PuckappError(f"{conn.where} has schema version {version}, newer than this puckapp "
+                               f"understands ({LATEST_VERSION}); upgrade puckapp")
+        if version < LATEST_VERSION:
+            raise PuckappError(f"{conn.where} has schema version {version}; run "
+                               f"`puckapp store init --store {display_url(url)}` to migrate it to {LATEST_VERSION}")
+    except BaseException:
+        conn.close()
+        raise
+    local = Path(local_dir).expanduser() if local_dir is not None else pg_cache_dir(url)
+    return Store(conn, local, read_only=not create, url=url.strip())

@@ -6,8 +6,9 @@ and "émile" are one player; names hold no control characters (models.check_name
 
 from __future__ import annotations
 
-import sqlite3
 import unicodedata
+from collections.abc import Mapping
+from typing import Any
 
 from puckapp.errors import PuckappError
 from puckapp.store.db import Store, utc_now
@@ -19,8 +20,9 @@ _SELECT = """SELECT p.id, p.name, p.hand, p.notes, p.created_at,
              FROM players p"""
 
 
-def _row(row: sqlite3.Row | tuple) -> Player:
-    return Player(id=row[0], name=row[1], hand=row[2], notes=row[3], created_at=row[4], n_shots=row[5])
+def _row(row: Mapping[str, Any]) -> Player:
+    return Player(id=row["id"], name=row["name"], hand=row["hand"], notes=row["notes"],
+                  created_at=row["created_at"], n_shots=int(row["n_shots"]))
 
 
 def name_sort_key(name: str) -> tuple[str, str, str]:
@@ -71,9 +73,9 @@ def add_player(store: Store, name: str, hand: str, notes: str = "") -> Player:
         existing = find_player(store, name)
         if existing is not None:
             raise PuckappError(f"a player named '{existing.name}' already exists")
-        cur = conn.execute("INSERT INTO players (name, hand, notes, created_at, name_key) VALUES (?, ?, ?, ?, ?)",
-                           (name, hand, notes, utc_now(), name_key(name)))
-        player_id = int(cur.lastrowid)  # type: ignore[arg-type]
+        player_id = int(conn.execute("INSERT INTO players (name, hand, notes, created_at, name_key) "
+                                     "VALUES (?, ?, ?, ?, ?) RETURNING id",
+                                     (name, hand, notes, utc_now(), name_key(name))).scalar())
         from puckapp.store import audit
         audit.record(conn, "player.add", "player", [player_id], f"added player {name} (shoots {hand})",
                      {"name": name, "hand": hand, "notes": notes})

@@ -8,14 +8,14 @@ turns a session's stored shots into the inputs of `puckapp.analysis.calibrate`.
 from __future__ import annotations
 
 import math
-import sqlite3
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from puckapp.errors import PuckappError
 from puckapp.store import audit
 from puckapp.store.db import Store, from_json, to_json, utc_now
+from puckapp.store.engine import StoreIntegrityError
 from puckapp.store.models import check_name
 
 PARAMETER_KEYS: tuple[str, ...] = ("cl_scale", "cd_scale", "cm_scale", "magnus", "magnus_k")
@@ -100,7 +100,7 @@ def resolve_profile(store: Store, name: str | int | None) -> Profile | None:
 
 def sessions_using(store: Store, profile_id: int) -> list[int]:
     """Ids of the sessions whose model is this profile."""
-    return [int(r[0]) for r in store.conn.execute(
+    return [int(r["id"]) for r in store.conn.execute(
         "SELECT id FROM sessions WHERE profile_id = ? ORDER BY id", (int(profile_id),))]
 
 
@@ -115,28 +115,30 @@ class DamagedProfile(PuckappError):
                          "if its parameters are lost)")
 
 
-_PROFILE_JSON = ((2, "parameters_json", dict), (3, "fit_json", dict), (4, "sessions_json", list))
+_PROFILE_JSON = (("parameters_json", dict), ("fit_json", dict), ("sessions_json", list))
 
 
-def _row(r: tuple) -> Profile:
+def _row(r: Mapping[str, Any]) -> Profile:
     values: dict[str, Any] = {}
-    for i, column, kind in _PROFILE_JSON:
+    pid, pname = int(r["id"]), r["name"]
+    for column, kind in _PROFILE_JSON:
         try:
-            value = from_json(r[i], kind())
+            value = from_json(r[column], kind())
         except (TypeError, ValueError) as exc:
-            raise DamagedProfile(int(r[0]), r[1], column, f"is not valid JSON ({str(exc).splitlines()[0][:80]})") \
+            raise DamagedProfile(pid, pname, column, f"is not valid JSON ({str(exc).splitlines()[0][:80]})") \
                 from None
         if not isinstance(value, kind) or (column == "sessions_json"
                                            and not all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
-            raise DamagedProfile(int(r[0]), r[1], column, f"holds {type(value).__name__} data puckapp did not store")
+            raise DamagedProfile(pid, pname, column, f"holds {type(value).__name__} data puckapp did not store")
         values[column] = value
     if not isinstance(values["parameters_json"].get("magnus", False), bool) or any(
             not isinstance(values["parameters_json"].get(k, 1.0), (int, float))
             or isinstance(values["parameters_json"].get(k, 1.0), bool)
             for k in ("cl_scale", "cd_scale", "cm_scale", "magnus_k")):
-        raise DamagedProfile(int(r[0]), r[1], "parameters_json", "holds values that are not numbers")
-    return Profile(id=int(r[0]), name=r[1], parameters=values["parameters_json"], fit=values["fit_json"],
-                   session_ids=tuple(values["sessions_json"]), n_shots=int(r[5]), notes=r[6], created_at=r[7])
+        raise DamagedProfile(pid, pname, "parameters_json", "holds values that are not numbers")
+    return Profile(id=pid, name=pname, parameters=values["parameters_json"], fit=values["fit_json"],
+                   session_ids=tuple(values["sessions_json"]), n_shots=int(r["n_shots"]), notes=r["notes"],
+                   created_at=r["created_at"])
 
 
 def _check_parameters(parameters: dict[str, Any]) -> dict[str, Any]:
@@ -154,12 +156,12 @@ def _check_parameters(parameters: dict[str, Any]) -> dict[str, Any]:
 
 def stored_name(store: Store, name: str) -> str | None:
     """The stored name of the profile called name, damaged or not; None if there is none."""
-    row = store.conn.execute("SELECT name FROM profiles WHERE name = ?", (name.strip(),)).fetchone()
-    return None if row is None else str(row[0])
+    row = store.conn.execute("SELECT name FROM profiles WHERE lower(name) = lower(?)", (name.strip(),)).fetchone()
+    return None if row is None else str(row["name"])
 
 
 def find_profile(store: Store, name: str) -> Profile | None:
-    row = store.conn.execute(_SELECT + " WHERE name = ?", (name.strip(),)).fetchone()
+    row = store.conn.execute(_SELECT + " WHERE lower(name) = lower(?)", (name.strip(),)).fetchone()
     return _row(row) if row else None
 
 
@@ -222,11 +224,10 @@ def add_profile(store: Store, name: str, parameters: dict[str, Any], *, fit: dic
                 conn.execute("UPDATE profiles SET name = ?, parameters_json = ?, fit_json = ?, sessions_json = ?,"
                              " n_shots = ?, notes = ?, created_at = ? WHERE id = ?", (*values, profile_id))
             else:
-                cur = conn.execute(
+                profile_id = int(conn.execute(
                     "INSERT INTO profiles (name, parameters_json, fit_json, sessions_json, n_shots, notes,"
-                    " created_at) VALUES (?, ?, ?, ?, ?, ?, ?)", values)
-                profile_id = int(cur.lastrowid)  # type: ignore[arg-type]
-        except sqlite3.IntegrityError as exc:
+                    " created_at) VALUES (?, ?, ?, ?, ?, ?, ?) RETURNING id", values).scalar())
+        except StoreIntegrityError as exc:
             raise PuckappError(f"cannot store model profile '{name}': {exc}") from None
         stored = get_profile(store, profile_id)
         using = sessions_using(store, profile_id)
@@ -249,8 +250,9 @@ def delete_profile(store: Store, name: str | int) -> Profile:
             profile = get_profile(store, name)
         except DamagedProfile as exc:  # a damaged profile can still be deleted: it names itself
             r = conn.execute(_SELECT + " WHERE id = ?", (exc.profile_id,)).fetchone()
-            profile = Profile(id=exc.profile_id, name=r[1], parameters={}, fit={"damaged": True}, session_ids=(),
-                              n_shots=int(r[5]), notes=r[6], created_at=r[7])
+            profile = Profile(id=exc.profile_id, name=r["name"], parameters={}, fit={"damaged": True},
+                              session_ids=(), n_shots=int(r["n_shots"]), notes=r["notes"],
+                              created_at=r["created_at"])
         using = sessions_using(store, profile.id)
         if using:
             ids = ", ".join(map(str, using))

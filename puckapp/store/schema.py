@@ -161,6 +161,12 @@ V6_SESSION_PROFILE: tuple[str, ...] = (
 )
 
 
+# v7 (issue 18, one store for several PCs): the audit log names the PC (host name) of each change.
+V7_AUDIT_HOST: tuple[str, ...] = (
+    "ALTER TABLE audit_log ADD COLUMN host TEXT",
+)
+
+
 MIGRATIONS: tuple[Migration, ...] = (
     lambda conn: _run(conn, V1),
     lambda conn: _run(conn, V2),
@@ -168,5 +174,6 @@ MIGRATIONS: tuple[Migration, ...] = (
     lambda conn: _run(conn, V4_PROFILES),
     _v5_player_name_keys,
     lambda conn: _run(conn, V6_SESSION_PROFILE),
+    lambda conn: _run(conn, V7_AUDIT_HOST),
 )
 LATEST_VERSION = len(MIGRATIONS)

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 from puckapp.errors import PuckappError
 from puckapp.store import audit
@@ -25,7 +26,7 @@ DensityFn = Callable[[float, float, float], float]  # (temp_c, rh_pct, pressure_
 _SELECT = """SELECT s.id, s.date, s.facility, s.temperature_c, s.humidity_pct, s.pressure_pa,
                     s.air_density, s.reference_marker, s.notes, s.created_at,
                     (SELECT count(*) FROM shots x WHERE x.session_id = s.id) AS n_shots,
-                    s.profile_id, p.name
+                    s.profile_id, p.name AS profile
              FROM sessions s LEFT JOIN profiles p ON p.id = s.profile_id"""
 
 
@@ -33,15 +34,17 @@ def _targets(store: Store, session_id: int) -> tuple[Target, ...]:
     rows = store.conn.execute(
         "SELECT id, session_id, name, dx, dy, dz, diameter_m, height_m FROM targets "
         "WHERE session_id = ? ORDER BY id", (session_id,))
-    return tuple(Target(id=r[0], session_id=r[1], name=r[2], offset=(r[3], r[4], r[5]),
-                        diameter_m=r[6], height_m=r[7]) for r in rows)
+    return tuple(Target(id=r["id"], session_id=r["session_id"], name=r["name"],
+                        offset=(r["dx"], r["dy"], r["dz"]), diameter_m=r["diameter_m"],
+                        height_m=r["height_m"]) for r in rows)
 
 
-def _row(store: Store, r: tuple) -> Session:
-    return Session(id=r[0], date=r[1], facility=r[2], temperature_c=r[3], humidity_pct=r[4],
-                   pressure_pa=r[5], air_density=r[6], reference_marker=r[7], notes=r[8],
-                   created_at=r[9], n_shots=r[10], targets=_targets(store, r[0]), profile_id=r[11],
-                   profile=r[12])
+def _row(store: Store, r: Mapping[str, Any]) -> Session:
+    return Session(id=r["id"], date=r["date"], facility=r["facility"], temperature_c=r["temperature_c"],
+                   humidity_pct=r["humidity_pct"], pressure_pa=r["pressure_pa"], air_density=r["air_density"],
+                   reference_marker=r["reference_marker"], notes=r["notes"], created_at=r["created_at"],
+                   n_shots=int(r["n_shots"]), targets=_targets(store, r["id"]), profile_id=r["profile_id"],
+                   profile=r["profile"])
 
 
 def list_sessions(store: Store) -> list[Session]:
@@ -70,10 +73,10 @@ def get_target(store: Store, session_id: int | Session, name: str) -> Target:
 
 def _insert_target(store: Store, session_id: int, spec: TargetSpec) -> None:
     spec = check_target_spec(spec)
-    clash = store.conn.execute("SELECT name FROM targets WHERE session_id = ? AND name = ?",
+    clash = store.conn.execute("SELECT name FROM targets WHERE session_id = ? AND lower(name) = lower(?)",
                                (session_id, spec.name)).fetchone()
     if clash:
-        raise PuckappError(f"session {session_id} already has a target '{clash[0]}'")
+        raise PuckappError(f"session {session_id} already has a target '{clash['name']}'")
     store.conn.execute(
         "INSERT INTO targets (session_id, name, dx, dy, dz, diameter_m, height_m) VALUES (?, ?, ?, ?, ?, ?, ?)",
         (session_id, spec.name, *spec.offset, spec.diameter_m, spec.height_m))
@@ -155,3 +158,9 @@ def delete_session(store: Store, session_id: int, *, force: bool = False) -> int
                      {"before": session.to_dict(), "shots_deleted": len(files)})
     _unlink_captures(store, files)
     return len(files)
+
+
+def shots_per_target(store: Store, session_id: int) -> dict[int, int]:
+    """Target id -> how many shots of the session were aimed at it (targets with none are absent)."""
+    return {int(r["target_id"]): int(r["n"]) for r in store.conn.execute(
+        "SELECT target_id, count(*) AS n FROM shots WHERE session_id = ? GROUP BY target_id", (int(session_id),))}

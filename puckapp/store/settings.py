@@ -33,13 +33,13 @@ def _value(text: str | None) -> Any:
 
 def get_setting(store: Store, key: str, default: Any = None) -> Any:
     row = store.conn.execute("SELECT value_json FROM settings WHERE key = ?", (_check(key),)).fetchone()
-    value = _DAMAGED if row is None else _value(row[0])
+    value = _DAMAGED if row is None else _value(row["value_json"])
     return default if value is _DAMAGED else value
 
 
 def all_settings(store: Store) -> dict[str, Any]:
     rows = store.conn.execute("SELECT key, value_json FROM settings").fetchall()
-    values = {k: _value(v) for k, v in rows if k in KEYS}
+    values = {r["key"]: _value(r["value_json"]) for r in rows if r["key"] in KEYS}
     return {k: v for k, v in values.items() if v is not _DAMAGED}
 
 

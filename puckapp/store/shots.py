@@ -14,7 +14,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import sqlite3
 import time
 import uuid
 from collections.abc import Callable, Iterable, Mapping
@@ -24,6 +23,7 @@ from typing import Any
 from puckapp.errors import PuckappError
 from puckapp.store import audit
 from puckapp.store.db import CAPTURES_DIRNAME, Store, from_json, next_id, to_json, utc_now
+from puckapp.store.engine import Connection, StoreIntegrityError
 from puckapp.store.models import Player, Shot, check_shot_type, check_status
 from puckapp.store.players import get_player
 from puckapp.store.sessions import get_session
@@ -42,7 +42,7 @@ def _hook(stage: str) -> None:
         _test_hook(stage)
 
 
-_SELECT = """SELECT s.id, s.player_id, p.name, s.session_id, s.target_id, t.name, s.shot_type,
+_SELECT = """SELECT s.id, s.player_id, p.name AS player, s.session_id, s.target_id, t.name AS target, s.shot_type,
                     s.capture_sha256, s.capture_file, s.original_name, s.format, s.launch_json,
                     s.prediction_json, s.measured_json, s.status, s.exclusions_json,
                     s.model_options_json, s.extra_json, s.created_at, s.updated_at,
@@ -50,10 +50,10 @@ _SELECT = """SELECT s.id, s.player_id, p.name, s.session_id, s.target_id, t.name
              FROM shots s JOIN players p ON p.id = s.player_id JOIN targets t ON t.id = s.target_id"""
 
 
-# JSON columns of a shot row: (index in _SELECT, column, what it must decode to, value when NULL).
-_JSON_COLUMNS = ((11, "launch_json", dict, {}), (12, "prediction_json", (dict, type(None)), None),
-                 (13, "measured_json", (dict, type(None)), None), (15, "exclusions_json", list, []),
-                 (16, "model_options_json", dict, {}), (17, "extra_json", dict, {}))
+# JSON columns of a shot row: (column, what it must decode to, value when NULL).
+_JSON_COLUMNS = (("launch_json", dict, {}), ("prediction_json", (dict, type(None)), None),
+                 ("measured_json", (dict, type(None)), None), ("exclusions_json", list, []),
+                 ("model_options_json", dict, {}), ("extra_json", dict, {}))
 
 
 class DamagedShot(PuckappError):
@@ -65,11 +65,11 @@ class DamagedShot(PuckappError):
                          f"(`puckapp doctor --repair` re-analyses it from its stored capture)")
 
 
-def decode_columns(r: tuple) -> dict[str, Any]:
+def decode_columns(r: Mapping[str, Any]) -> dict[str, Any]:
     """The JSON columns of a _SELECT row decoded; DamagedShot naming the first one that is not readable."""
     out: dict[str, Any] = {}
-    for i, column, kind, default in _JSON_COLUMNS:
-        text = r[i]
+    for column, kind, default in _JSON_COLUMNS:
+        text = r[column]
         if text is None:
             out[column] = default
             continue
@@ -77,23 +77,25 @@ def decode_columns(r: tuple) -> dict[str, Any]:
             value = json.loads(text)
         except (TypeError, ValueError) as exc:
             detail = f"is not valid JSON ({str(exc).splitlines()[0][:80]})"
-            raise DamagedShot(r[0], f"{r[9]}, player {r[2]}", column, detail) from None
+            raise DamagedShot(r["id"], f"{r['original_name']}, player {r['player']}", column, detail) from None
         if not isinstance(value, kind):
-            raise DamagedShot(r[0], f"{r[9]}, player {r[2]}", column, f"holds a {type(value).__name__}, not the "
+            raise DamagedShot(r["id"], f"{r['original_name']}, player {r['player']}", column, f"holds a {type(value).__name__}, not the "
                               f"{'list' if kind is list else 'object'} puckapp stores")
         out[column] = value
     return out
 
 
-def _row(r: tuple) -> Shot:
+def _row(r: Mapping[str, Any]) -> Shot:
     j = decode_columns(r)
-    return Shot(id=r[0], player_id=r[1], player=r[2], session_id=r[3], target_id=r[4], target=r[5],
-                shot_type=r[6], capture_sha256=r[7], capture_file=r[8], original_name=r[9],
-                format=r[10], launch=j["launch_json"], prediction=j["prediction_json"],
-                measured=j["measured_json"], status=r[14], exclusions=tuple(map(str, j["exclusions_json"])),
-                model_options=j["model_options_json"], extra=j["extra_json"],
-                created_at=r[18], updated_at=r[19] or r[18],
-                manual_exclusion=r[20], manual_excluded_at=r[21], batch_id=r[22])
+    return Shot(id=r["id"], player_id=r["player_id"], player=r["player"], session_id=r["session_id"],
+                target_id=r["target_id"], target=r["target"], shot_type=r["shot_type"],
+                capture_sha256=r["capture_sha256"], capture_file=r["capture_file"],
+                original_name=r["original_name"], format=r["format"], launch=j["launch_json"],
+                prediction=j["prediction_json"], measured=j["measured_json"], status=r["status"],
+                exclusions=tuple(map(str, j["exclusions_json"])), model_options=j["model_options_json"],
+                extra=j["extra_json"], created_at=r["created_at"], updated_at=r["updated_at"] or r["created_at"],
+                manual_exclusion=r["manual_exclusion"], manual_excluded_at=r["manual_excluded_at"],
+                batch_id=r["batch_id"])
 
 
 def _rows(rows) -> list[Shot]:
@@ -169,9 +171,9 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
-def _shot_id_by_sha(conn: sqlite3.Connection, sha: str) -> int | None:
+def _shot_id_by_sha(conn: Connection, sha: str) -> int | None:
     row = conn.execute("SELECT id FROM shots WHERE capture_sha256 = ?", (sha,)).fetchone()
-    return None if row is None else int(row[0])
+    return None if row is None else int(row["id"])
 
 
 def _remove_stale_temps(store: Store, older_than_s: float = STALE_TEMP_AFTER_S) -> list[Path]:
@@ -190,6 +192,74 @@ def _remove_stale_temps(store: Store, older_than_s: float = STALE_TEMP_AFTER_S) 
             except OSError:
                 pass
     return removed
+
+
+def _insert_row(store: Store, conn: Connection, *, who: Player, tgt: Any, kind: str, sha: str, rel: str,
+                name: str, cols: Mapping[str, Any], options_json: str, extra_json: str,
+                batch_id: int | None, replaces: int | None) -> tuple[int, list[str]]:
+    """INSERT the shot row and its audit entry (inside the write transaction); returns its id and the
+    capture files of the shot it replaces."""
+    now = utc_now()
+    old_files: list[str] = []
+    if replaces is not None:
+        old = get_shot(store, replaces)
+        old_files = _delete_shot_rows(conn, "id = ?", (old.id,))
+    shot_id = next_id(conn, "shots")
+    conn.execute(
+        "INSERT INTO shots (id, player_id, session_id, target_id, shot_type, capture_sha256,"
+        " capture_file, original_name, format, launch_json, prediction_json, measured_json,"
+        " status, exclusions_json, model_options_json, extra_json, created_at, updated_at,"
+        " batch_id)"
+        " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+        (shot_id, who.id, tgt.session_id, tgt.id, kind, sha, rel, name,
+         cols["format"], cols["launch_json"], cols["prediction_json"], cols["measured_json"],
+         cols["status"], cols["exclusions_json"], options_json, extra_json, now, now, batch_id))
+    where = f"{who.name}, {kind}, target {tgt.name}, session {tgt.session_id}"
+    details = {"file": name, "player": who.name, "shot_type": kind, "target": tgt.name,
+               "session_id": tgt.session_id, "status": cols["status"], "batch_id": batch_id}
+    if replaces is not None:
+        audit.record(conn, "shot.replace", "shot", [replaces, shot_id],
+                     f"shot {replaces} replaced by shot {shot_id} ({name} was still being "
+                     f"written when it was first imported): {where}", {**details, "replaced": replaces})
+    else:
+        audit.record(conn, "shot.import", "shot", [shot_id],
+                     f"imported {name} as shot {shot_id}: {where}", details)
+    return shot_id, old_files
+
+
+def _add_shot_pg(store: Store, src: Path, *, who: Player, tgt: Any, kind: str, cols: Mapping[str, Any],
+                 options_json: str, extra_json: str, name: str, batch_id: int | None,
+                 replaces: int | None) -> int:
+    """add_shot on PostgreSQL: the capture's bytes and the shot row in one transaction (no shared folder)."""
+    try:
+        data = src.read_bytes()
+    except OSError as exc:
+        raise PuckappError(f"{src}: cannot read the capture: {exc.strerror or exc}") from None
+    sha = hashlib.sha256(data).hexdigest()
+    rel = f"{CAPTURES_DIRNAME}/{sha}{src.suffix.lower()}"
+    conn = store.conn
+    _hook("copied")
+    dup = _shot_id_by_sha(conn, sha)
+    if dup is not None:
+        raise PuckappError(f"{src}: capture already imported as shot {dup}")
+    try:
+        with store.transaction():
+            dup = _shot_id_by_sha(conn, sha)  # again, under the write lock
+            if dup is not None:
+                raise PuckappError(f"{src}: capture already imported as shot {dup}")
+            conn.execute("INSERT INTO captures (sha256, data, size, created_at) VALUES (?, ?, ?, ?) "
+                         "ON CONFLICT (sha256) DO NOTHING", (sha, data, len(data), utc_now()))
+            shot_id, _ = _insert_row(store, conn, who=who, tgt=tgt, kind=kind, sha=sha, rel=rel, name=name,
+                                     cols=cols, options_json=options_json, extra_json=extra_json,
+                                     batch_id=batch_id, replaces=replaces)
+            _hook("inserted")
+    except StoreIntegrityError as exc:
+        dup = _shot_id_by_sha(conn, sha)
+        if dup is not None:
+            raise PuckappError(f"{src}: capture already imported as shot {dup}") from None
+        raise PuckappError(f"{src}: cannot store the shot: player, session or target "
+                           f"was changed meanwhile ({exc})") from None
+    return shot_id
 
 
 def add_shot(store: Store, *, player: str | int | Player, session_id: int, shot_type: str,
@@ -224,6 +294,10 @@ def add_shot(store: Store, *, player: str | int | Player, session_id: int, shot_
     cols.update(_result_columns(analysis))
     extra_json = to_json(cols.pop("extra", {}), "analysis")
     options_json = _dict_json(model_options, "model options", nullable=False)
+    if store.is_pg:
+        return _add_shot_pg(store, src, who=who, tgt=tgt, kind=kind, cols=cols, options_json=options_json,
+                            extra_json=extra_json, name=original_name or src.name, batch_id=batch_id,
+                            replaces=replaces)
 
     captures = store.captures_dir
     try:
@@ -245,38 +319,16 @@ def add_shot(store: Store, *, player: str | int | Player, session_id: int, shot_
         dup = _shot_id_by_sha(conn, sha)
         if dup is not None:
             raise PuckappError(f"{src}: capture already imported as shot {dup}")
-        conn.execute("BEGIN IMMEDIATE")
+        conn.begin()
         created_final = False
         try:
             dup = _shot_id_by_sha(conn, sha)  # again, under the write lock
             if dup is not None:
                 raise PuckappError(f"{src}: capture already imported as shot {dup}")
-            now = utc_now()
-            old_files: list[str] = []
-            if replaces is not None:
-                old = get_shot(store, replaces)
-                old_files = _delete_shot_rows(conn, "id = ?", (old.id,))
-            shot_id = next_id(conn, "shots")
-            conn.execute(
-                "INSERT INTO shots (id, player_id, session_id, target_id, shot_type, capture_sha256,"
-                " capture_file, original_name, format, launch_json, prediction_json, measured_json,"
-                " status, exclusions_json, model_options_json, extra_json, created_at, updated_at,"
-                " batch_id)"
-                " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                (shot_id, who.id, tgt.session_id, tgt.id, kind, sha, rel, original_name or src.name,
-                 cols["format"], cols["launch_json"], cols["prediction_json"], cols["measured_json"],
-                 cols["status"], cols["exclusions_json"], options_json, extra_json, now, now, batch_id))
-            name = original_name or src.name
-            where = f"{who.name}, {kind}, target {tgt.name}, session {tgt.session_id}"
-            details = {"file": name, "player": who.name, "shot_type": kind, "target": tgt.name,
-                       "session_id": tgt.session_id, "status": cols["status"], "batch_id": batch_id}
-            if replaces is not None:
-                audit.record(conn, "shot.replace", "shot", [replaces, shot_id],
-                             f"shot {replaces} replaced by shot {shot_id} ({name} was still being "
-                             f"written when it was first imported): {where}", {**details, "replaced": replaces})
-            else:
-                audit.record(conn, "shot.import", "shot", [shot_id],
-                             f"imported {name} as shot {shot_id}: {where}", details)
+            shot_id, old_files = _insert_row(
+                store, conn, who=who, tgt=tgt, kind=kind, sha=sha, rel=rel, name=original_name or src.name,
+                cols=cols, options_json=options_json, extra_json=extra_json, batch_id=batch_id,
+                replaces=replaces)
             _hook("inserted")
             created_final = not final.exists()
             os.replace(tmp, final)
@@ -290,7 +342,7 @@ def add_shot(store: Store, *, player: str | int | Player, session_id: int, shot_
                 final.unlink(missing_ok=True)
             if conn.in_transaction:
                 conn.rollback()
-            if isinstance(exc, sqlite3.IntegrityError):
+            if isinstance(exc, StoreIntegrityError):
                 dup = _shot_id_by_sha(conn, sha)
                 if dup is not None:
                     raise PuckappError(f"{src}: capture already imported as shot {dup}") from None
@@ -365,14 +417,42 @@ def capture_path_for(store: Store, shot: Shot | int) -> Path:
     """Absolute path of the stored copy of a shot's capture file."""
     if not isinstance(shot, Shot):
         shot = get_shot(store, shot)
-    return store.data_dir / shot.capture_file
+    path = store.data_dir / shot.capture_file
+    if store.is_pg and not path.is_file():
+        _cache_capture(store, shot.capture_sha256, path)
+    return path
 
 
-def _delete_shot_rows(conn: sqlite3.Connection, where: str, params: tuple) -> list[str]:
-    """Delete shots matching `where` (inside the caller's transaction); returns their capture files."""
-    files = [r[0] for r in conn.execute(f"SELECT capture_file FROM shots WHERE {where}", params)]
+def capture_bytes(store: Store, sha: str) -> bytes | None:
+    """A PostgreSQL store's capture file by sha256 (None if it holds none)."""
+    row = store.conn.execute("SELECT data FROM captures WHERE sha256 = ?", (sha,)).fetchone()
+    return None if row is None else bytes(row["data"])
+
+
+def _cache_capture(store: Store, sha: str, path: Path) -> None:
+    """Write a PostgreSQL store's capture into the local cache (atomically; verified by sha256)."""
+    data = capture_bytes(store, sha)
+    if data is None:
+        raise PuckappError(f"{store.where} holds no capture {sha[:12]}…")
+    if hashlib.sha256(data).hexdigest() != sha:
+        raise PuckappError(f"{store.where}: the stored capture {sha[:12]}… does not match its sha256 "
+                           f"(run `puckapp doctor`)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f"{TEMP_PREFIX}{uuid.uuid4().hex}{path.suffix}")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def _delete_shot_rows(conn: Connection, where: str, params: tuple) -> list[str]:
+    """Delete shots matching `where` (inside the caller's transaction); returns their capture files.
+
+    PostgreSQL: their capture rows go too (a capture belongs to exactly one shot)."""
+    rows = conn.execute(f"SELECT capture_file, capture_sha256 FROM shots WHERE {where}", params).fetchall()
     conn.execute(f"DELETE FROM shots WHERE {where}", params)
-    return files
+    if conn.dialect == "postgresql":
+        for r in rows:
+            conn.execute("DELETE FROM captures WHERE sha256 = ?", (r["capture_sha256"],))
+    return [r["capture_file"] for r in rows]
 
 
 def _unlink_captures(store: Store, files: Iterable[str]) -> None:
@@ -398,10 +478,14 @@ def cleanup_captures(store: Store, *, stale_after_s: float = STALE_TEMP_AFTER_S)
     copies no shot refers to. Runs under the write lock, so no import is half-way. Returns removed paths.
     """
     removed = _remove_stale_temps(store, stale_after_s)
+    if store.is_pg:
+        with store.transaction() as conn:
+            conn.execute("DELETE FROM captures c WHERE NOT EXISTS "
+                         "(SELECT 1 FROM shots s WHERE s.capture_sha256 = c.sha256)")
     if not store.captures_dir.is_dir():
         return removed
     with store.transaction() as conn:
-        referenced = {r[0] for r in conn.execute("SELECT capture_file FROM shots")}
+        referenced = {r["capture_file"] for r in conn.execute("SELECT capture_file FROM shots")}
         for entry in os.scandir(store.captures_dir):
             rel = f"{CAPTURES_DIRNAME}/{entry.name}"
             if entry.is_file() and not entry.name.startswith(TEMP_PREFIX) and rel not in referenced:

@@ -226,7 +226,7 @@ def sha256_file(path: str | os.PathLike[str]) -> str:
 
 def stored_shot_id(store: Store, sha: str) -> int | None:
     row = store.conn.execute("SELECT id FROM shots WHERE capture_sha256 = ?", (sha,)).fetchone()
-    return None if row is None else int(row[0])
+    return None if row is None else int(row["id"])
 
 
 def find_backlog(store: Store, folder: str | os.PathLike[str]) -> list[Path]:

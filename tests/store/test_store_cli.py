@@ -147,7 +147,7 @@ def test_session_new_bad_values(capsys: pytest.CaptureFixture[str], tmp_path: Pa
     rc, out, err = run(capsys, *argv, *extra)
     assert rc == 2 and msg in err and err.count("\n") == 1, err
     with open_store(tmp_path / "d", create=False) as store:
-        assert store.conn.execute("SELECT count(*) FROM sessions").fetchone()[0] == 0
+        assert store.conn.execute("SELECT count(*) FROM sessions").scalar() == 0
 
 
 def test_session_new_requires_a_target(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:

@@ -193,7 +193,7 @@ def test_delete_session(store: Store, tmp_path: Path) -> None:
     with pytest.raises(PuckappError, match=f"session {used} has 1 shot"):
         delete_session(store, used)
     assert delete_session(store, used, force=True) == 1
-    assert list_sessions(store) == [] and store.conn.execute("SELECT count(*) FROM targets").fetchone()[0] == 0
+    assert list_sessions(store) == [] and store.conn.execute("SELECT count(*) FROM targets").scalar() == 0
 
 
 def test_parse_target() -> None:

@@ -83,7 +83,7 @@ def test_sigkill_mid_import_leaves_consistent_store(setup: tuple[Path, Path], tm
     assert proc.returncode == -signal.SIGKILL
 
     with open_store(data) as store:
-        assert store.conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+        assert store.conn.execute("PRAGMA integrity_check").scalar() == "ok"
         assert list_shots(store) == []  # no half-written row
         assert not store.conn.in_transaction
     # A later import of the same capture succeeds and leaves exactly one copy plus the dead temp.
@@ -162,7 +162,7 @@ def test_processes_racing_to_create_a_new_database(tmp_path: Path) -> None:
         assert proc.returncode == 0, err
     with open_store(data) as store:
         assert store.schema_version() == LATEST_VERSION
-        assert store.conn.execute("SELECT count(*) FROM players").fetchone()[0] == 4
+        assert store.conn.execute("SELECT count(*) FROM players").scalar() == 4
 
 
 # ------------------------------------------------------------------------------ read-only data dir

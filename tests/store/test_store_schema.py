@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from puckapp.errors import PuckappError
+from puckapp.store.engine import StoreReadOnly
 from puckapp.store import LATEST_VERSION, get_session, list_players, list_shots, open_store, resolve_data_dir
 from puckapp.store import db as dbmod
 from puckapp.store import schema
@@ -86,10 +87,10 @@ def _make_v1(data_dir: Path) -> Path:
 def test_new_database_has_latest_schema_and_connection_settings(tmp_path: Path) -> None:
     with open_store(tmp_path / "d") as store:
         assert store.schema_version() == LATEST_VERSION == len(schema.MIGRATIONS)
-        assert store.conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
-        assert store.conn.execute("PRAGMA foreign_keys").fetchone()[0] == 1
-        assert store.conn.execute("PRAGMA busy_timeout").fetchone()[0] >= 5000
-        tables = {r[0] for r in store.conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        assert store.conn.execute("PRAGMA journal_mode").scalar() == "wal"
+        assert store.conn.execute("PRAGMA foreign_keys").scalar() == 1
+        assert store.conn.execute("PRAGMA busy_timeout").scalar() >= 5000
+        tables = {r["name"] for r in store.conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
         assert {"players", "sessions", "targets", "shots"} <= tables
     assert (tmp_path / "d" / "puckapp.sqlite3").is_file()
 
@@ -103,7 +104,7 @@ def test_v1_database_is_migrated_with_data_kept(tmp_path: Path) -> None:
         (shot,) = list_shots(store)
         assert shot.launch == {"speed": 20.0} and shot.model_options == {"magnus": False}
         assert shot.extra == {} and shot.updated_at == "2023-01-02T10:00:00+00:00"
-        indexes = {r[0] for r in store.conn.execute("SELECT name FROM sqlite_master WHERE type='index'")}
+        indexes = {r["name"] for r in store.conn.execute("SELECT name FROM sqlite_master WHERE type='index'")}
         assert {"shots_by_session", "shots_by_player"} <= indexes
     # Re-opening a migrated database is a no-op.
     with open_store(tmp_path) as store:
@@ -186,7 +187,7 @@ def test_missing_data_dir_is_created_only_when_its_parent_exists(tmp_path: Path)
 def test_read_only_open_of_missing_dir_creates_nothing(tmp_path: Path) -> None:
     with open_store(tmp_path / "nothing", create=False) as store:
         assert store.ephemeral and list_players(store) == []
-        with pytest.raises(sqlite3.OperationalError):
+        with pytest.raises(StoreReadOnly):
             store.conn.execute("INSERT INTO players (name, hand, created_at) VALUES ('a', 'L', 'x')")
     assert not (tmp_path / "nothing").exists()
 

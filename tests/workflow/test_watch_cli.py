@@ -102,7 +102,7 @@ def store_is_whole(d: Path) -> list:
     """Every shot row has its capture copy, no copy lacks a row, no temp file is left, the DB is sound."""
     with open_store(d) as store:
         shots = list_shots(store)
-        assert store.conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+        assert store.conn.execute("PRAGMA integrity_check").scalar() == "ok"
         files = {p.name for p in store.captures_dir.iterdir()} if store.captures_dir.exists() else set()
         assert files == {Path(s.capture_file).name for s in shots}, files
         return shots
