@@ -64,3 +64,33 @@ def profile_store(small_study_template, tmp_path):
         profile = add_profile(store, "rink", PROFILE, fit={"mae_after_cm": 0.3, "cv_mae_cm": 0.35},
                               session_ids=[ids["A"]], n_shots=12)
     return data, ids, profile
+
+
+# ------------------------------------------------------------------ PostgreSQL (issue 18)
+# One throwaway server per test process (each xdist worker its own dir and port), a fresh database
+# per test. Skipped only when no PostgreSQL server binaries exist and no package manager could add them.
+
+@pytest.fixture(scope="session")
+def pg_server():
+    """A running PgServer (tests/pgserver.py), stopped at the end of the session."""
+    import shutil as _shutil
+
+    from pgserver import PgServer, find_bin
+
+    bindir = find_bin()
+    if bindir is None:
+        if _shutil.which("apt-get"):
+            pytest.fail("PostgreSQL server binaries (initdb, pg_ctl) are missing: apt-get install postgresql")
+        pytest.skip("no PostgreSQL server (initdb, pg_ctl) on this machine and no apt-get to install it")
+    server = PgServer(bindir)
+    server.start()
+    try:
+        yield server
+    finally:
+        server.cleanup()
+
+
+@pytest.fixture
+def pg_url(pg_server) -> str:
+    """The URL of a new, empty database on the test server (no schema yet)."""
+    return pg_server.new_database()

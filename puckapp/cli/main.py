@@ -29,6 +29,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "puckapp.cli.watch_cmd",
     "puckapp.cli.calibrate_cmd",
     "puckapp.cli.doctor",
+    "puckapp.cli.store_admin",
 )
 
 
@@ -53,6 +54,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--data", dest="global_data", metavar="DIR", default=None,
                         help="data directory for any command (also accepted after the command); "
                              "alone, opens the terminal UI on it")
+    parser.add_argument("--store", dest="global_store", metavar="URL", default=None,
+                        help="a PostgreSQL store, postgresql://USER@HOST:PORT/DB (libpq URI, no password: "
+                             "use ~/.pgpass; also $PUCKAPP_STORE, and accepted after the command)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)
@@ -95,6 +99,8 @@ def _main(argv: Sequence[str] | None = None) -> int:
             return main(["tui", "--data", args.global_data])
         if getattr(args, "data", None) is None:  # `--data` after the command wins
             args.data = args.global_data
+    if args.global_store is not None and getattr(args, "store", None) is None:  # `--store` after wins
+        args.store = args.global_store
     if not getattr(args, "func", None):
         parser.print_help()
         return 0

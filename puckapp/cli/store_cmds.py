@@ -15,7 +15,7 @@ from typing import Any
 
 from puckapp.display import printable
 from puckapp.errors import PuckappError
-from puckapp.store.engine import StoreDamaged
+from puckapp.store.engine import StoreDamaged, store_target
 from puckapp.store import (
     DEFAULT_TARGET_DIAMETER_M,
     DEFAULT_TARGET_HEIGHT_M,
@@ -44,11 +44,22 @@ def add_data_argument(parser: argparse.ArgumentParser) -> None:
     """Add `--data DIR` (precedence: --data > $PUCKAPP_DATA > the platform's user data dir)."""
     parser.add_argument("--data", metavar="DIR", default=None,
                         help=f"data directory (default: ${ENV_DATA} or the platform user data dir)")
+    add_store_argument(parser)
+
+
+def add_store_argument(parser: argparse.ArgumentParser) -> None:
+    """Add `--store URL` (a PostgreSQL store; precedence: --store > --data > $PUCKAPP_STORE > $PUCKAPP_DATA)."""
+    parser.add_argument("--store", metavar="URL", default=None,
+                        help="PostgreSQL store postgresql://USER@HOST:PORT/DB?sslmode=... (no password in the "
+                             "URL: ~/.pgpass, PGPASSFILE or a service file); default $PUCKAPP_STORE")
 
 
 def open_store_from_args(args: argparse.Namespace, *, create: bool = True) -> Store:
     """Open the store named by args.data; create=False for read-only commands (nothing is created)."""
     cli_value = getattr(args, "data", None)
+    url = store_target(getattr(args, "store", None), cli_value)
+    if url is not None:  # --data, if given too, is the local folder that caches capture files
+        return open_store(url, create=create, local_dir=cli_value or None)
     explicit = bool(cli_value) or bool(os.environ.get(ENV_DATA, "").strip())
     # The platform dir's parents (e.g. ~/.local/share) may be missing on a fresh system: make them.
     return open_store(resolve_data_dir(cli_value), create=create, create_parents=not explicit)
