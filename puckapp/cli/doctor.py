@@ -18,6 +18,8 @@ def register(sub) -> None:
     p.add_argument("--repair", action="store_true", help="repair what can be repaired")
     p.add_argument("--data", metavar="DIR", default=None,
                    help="data directory (default: $PUCKAPP_DATA or the platform user data dir)")
+    p.add_argument("--store", metavar="URL", default=None,
+                   help="check a PostgreSQL store instead (foreign keys, row JSON, every capture's sha256)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -27,6 +29,19 @@ def run(args: argparse.Namespace) -> int:
     from puckapp.store.db import resolve_data_dir
     from puckapp.store.doctor import check_store, repair_store, summary_lines
 
+    from puckapp.store.engine import store_target
+
+    url = store_target(args.store, args.data)
+    if url is not None:
+        from puckapp.store.doctor_pg import check_pg_store
+
+        report = check_pg_store(url)
+        if args.json:
+            print(json.dumps(report.to_json()))
+        else:
+            for line in summary_lines(report):
+                print(printable(line))
+        return 0 if report.healthy else 1
     path = resolve_data_dir(args.data)
     report = repair_store(path) if args.repair else check_store(path)
     if args.json:

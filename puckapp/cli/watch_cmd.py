@@ -1,7 +1,7 @@
 """`puckapp watch DIR`: the headless watch mode for a capture PC with no terminal UI open.
 
 One line per outcome on stdout (one JSON object per line with --json: file, status
-ok/excluded/error/duplicate, shot_id, reasons, plus message, session, player, shot_type, target,
+ok/excluded/error/duplicate/waiting (the store is unreachable: the file is kept and stored later), shot_id, reasons, plus message, session, player, shot_type, target,
 final, replaced); what it is doing goes to stderr. Runs until SIGINT or SIGTERM and exits 0 on
 either, after the file being imported (if any) is stored completely.
 """
@@ -34,6 +34,8 @@ def outcome_line(o) -> str:
         return f"{name}: error: {o.message}" + ("" if o.final else " (retried when the file changes)")
     if o.status == "duplicate":
         return f"{name}: duplicate: {o.message}"
+    if o.status == "waiting":
+        return f"{name}: waiting: {o.message}"
     return f"{name}: {o.status} shot {o.shot_id}{where}: {o.message}"
 
 
@@ -80,8 +82,15 @@ def _watch(args: argparse.Namespace) -> int:
             def waiting(names: list[str], why: str) -> None:
                 _say(f"{len(names)} file(s) wait: {why}")
 
+            def store_state(error: str | None, held: set[str]) -> None:
+                if error is not None:
+                    _say(printable(f"the store is unreachable: {error}; new files are kept in {folder} "
+                                   f"and stored when it is back (Ctrl+C still stops)"))
+                else:
+                    _say(f"the store is back: storing the {len(held)} file(s) kept meanwhile")
+
             watch_loop(store, folder, assignment, stop, emit, settle_s=settle, poll_s=args.poll,
-                       skip=backlog if args.skip_existing else (), on_waiting=waiting)
+                       skip=backlog if args.skip_existing else (), on_waiting=waiting, on_store=store_state)
         finally:
             for s, h in old.items():
                 signal.signal(s, h)

@@ -14,6 +14,7 @@ import numpy as np
 
 from puckapp.errors import PuckappError
 from puckapp.store.db import Store
+from puckapp.store.engine import StoreUnavailable
 from puckapp.store.sessions import get_session
 from puckapp.store.shots import add_shot, get_shot, list_shots, update_shot_results
 from puckapp.store.players import get_player
@@ -246,6 +247,8 @@ def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: in
             if res.notes:
                 msg += " (note: " + "; ".join(res.notes) + ")"
             out = ImportOutcome(str(path), res.status, shot_id, msg, record["analysis"])
+        except StoreUnavailable:
+            raise  # the server went away: not this file's fault, and nothing was stored
         except PuckappError as exc:
             out = ImportOutcome(str(path), "error", None, str(exc))
         except Exception as exc:  # a capture no check foresaw must not stop the other files

@@ -32,11 +32,13 @@ from typing import Any
 
 from puckapp.errors import PuckappError
 from puckapp.store.db import Store
+from puckapp.store.engine import StoreUnavailable
 
 DEFAULT_SETTLE_S = 1.0
 DEFAULT_POLL_S = 0.25
 REPLACE_WINDOW_S = 600.0  # a continued file within this time of its import replaces the partial shot
-STATUSES = ("ok", "excluded", "error", "duplicate")
+STATUSES = ("ok", "excluded", "error", "duplicate", "waiting")  # waiting: the store is unreachable
+STORE_RETRY_S = 2.0  # while the store is unreachable, how often it is tried again
 
 
 def _suffixes() -> tuple[str, ...]:
@@ -269,6 +271,8 @@ def assignment_problem(store: Store, a: Assignment) -> str | None:
     try:
         get_session(store, a.session_id).target(a.target)
         get_player(store, a.player)
+    except StoreUnavailable:
+        raise
     except PuckappError as exc:
         return str(exc)
     return None
@@ -321,6 +325,8 @@ def import_watched(store: Store, path: Path, assignment: Assignment, *, entry: _
         reasons = tuple((o.result or {}).get("reasons") or ()) if o.status == "excluded" else ()
         return WatchOutcome(str(path), o.status, o.shot_id, reasons, message + note, assignment,
                             replaced=replaces, result=o.result)
+    except StoreUnavailable:
+        raise  # the caller keeps the file and stores it when the server is back
     except PuckappError as exc:  # the assignment became invalid (session, player or target deleted)
         msg = str(exc).replace(str(snap), str(path))
         return WatchOutcome(str(path), "error", None, (msg,), msg, assignment, final=False)
@@ -337,6 +343,7 @@ def watch_loop(store: Store, folder: str | os.PathLike[str], assignment: Assignm
                skip: Iterable[str | os.PathLike[str]] = (), model_options=None,
                on_analysing: Callable[[Path, Assignment], None] | None = None,
                on_waiting: Callable[[list[str], str], None] | None = None,
+               on_store: Callable[[str | None, set[str]], None] | None = None,
                clock: Callable[[], float] = time.monotonic) -> None:
     """Import every capture of `folder` not yet in the store (but `skip`), and each new or changed
     one as it becomes ready, until `stop` is set. Files already imported are passed over quietly.
@@ -344,42 +351,99 @@ def watch_loop(store: Store, folder: str | os.PathLike[str], assignment: Assignm
     Between two files the stop flag is checked, so stopping never interrupts an import (each
     import is all or nothing anyway). `on_outcome` gets each reportable outcome; `on_waiting` the
     names of ready files held back, and why, while the assignment is incomplete or invalid (they
-    are imported as soon as it is complete again).
+    are imported as soon as it is complete again). If the store becomes unreachable (a PostgreSQL
+    server stopped), `on_store(error, held)` is told, every ready file gets one `waiting` outcome
+    and is kept; the store is tried every STORE_RETRY_S and `on_store(None, held)` says it is back,
+    after which the kept files are imported (each once: the sha256 check runs under the write lock).
     """
     box = assignment if isinstance(assignment, AssignmentBox) else AssignmentBox(assignment)
     watcher = FolderWatcher(folder, settle_s=settle_s, skip=skip, clock=clock)
-    waiting_told: tuple[tuple[str, ...], str] = ((), "")
+    waiting_told: list = [((), "")]
     poll = min(poll_s, watcher.settle_s / 2)
+    down: StoreDown | None = None
     while not stop.is_set():
-        ready = watcher.poll()
-        held: list[str] = []
-        why = ""
-        for path in ready:
-            if stop.is_set():
-                return
-            current = box.get()
-            problem = ("the assignment is incomplete" if current is None
-                       else assignment_problem(store, current))
-            if problem is not None or current is None:
-                held.append(path.name)
-                why = problem or ""
+        if down is not None:
+            if not down.retry_due(clock()):
+                stop.wait(poll)
                 continue
-            entry = watcher.entry(path)
-            if entry is None:
+            try:
+                store.conn.ping()
+            except StoreUnavailable as exc:
+                down.failed(clock(), str(exc))
+                _tell_waiting(down, watcher, box, on_outcome)
+                stop.wait(poll)
                 continue
-            sig = entry.sig
-            quiet = entry.quiet_duplicate and entry.handled_sig is None
-            if on_analysing is not None:
-                on_analysing(path, current)
-            outcome = import_watched(store, path, current, entry=entry, model_options=model_options,
-                                     clock=clock)
-            report = watcher.handled(path, sig, outcome)
-            if outcome.status == "duplicate" and quiet:
-                report = False  # already imported before watching started: nothing new
-            if report:
-                on_outcome(outcome)
-        if on_waiting is not None and (tuple(held), why) != waiting_told:
-            waiting_told = (tuple(held), why)
-            if held:
-                on_waiting(held, why)
+            if on_store is not None:
+                on_store(None, down.held)
+            down = None
+        try:
+            _watch_once(store, watcher, box, stop, on_outcome, model_options=model_options,
+                        on_analysing=on_analysing, on_waiting=on_waiting, clock=clock, told=waiting_told)
+        except StoreUnavailable as exc:
+            down = StoreDown(str(exc), clock())
+            if on_store is not None:
+                on_store(str(exc), down.held)
+            _tell_waiting(down, watcher, box, on_outcome)
         stop.wait(poll)
+
+
+class StoreDown:
+    """An outage of the store as watch sees it: since when, the last error, which files were told."""
+
+    def __init__(self, error: str, at: float) -> None:
+        self.error, self.since, self.last_try = error, at, at
+        self.held: set[str] = set()
+
+    def retry_due(self, now: float) -> bool:
+        return now - self.last_try >= STORE_RETRY_S
+
+    def failed(self, now: float, error: str) -> None:
+        self.last_try, self.error = now, error
+
+
+def _tell_waiting(down: StoreDown, watcher: FolderWatcher, box: AssignmentBox,
+                  on_outcome: Callable[[WatchOutcome], None]) -> None:
+    """One `waiting` outcome per ready file kept while the store is unreachable (once per outage)."""
+    for path in watcher.poll():
+        if path.name in down.held:
+            continue
+        down.held.add(path.name)
+        msg = f"the store is unreachable ({down.error}); the file is kept and stored when it is back"
+        on_outcome(WatchOutcome(str(path), "waiting", None, (msg,), msg, box.get(), final=False))
+
+
+def _watch_once(store: Store, watcher: FolderWatcher, box: AssignmentBox, stop: threading.Event,
+                on_outcome: Callable[[WatchOutcome], None], *, model_options, on_analysing, on_waiting,
+                clock: Callable[[], float], told: list) -> None:
+    """One look at the folder: import what is ready (StoreUnavailable leaves the file pending)."""
+    ready = watcher.poll()
+    held: list[str] = []
+    why = ""
+    for path in ready:
+        if stop.is_set():
+            return
+        current = box.get()
+        problem = ("the assignment is incomplete" if current is None
+                   else assignment_problem(store, current))
+        if problem is not None or current is None:
+            held.append(path.name)
+            why = problem or ""
+            continue
+        entry = watcher.entry(path)
+        if entry is None:
+            continue
+        sig = entry.sig
+        quiet = entry.quiet_duplicate and entry.handled_sig is None
+        if on_analysing is not None:
+            on_analysing(path, current)
+        outcome = import_watched(store, path, current, entry=entry, model_options=model_options,
+                                 clock=clock)
+        report = watcher.handled(path, sig, outcome)
+        if outcome.status == "duplicate" and quiet:
+            report = False  # already imported before watching started: nothing new
+        if report:
+            on_outcome(outcome)
+    if on_waiting is not None and (tuple(held), why) != told[0]:
+        told[0] = (tuple(held), why)
+        if held:
+            on_waiting(held, why)
