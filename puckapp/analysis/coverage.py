@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from puckapp.analysis.calibrate import (DEFAULT_FIT, PARAM_KEYS, CalibrationRefused, CalibrationShot, _parse_fit,
+from puckapp.analysis.profile_fit import (DEFAULT_FIT, PARAM_KEYS, CalibrationRefused, CalibrationShot, _parse_fit,
                                         calibrate, model_errors, truth_shots)
 from puckapp.errors import PuckappError
 from puckapp.physics import ModelParams

@@ -1,7 +1,7 @@
 """The thesis's own flight model, eq. 1 taken literally: dw/dt = I^-1 tau in global axes (no -w x Iw term).
 
 Used to measure what the thesis's model did with a spinning puck, for the Magnus baseline
-(analysis.calibration) and the physics notes (docs/physics.md). Forces and moments are puckapp's
+(analysis.magnus_default) and the physics notes (docs/physics.md). Forces and moments are puckapp's
 (same table, eqs. 2-5); only the rotational dynamics differ:
 
     dn/dt = w x n,    dw/dt = I_g^-1 tau,    I_g^-1 = (1/I_x)(1 - n n^T) + (1/I_z) n n^T

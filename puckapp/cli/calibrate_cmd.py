@@ -34,7 +34,7 @@ def _clean(value):
 
 
 def _fit_list(text: str) -> tuple[str, ...]:
-    from puckapp.analysis.calibrate import FIT_NAMES, _parse_fit
+    from puckapp.analysis.profile_fit import FIT_NAMES, _parse_fit
 
     try:
         return _parse_fit(text)
@@ -354,7 +354,7 @@ def run_study_load(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------------------- register
 
 def register(sub) -> None:
-    from puckapp.analysis.calibrate import DEFAULT_FIT
+    from puckapp.analysis.profile_fit import DEFAULT_FIT
 
     p = sub.add_parser(
         "calibrate", help="fit the model to validation shots and store it as a model profile",

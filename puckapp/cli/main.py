@@ -19,7 +19,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "puckapp.cli.sensitivity",
     "puckapp.cli.bench",
     "puckapp.cli.store_cmds",
-    "puckapp.cli.shots_cmds",
+    "puckapp.cli.import_cmds",
     "puckapp.cli.report_cmd",
     "puckapp.cli.export_cmd",
     "puckapp.cli.demo",

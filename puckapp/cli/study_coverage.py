@@ -56,7 +56,7 @@ def run_study_coverage(args: argparse.Namespace) -> int:
 
 def register(ssub) -> None:
     """Add `coverage` to the `study` subcommands."""
-    from puckapp.analysis.calibrate import DEFAULT_FIT
+    from puckapp.analysis.profile_fit import DEFAULT_FIT
     from puckapp.cli.calibrate_cmd import _fit_list
 
     cv = ssub.add_parser(

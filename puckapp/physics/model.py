@@ -15,7 +15,7 @@ from puckapp.physics.puck import Puck
 GRAVITY = 9.81  # m/s^2, as in the thesis
 DEFAULT_RHO = 1.29  # kg/m^3, the thesis's rink (0.23 degC, 40.8 % RH, 101325 Pa)
 # Magnus coefficient per unit advance ratio, C_Y = k * (r omega / V): fitted in docs/physics.md
-# (analysis.calibration.fit_magnus_k) so that puckapp with Magnus reproduces the thesis's lateral bias
+# (analysis.magnus_default.fit_magnus_k) so that puckapp with Magnus reproduces the thesis's lateral bias
 # (1.46 cm LHS, 1.78 cm RHS at the 6 m / 10 m planes) against the thesis's own model, its eq. 1 as
 # written (which precesses 1.74x too fast): k = 0.17 +/- 0.04.
 DEFAULT_MAGNUS_K = 0.17

@@ -2,7 +2,7 @@
 
 A profile is what `puckapp calibrate` stores: the coefficient scales and Magnus k fitted to a
 facility's validation shots, with the statistics that say how far to trust them. `calibration_shots`
-turns a session's stored shots into the inputs of `puckapp.analysis.calibrate`.
+turns a session's stored shots into the inputs of `puckapp.analysis.profile_fit`.
 """
 
 from __future__ import annotations
@@ -268,7 +268,7 @@ def calibration_shots(store: Store, session_ids: Iterable[int], *, player: str |
     """The stored ok shots of these sessions that have a launch state and a measured position, as
     `CalibrationShot`s (M in global coordinates at its evaluation plane, the session's air density,
     the player's hand). Returns (shots, skipped) with a reason for every shot left out."""
-    from puckapp.analysis.calibrate import CalibrationShot
+    from puckapp.analysis.profile_fit import CalibrationShot
     from puckapp.physics import DEFAULT_RHO, LaunchState
     from puckapp.store.players import get_player
     from puckapp.store.sessions import get_session
@@ -326,7 +326,7 @@ def calibrate_profile(store: Store, session_ids: Iterable[int], name: str, *, fi
     nothing. A replaced profile keeps its id, and the ok shots of the sessions that use it are
     re-analysed with the new parameters (`reanalysed`). progress(fraction, what) follows the fit.
     """
-    from puckapp.analysis.calibrate import DEFAULT_FIT, calibrate
+    from puckapp.analysis.profile_fit import DEFAULT_FIT, calibrate
     from puckapp.store.corrections import apply_session_model
 
     name = check_profile_name(name)

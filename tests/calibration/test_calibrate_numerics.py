@@ -1,4 +1,4 @@
-"""Calibration numerics: each refusal, and what a fit on exact data recovers (puckapp.analysis.calibrate)."""
+"""Calibration numerics: each refusal, and what a fit on exact data recovers (puckapp.analysis.profile_fit)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from puckapp.analysis.calibrate import (MIN_SHOTS, CalibrationRefused, _identifiability, calibrate,
+from puckapp.analysis.profile_fit import (MIN_SHOTS, CalibrationRefused, _identifiability, calibrate,
                                         check_design, model_errors, truth_shots)
 from puckapp.physics import ModelParams
 

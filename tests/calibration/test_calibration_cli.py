@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from puckapp.analysis.calibrate import calibrate, truth_shots
+from puckapp.analysis.profile_fit import calibrate, truth_shots
 from puckapp.capture.study import groups
 from puckapp.cli.main import main
 from puckapp.store import TargetSpec, add_player, create_session, open_store

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from puckapp.analysis.calibration import fit_magnus_k
+from puckapp.analysis.magnus_default import fit_magnus_k
 from puckapp.analysis.sensitivity import run_sensitivity
 from puckapp.cli.main import main
 from puckapp.physics.model import DEFAULT_MAGNUS_K
