@@ -17,10 +17,11 @@ def _sections() -> dict:
     from puckapp.cli.bench_fmu import bench_fmu
     from puckapp.cli.bench_report import bench_report
     from puckapp.cli.bench_study import bench_study
+    from puckapp.cli.bench_store import bench_store
     from puckapp.cli.bench_watch import bench_watch
 
     return {"capture": bench_capture, "study": bench_study, "fmu": bench_fmu, "report": bench_report,
-            "watch": bench_watch}
+            "watch": bench_watch, "store": bench_store}
 
 
 SECTIONS: dict = _sections()
@@ -122,6 +123,6 @@ def run(args: argparse.Namespace) -> int:
               f"({r['compared_shots']} shots compared)")
         print(f"  single shot (median)    {r['single_shot_ms']:10.2f} ms")
     for key, value in results.items():
-        if key.split("_")[0] in ("capture", "study", "fmu", "million", "report", "watch"):
+        if key.split("_")[0] in ("capture", "study", "fmu", "million", "report", "watch", "store"):
             print(f"  {key:30s} {value:.4g}" if isinstance(value, float) else f"  {key:30s} {value}")
     return 0

@@ -99,6 +99,8 @@ def _main(argv: Sequence[str] | None = None) -> int:
             return main(["tui", "--data", args.global_data])
         if getattr(args, "data", None) is None:  # `--data` after the command wins
             args.data = args.global_data
+    if args.global_store is not None and args.command is None:  # `puckapp --store URL`: the TUI on it
+        return main(["tui", "--store", args.global_store])
     if args.global_store is not None and getattr(args, "store", None) is None:  # `--store` after wins
         args.store = args.global_store
     if not getattr(args, "func", None):

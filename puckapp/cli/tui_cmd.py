@@ -14,8 +14,11 @@ def _tui(args: argparse.Namespace) -> int:
     from puckapp.tui.app import PuckApp
     from puckapp.tui.core import Core
 
+    from puckapp.store.engine import store_target
+
+    url = store_target(getattr(args, "store", None), args.data)
     explicit = bool(args.data) or bool(os.environ.get(ENV_DATA, "").strip())
-    core = Core.open(resolve_data_dir(args.data), create_parents=not explicit)  # PuckappError -> exit 2
+    core = Core.open(url or resolve_data_dir(args.data), create_parents=not explicit)  # PuckappError -> exit 2
     # Load the numerics before the UI starts: importing them later (the first density in a form,
     # the first import) stalls the event loop for a second or more, and keys typed meanwhile in a
     # terminal come out garbled.
@@ -34,6 +37,8 @@ def register(subparsers: Any) -> None:
                                           "in a terminal UI.")
     p.add_argument("--data", metavar="DIR", default=None,
                    help=f"data directory (default: ${ENV_DATA} or the platform user data dir)")
+    p.add_argument("--store", metavar="URL", default=None,
+                   help="a PostgreSQL store postgresql://USER@HOST:PORT/DB (default $PUCKAPP_STORE)")
     p.add_argument("--reports", metavar="DIR", default=None,
                    help="folder for PDF reports (default: ./reports, as `puckapp report`)")
     p.set_defaults(func=_tui)

@@ -72,7 +72,7 @@ class PuckApp(App):
         self.watch_poll_s = watch_poll_s
         self.watch_settle_s = watch_settle_s  # None: the remembered one, else 1 s
         self.stop_events: set[threading.Event] = set()
-        self.sub_title = str(core.data_dir)
+        self.sub_title = core.where
 
     def folder_for(self, key: str) -> Path:
         """The folder to start a picker in: the one given on start, else the remembered one
@@ -226,6 +226,19 @@ class PuckApp(App):
                                   timeout=10)
 
         warnings.showwarning = show
+        if self.core.store.is_pg:  # a shared server can go away: the header says so (issue 18)
+            self.set_interval(3.0, self._check_store)
+
+    def _check_store(self) -> None:
+        """Ping a PostgreSQL store in a worker; the header's subtitle shows an outage and its end."""
+        def job() -> str | None:
+            return self.core.health()
+
+        def done(problem: str | None) -> None:
+            where = self.core.where
+            self.sub_title = where if problem is None else f"{where}: STORE UNREACHABLE, retrying ({problem})"
+
+        self.background(job, done, what="store check", group="store-check", exclusive=True)
 
     def on_unmount(self) -> None:  # noqa: D401 - the app is closing: stop every watch thread
         import warnings

@@ -28,7 +28,20 @@ class Core:
     def __init__(self, store: Store) -> None:
         self.store = store
         self.data_dir: Path = store.data_dir
+        self.target = store.target  # the data directory, or the PostgreSQL URI (no password)
+        self.where = str(store.data_dir) if store.url is None else store.where.removeprefix("database ")
         self.lock = threading.Lock()
+
+    def health(self) -> str | None:
+        """None if the store answers now, else why not (a PostgreSQL server stopped or unreachable)."""
+        from puckapp.errors import PuckappError
+
+        try:
+            with self.lock:
+                self.store.conn.ping()
+        except PuckappError as exc:
+            return str(exc)
+        return None
 
     @classmethod
     def open(cls, data_dir: str | Path, *, create_parents: bool = False) -> "Core":
@@ -43,7 +56,7 @@ class Core:
     @contextmanager
     def fresh(self) -> Iterator[Store]:
         """A Store of its own for a long job (import, watch, report), closed afterwards."""
-        store = open_store(self.data_dir, create=True)
+        store = open_store(self.target, create=True)
         try:
             yield store
         finally:
