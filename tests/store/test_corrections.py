@@ -43,8 +43,8 @@ def demo(pattern: str) -> list[Path]:
 
 
 @pytest.fixture
-def store(tmp_path):
-    with open_store(tmp_path / "data") as s:
+def store(tmp_path, open_engine_store):
+    with open_engine_store(tmp_path / "data") as s:
         add_player(s, "Alex Tremblay", "L")
         add_player(s, "Sam Okafor", "R")
         create_session(s, date="2026-11-14", facility="Rink", temperature_c=0.4, humidity_pct=41.0,

@@ -152,6 +152,10 @@ def test_three_watchers_and_an_import_on_one_store(pg_url: str, tmp_path: Path) 
     assert hosts == {os.uname().nodename}
 
 
+def stored_outcomes(w: Watch) -> list[dict]:
+    return [o for o in w.outcomes() if o["status"] in ("ok", "excluded")]
+
+
 def test_server_stopped_mid_watch(pg_server, pg_url: str, tmp_path: Path) -> None:
     setup_store(pg_url)
     files = sorted(DEMO.iterdir())[60:67]
@@ -162,7 +166,7 @@ def test_server_stopped_mid_watch(pg_server, pg_url: str, tmp_path: Path) -> Non
         w.until(lambda: any("watching" in line for line in w.err))
         for f in files[:2]:
             drop(f, folder)
-        w.until(lambda: len([o for o in w.outcomes() if o["status"] == "ok"]) == 2)
+        w.until(lambda: len(stored_outcomes(w)) == 2)
         pg_server.stop("fast")
         try:
             for f in files[2:]:
@@ -171,7 +175,7 @@ def test_server_stopped_mid_watch(pg_server, pg_url: str, tmp_path: Path) -> Non
             w.until(lambda: any("unreachable" in line for line in w.err))
         finally:
             pg_server.start()
-        w.until(lambda: len([o for o in w.outcomes() if o["status"] == "ok"]) == 7)
+        w.until(lambda: len(stored_outcomes(w)) == 7)
         w.until(lambda: any("the store is back" in line for line in w.err))
     finally:
         code = w.stop(signal.SIGTERM)
@@ -182,6 +186,7 @@ def test_server_stopped_mid_watch(pg_server, pg_url: str, tmp_path: Path) -> Non
     stored = shots(pg_url)
     assert sorted(s["original_name"] for s in stored) == sorted(f.name for f in files)
     assert len({s["capture_sha256"] for s in stored}) == 7
+    assert sorted(o["shot_id"] for o in stored_outcomes(w)) == sorted(s["id"] for s in stored)
 
 
 def test_store_copy_gives_the_same_reports(pg_url: str, tmp_path: Path) -> None:

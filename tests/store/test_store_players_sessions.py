@@ -30,8 +30,8 @@ from puckapp.store import (
 
 
 @pytest.fixture
-def store(tmp_path: Path) -> Iterator[Store]:
-    with open_store(tmp_path / "data") as s:
+def store(tmp_path: Path, open_engine_store) -> Iterator[Store]:
+    with open_engine_store(tmp_path / "data") as s:
         yield s
 
 

@@ -43,8 +43,8 @@ OPTIONS = {"magnus": False, "aero": True, "scales": {"drag": 1.0}, "coefficients
 
 
 @pytest.fixture
-def store(tmp_path: Path) -> Iterator[Store]:
-    with open_store(tmp_path / "data") as s:
+def store(tmp_path: Path, open_engine_store) -> Iterator[Store]:
+    with open_engine_store(tmp_path / "data") as s:
         add_player(s, "Ann", "L")
         add_player(s, "Ben", "R")
         create_session(s, date="2024-01-31", targets=[TargetSpec("near", (2, 7.5, 0.76)),
