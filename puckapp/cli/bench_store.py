@@ -13,30 +13,44 @@ import time
 from pathlib import Path
 
 
-def _run_engine(target: str, rows: list[dict], reports: Path) -> dict:
+def _run_engines(targets: dict[str, str], rows: list[dict], reports: Path) -> dict[str, dict]:
+    """Import the study into every engine and write its reports, interleaved (each group of files,
+    then each report, on one engine then the other) so that a change of machine load between the
+    two halves does not show as a difference between engines."""
     from puckapp.report.build import write_player_report
     from puckapp.store import TargetSpec, add_player, create_session, open_store
     from puckapp.store.importer import import_captures
 
-    t0 = time.perf_counter()
-    with open_store(target) as store:
-        for p in sorted({(r["player"], r["hand"]) for r in rows}):
-            add_player(store, *p)
-        s = create_session(store, date="2026-12-13", reference_marker="REF",
-                           targets=[TargetSpec("near", (2.0, 6.0, 0.76)), TargetSpec("far", (2.0, 13.5, 0.76))])
+    out = {name: {"import_s": 0.0, "reports_s": 0.0, "ok": 0} for name in targets}
+    stores = {name: open_store(t) for name, t in targets.items()}
+    try:
         groups: dict = {}
         for r in rows:
             groups.setdefault((r["player"], r["shot_type"], r["target"]), []).append(r["path"])
-        ok = 0
+        sessions = {}
+        for name, store in stores.items():
+            t0 = time.perf_counter()
+            for p in sorted({(r["player"], r["hand"]) for r in rows}):
+                add_player(store, *p)
+            sessions[name] = create_session(store, date="2026-12-13", reference_marker="REF", targets=[
+                TargetSpec("near", (2.0, 6.0, 0.76)), TargetSpec("far", (2.0, 13.5, 0.76))]).id
+            out[name]["import_s"] += time.perf_counter() - t0
         for (player, kind, target_name), files in groups.items():
-            ok += sum(o.status == "ok" for o in import_captures(store, files, session_id=s.id, player=player,
-                                                                shot_type=kind, target=target_name))
-        t_import = time.perf_counter() - t0
-        t1 = time.perf_counter()
+            for name, store in stores.items():
+                t0 = time.perf_counter()
+                res = import_captures(store, files, session_id=sessions[name], player=player, shot_type=kind,
+                                      target=target_name)
+                out[name]["import_s"] += time.perf_counter() - t0
+                out[name]["ok"] += sum(o.status == "ok" for o in res)
         for player in sorted({r["player"] for r in rows}):
-            write_player_report(store, player, s.id, reports / f"{player}.pdf")
-        t_reports = time.perf_counter() - t1
-    return {"import_s": t_import, "reports_s": t_reports, "ok": ok}
+            for name, store in stores.items():
+                t0 = time.perf_counter()
+                write_player_report(store, player, sessions[name], reports / name / f"{player}.pdf")
+                out[name]["reports_s"] += time.perf_counter() - t0
+    finally:
+        for store in stores.values():
+            store.close()
+    return out
 
 
 def bench_store(args=None, *, n_players: int = 9, per_player: int = 40) -> dict:
@@ -61,8 +75,8 @@ def bench_store(args=None, *, n_players: int = 9, per_player: int = 40) -> dict:
                 server.start()
                 url = server.new_database()
             init_store(url)
-            lite = _run_engine(str(tmp_path / "data"), rows, tmp_path / "reports-sqlite")
-            pg = _run_engine(url, rows, tmp_path / "reports-pg")
+            both = _run_engines({"sqlite": str(tmp_path / "data"), "postgresql": url}, rows, tmp_path / "reports")
+            lite, pg = both["sqlite"], both["postgresql"]
         finally:
             if server is not None:
                 server.cleanup()

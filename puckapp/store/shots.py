@@ -253,6 +253,7 @@ def _add_shot_pg(store: Store, src: Path, *, who: Player, tgt: Any, kind: str, c
                                      cols=cols, options_json=options_json, extra_json=extra_json,
                                      batch_id=batch_id, replaces=replaces)
             _hook("inserted")
+            _hook("renamed")  # the capture is in place (its row), as after SQLite's rename
     except StoreIntegrityError as exc:
         dup = _shot_id_by_sha(conn, sha)
         if dup is not None:

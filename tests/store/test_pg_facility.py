@@ -274,3 +274,12 @@ def test_status_json_keys_and_uninitialised_store(pg_url: str) -> None:
 
     assert out["schema_version"] == LATEST_VERSION
     assert cli("store", "init", "--store", pg_url).returncode == 0  # again: nothing to migrate
+
+
+def test_bench_store_section_runs_on_both_engines(pg_url: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    from puckapp.cli.bench_store import bench_store
+
+    monkeypatch.setenv("PUCKAPP_BENCH_STORE", pg_url)
+    r = bench_store(n_players=2, per_player=3)
+    assert r["store_shots"] == 6 and r["store_ok_sqlite"] == r["store_ok_postgresql"] >= 5
+    assert r["store_import_ratio_pg_over_sqlite"] == r["store_postgresql_import_s"] / r["store_sqlite_import_s"]

@@ -9,6 +9,7 @@ import pytest
 
 from puckapp.errors import PuckappError
 from puckapp.store import (
+    capture_path_for,
     Store,
     TargetSpec,
     add_player,
@@ -102,7 +103,7 @@ def test_player_delete_refused_with_shots_unless_forced(store: Store, tmp_path: 
     add_player(store, "Empty", "R")
     sid = _session(store)
     shot_id = _shot(store, tmp_path, "Alice", sid, b"one")
-    copy = store.data_dir / list_shots(store)[0].capture_file
+    copy = capture_path_for(store, list_shots(store)[0])  # PostgreSQL: the local cached copy
     assert copy.is_file()
     assert delete_player(store, "Empty") == 0
     with pytest.raises(PuckappError, match=r"player 'Alice' has 1 shot\(s\)"):
@@ -111,6 +112,8 @@ def test_player_delete_refused_with_shots_unless_forced(store: Store, tmp_path: 
     assert delete_player(store, "alice", force=True) == 1
     assert list_players(store) == [] and list_shots(store) == []
     assert not copy.exists()
+    if store.is_pg:
+        assert store.conn.execute("SELECT count(*) AS n FROM captures").scalar() == 0
     assert shot_id == 1
 
 

@@ -68,6 +68,11 @@ def _import(store: Store, cap: Path, **kw) -> int:
 
 
 def _capture_files(store: Store) -> list[str]:
+    """The stored capture files: the captures/ folder (SQLite) or the captures table (PostgreSQL)."""
+    if store.is_pg:
+        rows = store.conn.execute("SELECT c.sha256, s.capture_file FROM captures c "
+                                  "LEFT JOIN shots s ON s.capture_sha256 = c.sha256")
+        return sorted(Path(r["capture_file"]).name if r["capture_file"] else r["sha256"] for r in rows)
     return sorted(os.listdir(store.captures_dir)) if store.captures_dir.exists() else []
 
 
@@ -135,6 +140,7 @@ def test_failure_at_any_stage_leaves_nothing(store: Store, tmp_path: Path,
     assert capture_path_for(store, shot_id).read_bytes() == b"payload"
 
 
+@pytest.mark.sqlite_only
 def test_failing_rename_rolls_back_the_row(store: Store, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     def no_replace(src: object, dst: object) -> None:
         raise PermissionError(13, "Permission denied")
@@ -145,6 +151,7 @@ def test_failing_rename_rolls_back_the_row(store: Store, tmp_path: Path, monkeyp
     assert list_shots(store) == [] and _capture_files(store) == []
 
 
+@pytest.mark.sqlite_only
 def test_failing_copy_leaves_no_temp(store: Store, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     real_copy = shotsmod._copy_and_hash
 
@@ -167,6 +174,7 @@ def test_add_shot_inside_open_transaction_is_a_programming_error(store: Store, t
     assert list_shots(store) == []
 
 
+@pytest.mark.sqlite_only
 def test_orphan_copy_from_interrupted_import_does_not_block(store: Store, tmp_path: Path) -> None:
     content = b"orphaned"
     sha = hashlib.sha256(content).hexdigest()
@@ -177,6 +185,7 @@ def test_orphan_copy_from_interrupted_import_does_not_block(store: Store, tmp_pa
     assert _capture_files(store) == [f"{sha}.c3d"]
 
 
+@pytest.mark.sqlite_only
 def test_cleanup_captures_removes_only_leftovers(store: Store, tmp_path: Path) -> None:
     kept = _import(store, _capture(tmp_path, b"kept"))
     orphan = store.captures_dir / ("0" * 64 + ".c3d")
