@@ -54,6 +54,8 @@ class PuckApp(App):
     # assignment new files go to ("Alex Tremblay, wrist, near").
     watch_state: reactive[str] = reactive("off")
     watch_label: reactive[str] = reactive("")
+    # Why the (PostgreSQL) store cannot be reached now, for the header's store indicator ("" = fine).
+    store_problem: reactive[str] = reactive("")
 
     def __init__(self, core: Core, *, today: str | None = None, start_dir: Path | None = None,
                  report_dir: Path | None = None, watch_poll_s: float = 0.25,
@@ -230,13 +232,12 @@ class PuckApp(App):
             self.set_interval(3.0, self._check_store)
 
     def _check_store(self) -> None:
-        """Ping a PostgreSQL store in a worker; the header's subtitle shows an outage and its end."""
+        """Ping a PostgreSQL store in a worker; the header's store indicator shows an outage until it ends."""
         def job() -> str | None:
             return self.core.health()
 
         def done(problem: str | None) -> None:
-            where = self.core.where
-            self.sub_title = where if problem is None else f"{where}: STORE UNREACHABLE, retrying ({problem})"
+            self.store_problem = problem or ""
 
         self.background(job, done, what="store check", group="store-check", exclusive=True)
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 from textual.app import ComposeResult
 from textual.containers import Horizontal
 from textual.widgets import Static
+from puckapp.tui.components.store_badge import StoreBadge
 from puckapp.tui.text import markup_safe
 
 SCREENS: tuple[tuple[str, str], ...] = (
@@ -62,6 +63,7 @@ class NavBar(Horizontal):
                 parts.append(f"[@click=app.switch_mode('{mode}')]{text}[/]")
         parts.append("  [dim]? help  ctrl+p commands  q quit[/]")
         yield Static(" ".join(parts), id="nav-links", markup=True)
+        yield StoreBadge()
         yield WatchBadge()
 
 
@@ -80,4 +82,5 @@ class TitleBar(Horizontal):
 
     def compose(self) -> ComposeResult:
         yield Static(self.title_text, classes="screen-title", id=self.title_id)
+        yield StoreBadge()
         yield WatchBadge()
