@@ -104,6 +104,7 @@ def test_move_to_another_session_keeps_the_target_name_the_session_must_have(sto
 ])
 def test_bad_moves_change_nothing(store, kwargs, message):
     before = state(store)
+    kwargs = dict(kwargs)  # the parameters are shared by both engines' runs of this test
     ids = kwargs.pop("ids")
     with pytest.raises(PuckappError, match=message):
         move_shots(store, ids, **kwargs)
