@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import sys
@@ -44,3 +45,42 @@ def test_import_linter_contracts_hold():
                           cwd=ROOT)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "broken" not in proc.stdout.lower() or " 0 broken" in proc.stdout.lower()
+
+
+_DRIVER_IMPORT = re.compile(r"^\s*(import|from)\s+(sqlite3|psycopg2?|psycopg_pool|sqlalchemy)\b")
+_RAW_SQL = re.compile(r"\.execute(many|script)?\(|\.conn\b|\b(SELECT|INSERT INTO|UPDATE|DELETE FROM)\s+[\w*(]"
+                      r"[^\"']*\b(FROM|SET|VALUES|WHERE)\b")
+
+
+def _outside_store():
+    for path in sorted((ROOT / "puckapp").rglob("*.py")):
+        if "store" not in path.relative_to(ROOT / "puckapp").parts[:1]:
+            yield path
+
+
+def test_no_database_driver_outside_the_store():
+    bad = [f"{p.relative_to(ROOT)}:{i}" for p in _outside_store()
+           for i, line in enumerate(p.read_text().splitlines(), 1) if _DRIVER_IMPORT.match(line)]
+    assert not bad, f"driver imports outside puckapp/store: {bad}"
+    proc = subprocess.run(["grep", "-rn", r"import sqlite3\|import psycopg", "puckapp"], capture_output=True,
+                          text=True, cwd=ROOT)
+    assert [ln for ln in proc.stdout.splitlines() if not ln.startswith("puckapp/store/")] == []
+
+
+def test_no_raw_sql_outside_the_store():
+    bad = [f"{p.relative_to(ROOT)}:{i}: {line.strip()}" for p in _outside_store()
+           for i, line in enumerate(p.read_text().splitlines(), 1) if _RAW_SQL.search(line)]
+    assert not bad, "SQL outside puckapp/store (add a store function instead):\n" + "\n".join(bad)
+
+
+def test_the_driver_contract_catches_a_driver_import(tmp_path):
+    """The import-linter contract is not vacuous: a copy of the package with a CLI module importing
+    sqlite3 breaks it."""
+    exe = shutil.which("lint-imports") or str(Path(sys.executable).with_name("lint-imports"))
+    shutil.copytree(ROOT / "puckapp", tmp_path / "puckapp", ignore=shutil.ignore_patterns("__pycache__", "*.so"))
+    shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
+    with open(tmp_path / "puckapp" / "cli" / "common.py", "a") as f:
+        f.write("\nimport sqlite3  # noqa\n")
+    proc = subprocess.run([exe, "--config", str(tmp_path / "pyproject.toml")], capture_output=True, text=True,
+                          cwd=tmp_path, env={**__import__("os").environ, "PYTHONPATH": str(tmp_path)})
+    assert proc.returncode != 0 and "Only the store talks to a database driver BROKEN" in proc.stdout, proc.stdout

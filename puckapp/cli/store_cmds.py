@@ -6,10 +6,8 @@ Other command modules reuse `add_data_argument(parser)` and `open_store_from_arg
 from __future__ import annotations
 
 import argparse
-import functools
 import json
 import os
-import sqlite3
 import sys
 from collections.abc import Callable
 from typing import Any
@@ -55,17 +53,10 @@ def open_store_from_args(args: argparse.Namespace, *, create: bool = True) -> St
 
 
 def store_errors(func: Handler) -> Handler:
-    """Turn SQLite errors surfacing mid-command (corruption, I/O) into one-line PuckappErrors."""
-    @functools.wraps(func)
-    def wrapper(args: argparse.Namespace) -> int:
-        try:
-            return func(args)
-        except sqlite3.DatabaseError as exc:
-            where = resolve_data_dir(getattr(args, "data", None))
-            damaged = not isinstance(exc, sqlite3.OperationalError)  # "malformed", "not a database", ...
-            hint = f" (the database is damaged: run `puckapp doctor --data {where}`)" if damaged else ""
-            raise PuckappError(f"database in {where} failed: {exc}{hint}") from None
-    return wrapper
+    """Turn store failures surfacing mid-command (corruption, I/O) into one-line StoreErrors (exit 2)."""
+    from puckapp.store.errors import guarded
+
+    return guarded(lambda args: resolve_data_dir(getattr(args, "data", None)))(func)
 
 
 def confirm(question: str, yes: bool) -> None:

@@ -36,7 +36,7 @@ from puckapp.store.models import (
     MAX_NAME_CHARS,
 )
 from puckapp.store.players import get_player
-from puckapp.store.sessions import create_session, get_session
+from puckapp.store.sessions import create_session, get_session, shots_per_target
 from puckapp.store.shots import _delete_shot_rows, _unlink_captures, capture_path_for, get_shot, update_shot_results
 
 DensityFn = Callable[[float, float, float], float]
@@ -396,8 +396,7 @@ def edit_session(store: Store, session_id: int, edit: SessionEdit, *,
     """
     with store.transaction() as conn:
         cur = get_session(store, session_id)
-        shots_at = dict(conn.execute("SELECT target_id, count(*) FROM shots WHERE session_id = ? "
-                                     "GROUP BY target_id", (cur.id,)).fetchall())
+        shots_at = shots_per_target(store, cur.id)
         day = check_date(edit.date) if edit.date is not None else cur.date
         facility = check_text(edit.facility, "facility", MAX_NAME_CHARS) if edit.facility is not None else cur.facility
         t, rh, p, rho = _new_air(cur, edit, density_fn)

@@ -79,6 +79,12 @@ def _insert_target(store: Store, session_id: int, spec: TargetSpec) -> None:
         (session_id, spec.name, *spec.offset, spec.diameter_m, spec.height_m))
 
 
+def shots_per_target(store: Store, session_id: int) -> dict[int, int]:
+    """How many shots each of a session's targets holds (target id -> count; targets without shots absent)."""
+    return dict(store.conn.execute("SELECT target_id, count(*) FROM shots WHERE session_id = ? "
+                                   "GROUP BY target_id", (int(session_id),)).fetchall())
+
+
 def create_session(store: Store, *, date: str, facility: str = "",
                    temperature_c: float | None = None, humidity_pct: float | None = None,
                    pressure_pa: float | None = None, air_density: float | None = None,

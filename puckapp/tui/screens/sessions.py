@@ -186,10 +186,9 @@ class SessionsScreen(MainScreen):
         def job():
             from puckapp.store.importer import session_reference_position
 
-            def counts(store):
-                return dict(store.conn.execute("SELECT target_id, count(*) FROM shots WHERE session_id = ? "
-                                               "GROUP BY target_id", (s.id,)).fetchall())
-            return self.papp.core.run(counts), self.papp.core.run(session_reference_position, s.id)
+            from puckapp.store.sessions import shots_per_target
+
+            return self.papp.core.run(shots_per_target, s.id), self.papp.core.run(session_reference_position, s.id)
 
         def open_form(result) -> None:
             shots_at, ref = result
