@@ -38,18 +38,19 @@ from scipy.optimize import least_squares
 
 from puckapp.errors import PuckappError
 from puckapp.physics import LaunchState, ModelParams, Stop, simulate_batch
+from puckapp.physics import params as _spec
 from puckapp.physics.model import DEFAULT_MAGNUS_K
 
-FIT_NAMES: tuple[str, ...] = ("cl", "cd", "cm", "magnus")
+FIT_NAMES: tuple[str, ...] = _spec.FIT_NAMES  # ("cl", "cd", "cm", "magnus"), from puckapp.physics.params
 # C_L and the Magnus k move the puck by centimetres at 6-10 m and are identified by a session of
 # validation shots; C_D moves it by tenths of a millimetre to a few millimetres (thesis Table 5) and
 # C_M hardly at all, so both are opt-in (--fit cl,cd,magnus).
 DEFAULT_FIT: tuple[str, ...] = ("cl", "magnus")
-PARAM_KEYS = {"cl": "cl_scale", "cd": "cd_scale", "cm": "cm_scale", "magnus": "magnus_k"}
-LABELS = {"cl": "C_L scale", "cd": "C_D scale", "cm": "C_M scale", "magnus": "Magnus k"}
-BOUNDS = {"cl": (0.2, 3.0), "cd": (0.2, 3.0), "cm": (0.0, 5.0), "magnus": (0.0, 1.5)}
+PARAM_KEYS = {p.fit_name: p.name for p in _spec.FITTABLE}  # "cl" -> "cl_scale", "magnus" -> "magnus_k"
+LABELS = {p.fit_name: p.label for p in _spec.FITTABLE}
+BOUNDS = {p.fit_name: p.fit_bounds for p in _spec.FITTABLE}
 # Widest 95 % half-interval that still counts as "identified" (beyond it the data say nothing useful).
-MAX_HALF_WIDTH = {"cl": 0.5, "cd": 0.75, "cm": 1.5, "magnus": 0.3}
+MAX_HALF_WIDTH = {p.fit_name: p.max_half_width for p in _spec.FITTABLE}
 MIN_SHOTS = 10
 MIN_PER_HAND = 3
 MIN_PER_DISTANCE = 3
@@ -179,9 +180,7 @@ class CalibrationResult:
     def model_params(self, base: ModelParams | None = None) -> ModelParams:
         """The flight model this profile stands for (at the base's air density)."""
         p = self.parameters
-        return (base or ModelParams()).with_(cl_scale=p["cl_scale"], cd_scale=p["cd_scale"],
-                                            cm_scale=p["cm_scale"], magnus=bool(p["magnus"]),
-                                            magnus_k=p["magnus_k"])
+        return (base or ModelParams()).with_(**_spec.check_values(p, _spec.PROFILE_KEYS, "profile parameter"))
 
     def to_json(self) -> dict:
         return {"name": self.name, "n_shots": self.n_shots, "parameters": dict(self.parameters),
@@ -297,8 +296,9 @@ class _Problem:
 
 
 def _start(names, base) -> np.ndarray:
-    start = {"cl": base.cl_scale, "cd": base.cd_scale, "cm": base.cm_scale,
-             "magnus": base.magnus_k if base.magnus_k > 0 else DEFAULT_MAGNUS_K}
+    start = {n: getattr(base, PARAM_KEYS[n]) for n in names}
+    if "magnus" in start and not start["magnus"] > 0:
+        start["magnus"] = DEFAULT_MAGNUS_K
     lo, hi = _bounds(names)
     return np.clip(np.array([start[n] for n in names], float), lo + 1e-6, hi - 1e-6)
 
@@ -438,8 +438,8 @@ def calibrate(shots: Sequence[CalibrationShot], fit: Sequence[str] | str = DEFAU
           if folds >= 2 else math.nan)
     step(1.0, "done")
 
-    values = {"cl_scale": base.cl_scale, "cd_scale": base.cd_scale, "cm_scale": base.cm_scale,
-              "magnus": "magnus" in names, "magnus_k": base.magnus_k}
+    values = {k: getattr(base, k) for k in _spec.PROFILE_KEYS}
+    values["magnus"] = "magnus" in names
     ci = {k: None for k in values}
     sd = {k: None for k in values}
     eff = {k: None for k in values}

@@ -13,6 +13,7 @@ import math
 import sys
 from pathlib import Path
 
+from puckapp.capture.formats import short_names
 from puckapp.cli.common import finite, non_negative, whole_at_least
 from puckapp.cli.store_cmds import add_data_argument, open_store_from_args, store_errors
 from puckapp.errors import PuckappError
@@ -101,8 +102,9 @@ def describe_fit(name: str, fit: dict, sessions, created: str) -> str:
     lines = [f"model profile '{name}' ({created}), fitted on {fit['n_shots']} shots of session(s) "
              f"{', '.join(map(str, sessions))}",
              "  parameter      value   95 % interval"]
-    for key, label in (("cl_scale", "C_L scale"), ("cd_scale", "C_D scale"), ("cm_scale", "C_M scale"),
-                       ("magnus_k", "Magnus k")):
+    from puckapp.physics.params import FITTABLE
+
+    for key, label in ((q.name, q.label) for q in FITTABLE):
         val = p[key]
         lines.append(f"  {label:<12} {val:7.3f}   {_interval(ci.get(key))}")
     lines.append(f"  Magnus force   {'on' if p['magnus'] else 'off'}")
@@ -418,7 +420,7 @@ def register(sub) -> None:
     mk.add_argument("--seed", type=int, default=2026, help="random seed (default 2026)")
     mk.add_argument("--sessions", type=whole_at_least(1, "need at least one session"), default=2,
                     metavar="N", help="number of sessions (default 2)")
-    mk.add_argument("--format", choices=["csv", "c3d", "tsv", "mixed"], default="csv",
+    mk.add_argument("--format", choices=[*short_names(), "mixed"], default="csv",
                     help="capture format: Vicon CSV, C3D, QTM TSV or a mix (default csv)")
     mk.add_argument("--noise-mm", type=non_negative, default=0.5, metavar="MM",
                     help="marker noise SD, mm (default 0.5; each shot varies +/-30 %%)")

@@ -14,6 +14,7 @@ from pathlib import Path
 from puckapp.cli.fmu_build import (PUCKFLIGHT, WINDSOURCE, WRAPPERS, BuildInfo, build, build_fmu,
                                    build_wind_source, slave_dir)
 from puckapp.errors import PuckappError
+from puckapp.physics.params import PROFILE_KEYS, spec
 
 __all__ = ["build_fmu", "build_wind_source", "build_examples", "register", "slave_dir"]
 
@@ -61,12 +62,12 @@ def _report(info: BuildInfo) -> None:
         print(f"  {note}")
 
 
-PROFILE_START_VALUES = ("cl_scale", "cd_scale", "cm_scale", "magnus", "magnus_k")
+PROFILE_START_VALUES = PROFILE_KEYS  # a profile's parameters, named as the FMU's (puckapp.physics.params)
 
 
 def profile_start_values(parameters: dict) -> dict:
     """The FMU start values of a model profile's parameters (names as the FMU's parameters)."""
-    return {k: (bool(parameters[k]) if k == "magnus" else float(parameters[k])) for k in PROFILE_START_VALUES}
+    return {k: (bool(parameters[k]) if spec(k).is_bool else float(parameters[k])) for k in PROFILE_START_VALUES}
 
 
 def run_build(args: argparse.Namespace) -> int:

@@ -130,6 +130,7 @@ def model_text(shots) -> str:
     """One line naming the flight model and options behind these shots' numbers: the calibrated
     model profile (its parameters, when and on which sessions it was fitted), else the default
     model or the options given by hand."""
+    from puckapp.physics.params import SCALE_KEYS, spec
     from puckapp.store.profiles import profile_summary
 
     def one(o: dict) -> str:
@@ -145,8 +146,8 @@ def model_text(shots) -> str:
         coeff = o.get("coefficients_csv") or o.get("coefficients") or "default"
         table = "default coefficient table" if coeff == "default" else \
             f"coefficient table {Path(str(coeff)).name}"
-        scales = [f"{k.upper()} \u00d7 {fmt(float(o[k + '_scale']), 2)}" for k in ("cl", "cd", "cm")
-                  if isinstance(o.get(k + "_scale"), (int, float)) and o.get(k + "_scale") != 1.0]
+        scales = [f"{k[:2].upper()} \u00d7 {fmt(float(o[k]), 2)}" for k in SCALE_KEYS
+                  if isinstance(o.get(k), (int, float)) and o.get(k) != spec(k).default]
         magnus = "Magnus force on" if o.get("magnus") else "Magnus force off"
         plain = table == "default coefficient table" and not o.get("magnus") and not scales
         return (("default model: " if plain else "") + "puckapp 6-DOF flight model, "

@@ -19,11 +19,14 @@ from typing import Any
 import pandas as pd
 
 from puckapp.errors import PuckappError
+from puckapp.physics.params import SCALE_KEYS, spec
 
 FORMATS: tuple[str, ...] = ("csv", "parquet", "json")
 REASON_SEPARATOR = "; "
 
 # (column, pandas dtype) in export order.
+# The model parameters of a shot's options, as `model_<name>` columns in this order (switches, k, scales).
+MODEL_COLUMN_KEYS: tuple[str, ...] = ("aero", "magnus", "magnus_k", *SCALE_KEYS)
 COLUMNS: tuple[tuple[str, str], ...] = (
     ("shot_id", "Int64"), ("player", "string"), ("player_id", "Int64"), ("hand", "string"),
     ("session_id", "Int64"), ("date", "string"), ("facility", "string"),
@@ -43,8 +46,7 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("status", "string"), ("reasons", "string"), ("reason_codes", "string"),
     ("excluded_by_staff", "boolean"), ("staff_reason", "string"),
     ("model_profile", "string"),
-    ("model_aero", "boolean"), ("model_magnus", "boolean"), ("model_magnus_k", "float64"),
-    ("model_cl_scale", "float64"), ("model_cd_scale", "float64"), ("model_cm_scale", "float64"),
+    *((f"model_{k}", "boolean" if spec(k).is_bool else "float64") for k in MODEL_COLUMN_KEYS),
     ("model_coefficients", "string"), ("model_rho_kg_m3", "float64"),
     ("model_options", "string"), ("created_at", "string"), ("updated_at", "string"),
 )
@@ -119,10 +121,7 @@ def shot_row(shot, player, session) -> dict[str, Any]:
         "reason_codes": ",".join(str(c) for c in codes) or None,
         "excluded_by_staff": bool(shot.excluded_by_staff), "staff_reason": shot.manual_exclusion,
         "model_profile": str(opts["profile"]) if opts.get("profile") else None,
-        "model_aero": _flag(opts.get("aero")), "model_magnus": _flag(opts.get("magnus")),
-        "model_magnus_k": _num(opts.get("magnus_k")),
-        "model_cl_scale": _num(opts.get("cl_scale")), "model_cd_scale": _num(opts.get("cd_scale")),
-        "model_cm_scale": _num(opts.get("cm_scale")),
+        **{f"model_{k}": (_flag if spec(k).is_bool else _num)(opts.get(k)) for k in MODEL_COLUMN_KEYS},
         "model_coefficients": str(coeff) if coeff is not None else None,
         "model_rho_kg_m3": _num(opts.get("rho")),
         "model_options": _model_options_text(opts) if opts else None,

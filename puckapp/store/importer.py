@@ -13,23 +13,28 @@ from pathlib import Path
 import numpy as np
 
 from puckapp.errors import PuckappError
+from puckapp.physics.params import PARAMETERS, PROFILE_KEYS, SCALE_KEYS
 from puckapp.store.db import Store
 from puckapp.store.sessions import get_session
 from puckapp.store.shots import add_shot, get_shot, list_shots, update_shot_results
 from puckapp.store.players import get_player
 
-CAPTURE_SUFFIXES = (".csv", ".c3d", ".tsv")
+
+_P = PARAMETERS
+# The model parameters ModelOptions carries (the rest of ModelParams: air from the session, puck shipped).
+MODEL_OPTION_KEYS: tuple[str, ...] = ("aero", *PROFILE_KEYS)
 
 
 @dataclass(frozen=True)
 class ModelOptions:
     """The flight-model choices stored with every shot, so a result can be traced and re-run."""
 
-    aero: bool = True
-    magnus: bool = False
-    cl_scale: float = 1.0
-    cd_scale: float = 1.0
-    cm_scale: float = 1.0
+    # The model parameters (puckapp.physics.params; test_params checks these fields are its PARAMETERS).
+    aero: bool = _P["aero"].default
+    magnus: bool = _P["magnus"].default
+    cl_scale: float = _P["cl_scale"].default
+    cd_scale: float = _P["cd_scale"].default
+    cm_scale: float = _P["cm_scale"].default
     coefficients_csv: str | None = None  # path of a user table; None = the shipped default
     magnus_k: float | None = None  # Magnus coefficient; None = the shipped default
     profile: str | None = None  # name of the model profile these options came from, if any
@@ -41,10 +46,8 @@ class ModelOptions:
         from puckapp.physics import ModelParams, default_table, load_table_csv
 
         table = load_table_csv(self.coefficients_csv) if self.coefficients_csv else default_table()
-        kw = dict(aero=self.aero, magnus=self.magnus, cl_scale=self.cl_scale,
-                  cd_scale=self.cd_scale, cm_scale=self.cm_scale, coefficients=table)
-        if self.magnus_k is not None:
-            kw["magnus_k"] = self.magnus_k
+        kw = {k: getattr(self, k) for k in MODEL_OPTION_KEYS if getattr(self, k) is not None}
+        kw["coefficients"] = table
         if rho is not None:
             kw["rho"] = rho
         return ModelParams(**kw)
@@ -53,12 +56,14 @@ class ModelOptions:
     def from_profile(cls, name: str, parameters: dict, *, fitted_at: str | None = None,
                      sessions=()) -> "ModelOptions":
         """The options a model profile stands for (its parameters: cl/cd/cm scales, magnus, magnus_k)."""
-        return cls(aero=True, magnus=bool(parameters.get("magnus", False)),
-                   cl_scale=float(parameters.get("cl_scale", 1.0)),
-                   cd_scale=float(parameters.get("cd_scale", 1.0)),
-                   cm_scale=float(parameters.get("cm_scale", 1.0)),
-                   magnus_k=(float(parameters["magnus_k"]) if parameters.get("magnus_k") is not None
-                             else None), profile=name, profile_fitted_at=fitted_at or None,
+        kw: dict = {}
+        for k in PROFILE_KEYS:
+            v = parameters.get(k)
+            if v is None:  # not stored: the shipped value (magnus_k None means just that)
+                kw[k] = None if k == "magnus_k" else _P[k].default
+            else:
+                kw[k] = bool(v) if _P[k].is_bool else float(v)
+        return cls(aero=True, **kw, profile=name, profile_fitted_at=fitted_at or None,
                    profile_sessions=tuple(int(i) for i in sessions) if sessions else None)
 
     def label(self) -> str:
@@ -66,7 +71,7 @@ class ModelOptions:
         if self.profile:
             return f"model profile '{self.profile}'"
         plain = (self.aero and not self.magnus and not self.coefficients_csv
-                 and (self.cl_scale, self.cd_scale, self.cm_scale) == (1.0, 1.0, 1.0))
+                 and all(getattr(self, k) == _P[k].default for k in SCALE_KEYS))
         return "default model" if plain else "custom model options"
 
     def to_json(self, rho: float | None = None) -> dict:
@@ -78,8 +83,8 @@ class ModelOptions:
 
     @classmethod
     def from_json(cls, d: dict) -> "ModelOptions":
-        kw = {k: d[k] for k in ("aero", "magnus", "cl_scale", "cd_scale", "cm_scale", "coefficients_csv",
-                                "magnus_k", "profile", "profile_fitted_at", "profile_sessions") if k in d}
+        kw = {k: d[k] for k in (*MODEL_OPTION_KEYS, "coefficients_csv", "profile", "profile_fitted_at",
+                                "profile_sessions") if k in d}
         if kw.get("profile_sessions") is not None:
             kw["profile_sessions"] = tuple(int(i) for i in kw["profile_sessions"])
         return cls(**kw)
@@ -122,6 +127,8 @@ class MarkerInfo:
 
 def capture_files(paths: Iterable[str | Path]) -> list[Path]:
     """Expand folders into the capture files they hold (sorted); files are kept as given."""
+    from puckapp.capture.formats import suffixes
+
     out: list[Path] = []
     for p in map(Path, paths):
         try:
@@ -130,11 +137,11 @@ def capture_files(paths: Iterable[str | Path]) -> list[Path]:
             is_dir = False
         if is_dir:
             try:
-                found = sorted(f for f in p.iterdir() if f.is_file() and f.suffix.lower() in CAPTURE_SUFFIXES)
+                found = sorted(f for f in p.iterdir() if f.is_file() and f.suffix.lower() in suffixes())
             except OSError as exc:
                 raise PuckappError(f"{p}: cannot list the folder ({exc.strerror or exc})") from None
             if not found:
-                raise PuckappError(f"{p}: folder holds no capture files ({', '.join(CAPTURE_SUFFIXES)})")
+                raise PuckappError(f"{p}: folder holds no capture files ({', '.join(suffixes())})")
             out += found
         else:
             out.append(p)

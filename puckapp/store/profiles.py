@@ -7,18 +7,20 @@ turns a session's stored shots into the inputs of `puckapp.analysis.profile_fit`
 
 from __future__ import annotations
 
-import math
 import sqlite3
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
 from puckapp.errors import PuckappError
+from puckapp.physics import params as params_spec
 from puckapp.store import audit
 from puckapp.store.db import Store, from_json, to_json, utc_now
 from puckapp.store.models import check_name
 
-PARAMETER_KEYS: tuple[str, ...] = ("cl_scale", "cd_scale", "cm_scale", "magnus", "magnus_k")
+# What a profile stores, from the model-parameter spec: cl_scale, cd_scale, cm_scale, magnus, magnus_k.
+PARAMETER_KEYS: tuple[str, ...] = params_spec.PROFILE_KEYS
+_NUMBER_KEYS = tuple(k for k in PARAMETER_KEYS if not params_spec.spec(k).is_bool)
 # What staff type for "no profile: the shipped model" (session edit --profile default); never a profile's name.
 DEFAULT_MODEL = "default"
 
@@ -61,7 +63,7 @@ def profile_summary(name: str, parameters: dict[str, Any], fitted_at: str | None
                     session_ids: Iterable[int] | None, date_text=lambda d: d[:10]) -> str:
     """"'Rink 2': C_L x 1.236, Magnus k 0.198; fitted 2026-11-14 on session 3" (what a report's Model
     line, `session show` and the TUI say about a profile)."""
-    parts = [f"C_{k[1].upper()} \u00d7 {float(parameters[k]):.3f}" for k in ("cl_scale", "cd_scale", "cm_scale")
+    parts = [f"{params_spec.spec(k).symbol} \u00d7 {float(parameters[k]):.3f}" for k in params_spec.SCALE_KEYS
              if isinstance(parameters.get(k), (int, float)) and abs(float(parameters[k]) - 1.0) > 5e-4]
     if parameters.get("magnus"):
         k = parameters.get("magnus_k")
@@ -133,7 +135,7 @@ def _row(r: tuple) -> Profile:
     if not isinstance(values["parameters_json"].get("magnus", False), bool) or any(
             not isinstance(values["parameters_json"].get(k, 1.0), (int, float))
             or isinstance(values["parameters_json"].get(k, 1.0), bool)
-            for k in ("cl_scale", "cd_scale", "cm_scale", "magnus_k")):
+            for k in _NUMBER_KEYS):
         raise DamagedProfile(int(r[0]), r[1], "parameters_json", "holds values that are not numbers")
     return Profile(id=int(r[0]), name=r[1], parameters=values["parameters_json"], fit=values["fit_json"],
                    session_ids=tuple(values["sessions_json"]), n_shots=int(r[5]), notes=r[6], created_at=r[7])
@@ -143,13 +145,9 @@ def _check_parameters(parameters: dict[str, Any]) -> dict[str, Any]:
     missing = [k for k in PARAMETER_KEYS if k not in parameters]
     if missing:
         raise PuckappError(f"profile parameters lack {', '.join(missing)}")
-    out: dict[str, Any] = {"magnus": bool(parameters["magnus"])}
-    for k in ("cl_scale", "cd_scale", "cm_scale", "magnus_k"):
-        v = parameters[k]
-        if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0):
-            raise PuckappError(f"profile parameter {k} must be a finite number >= 0, got {v!r}")
-        out[k] = float(v)
-    return out
+    values = {k: parameters[k] for k in PARAMETER_KEYS}
+    values.update({k: bool(v) for k, v in values.items() if params_spec.spec(k).is_bool})
+    return params_spec.check_values(values, PARAMETER_KEYS, "profile parameter")
 
 
 def stored_name(store: Store, name: str) -> str | None:

@@ -15,6 +15,7 @@ from textual.containers import Horizontal, Vertical
 from textual.message import Message
 from textual.widgets import Button, Checkbox, Label, SelectionList, Static
 
+from puckapp.physics.params import FITTABLE
 from puckapp.tui.components.fields import TextField
 from puckapp.tui.components.fit_table import Col, FitTable
 from puckapp.tui.text import markup_safe, plain
@@ -25,8 +26,8 @@ FIT_CHOICES: tuple[tuple[str, str, bool], ...] = (
     ("C_M scale: pitch moment (rarely)", "cm", False),
     ("Magnus k: side force (both hands)", "magnus", True),
 )
-PARAMETERS: tuple[tuple[str, str], ...] = (("cl_scale", "C_L scale"), ("cd_scale", "C_D scale"),
-                                           ("cm_scale", "C_M scale"), ("magnus_k", "Magnus k"))
+# The fittable parameters (puckapp.physics.params): (name, label).
+PARAMETERS: tuple[tuple[str, str], ...] = tuple((p.name, p.label) for p in FITTABLE)
 
 
 @dataclass(frozen=True)
