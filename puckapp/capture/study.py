@@ -33,11 +33,12 @@ from puckapp.capture.truth import TruthModel, equivalent_scales, fly_truth, pose
 from puckapp.errors import PuckappError
 from puckapp.physics import LaunchState, ModelParams, Stop, air_density, launch_from_angles, simulate
 from puckapp.physics.launchset import TABLE2
+from puckapp.capture.formats import short_names
 from puckapp.physics.model import DEFAULT_POSITION
 
 REFERENCE_LABEL = "REF"
 PUCK_LABELS = ("puck:a", "puck:b", "puck:c")
-FORMATS = {"csv": "vicon-csv", "c3d": "c3d", "tsv": "qtm-tsv"}
+FORMATS = short_names()  # {"csv": "vicon-csv", "c3d": "c3d", "tsv": "qtm-tsv"}: the registry's formats
 SESSION_NAMES = "ABCDEFGH"
 # Air of successive sessions (degC, % RH, Pa): a rink in winter.
 CONDITIONS = ((0.4, 41.0, 101200.0), (-0.6, 38.5, 100850.0), (1.2, 44.0, 101650.0), (0.0, 40.0, 100400.0))

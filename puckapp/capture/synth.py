@@ -23,11 +23,12 @@ from scipy.spatial.transform import Rotation
 
 from puckapp.capture.io import write_capture
 from puckapp.capture.markerset import THESIS_TRIANGLE, MarkerSet
+from puckapp.capture.formats import short_names
 from puckapp.capture.types import Capture
 from puckapp.errors import PuckappError
 from puckapp.physics import LaunchState, ModelParams, Stop, Trajectory, launch_from_angles, simulate
 
-EXTENSIONS = {"vicon-csv": "csv", "c3d": "c3d", "qtm-tsv": "tsv"}
+EXTENSIONS = {name: short for short, name in short_names().items()}  # "vicon-csv" -> "csv" (capture.formats)
 
 
 @dataclass(frozen=True)

@@ -62,8 +62,10 @@ class Capture:
             raise ValueError(f"duplicated marker labels: {_duplicates(labels)}")
         if not (np.isfinite(self.rate_hz) and self.rate_hz > 0):
             raise ValueError(f"rate_hz must be positive and finite, got {self.rate_hz}")
-        if self.format not in FORMATS:
-            raise ValueError(f"format must be one of {FORMATS}, got {self.format!r}")
+        from puckapp.capture.formats import names
+
+        if self.format not in names():
+            raise ValueError(f"format must be one of {names()}, got {self.format!r}")
         if np.isinf(xyz).any():
             raise ValueError("xyz holds infinite values (use NaN for missing markers)")
         view = xyz.view()  # read-only view: the dataclass is frozen, so is its data

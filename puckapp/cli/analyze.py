@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 
+from puckapp.capture import formats as capture_formats
 from puckapp.cli.common import add_air_options, add_model_options, finite, model_params, positive, vector3
 from puckapp.errors import PuckappError
 
@@ -35,7 +36,7 @@ def register(sub) -> None:
                     "+ --target-offset) and compare with where the capture sees the puck at the "
                     "evaluation plane. Excluded shots (thesis 4.4.4) are reported with their reasons.")
     p.add_argument("captures", nargs="+", metavar="CAPTURE", help="capture file(s)")
-    p.add_argument("--format", dest="fmt", choices=["auto", "vicon-csv", "c3d", "qtm-tsv"], default="auto",
+    p.add_argument("--format", dest="fmt", choices=["auto", *capture_formats.names()], default="auto",
                    help="capture format (default: detected from the content)")
     p.add_argument("--target-offset", type=vector3, required=True, metavar="DX,DY,DZ",
                    help="target centre minus reference marker, m, global axes (Appendix C vector c)")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from puckapp.capture import formats as capture_formats
 from puckapp.cli.common import scales
 from puckapp.cli.store_cmds import add_data_argument, open_store_from_args, store_errors
 
@@ -19,7 +20,7 @@ def register(sub) -> None:
     p.add_argument("--player", required=True, metavar="NAME")
     p.add_argument("--shot-type", required=True, choices=["wrist", "slap"])
     p.add_argument("--target", required=True, metavar="NAME", help="a target of the session")
-    p.add_argument("--format", default="auto", choices=["auto", "vicon-csv", "c3d", "qtm-tsv"])
+    p.add_argument("--format", default="auto", choices=["auto", *capture_formats.names()])
     p.add_argument("--max-file-mb", type=float, default=256.0, metavar="MB",
                    help="refuse capture files larger than this, MiB (default 256)")
     _model_args(p)

@@ -40,9 +40,9 @@ STATUSES = ("ok", "excluded", "error", "duplicate")
 
 
 def _suffixes() -> tuple[str, ...]:
-    from puckapp.store.importer import CAPTURE_SUFFIXES
+    from puckapp.capture.formats import suffixes
 
-    return CAPTURE_SUFFIXES
+    return suffixes()
 
 
 def check_settle(value: Any) -> float:

@@ -16,15 +16,13 @@ from puckapp.tui.components.fields import TextField
 from puckapp.tui.components.fit_table import Col, FitTable
 from puckapp.tui.core import middle_truncate
 
-CAPTURE_SUFFIXES = (".csv", ".c3d", ".tsv")
 
 
 def _suffixes() -> tuple[str, ...]:
-    try:
-        from puckapp.store.importer import CAPTURE_SUFFIXES as found
-        return tuple(found)
-    except ImportError:  # pragma: no cover
-        return CAPTURE_SUFFIXES
+    """The capture suffixes the registry knows (puckapp.capture.formats)."""
+    from puckapp.capture.formats import suffixes
+
+    return suffixes()
 
 
 class CaptureTree(DirectoryTree):

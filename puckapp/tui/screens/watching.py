@@ -16,6 +16,7 @@ from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Button, Footer, Input, Label, Static
 
+from puckapp.capture.formats import suffixes
 from puckapp.errors import PuckappError
 from puckapp.store import get_session, get_shot
 from puckapp.store.watch import AssignmentBox, FolderWatcher, check_settle, find_backlog, watch_loop
@@ -190,7 +191,7 @@ class WatchScreen(MainScreen):
         self.query_one("#watch-toggle", Button).label = "Stop watching (ctrl+r)"
         pause = self.query_one("#watch-pause", Button)
         pause.label, pause.disabled = "Pause (p)", False
-        self._set_status(f"[green]Watching {markup_safe(str(folder))}[/] — new .csv/.c3d/.tsv files go to "
+        self._set_status(f"[green]Watching {markup_safe(str(folder))}[/] — new {'/'.join(suffixes())} files go to "
                          f"{markup_safe(assignment.label())}, session {assignment.session_id}; ready after "
                          f"{settle:g} s unchanged.")
         app = self.papp
