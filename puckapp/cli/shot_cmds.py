@@ -25,9 +25,10 @@ def _num(value: Any, spec: str = "+.1f") -> str:
 
 
 def shot_line(s: Shot) -> dict[str, str]:
-    p = s.prediction or {}
+    p = s.prediction
+    x, z, r = (p.x_cm, p.z_cm, p.radial_cm) if p is not None else (None, None, None)
     return {"ID": str(s.id), "PLAYER": s.player, "TYPE": s.shot_type, "TARGET": s.target, "STATUS": s.status,
-            "X_CM": _num(p.get("x_cm")), "Z_CM": _num(p.get("z_cm")), "R_CM": _num(p.get("radial_cm"), ".1f"),
+            "X_CM": _num(x), "Z_CM": _num(z), "R_CM": _num(r, ".1f"),
             "FILE": s.original_name, "REASON": "; ".join(s.reasons)}
 
 
@@ -52,14 +53,14 @@ def describe_shot(s: Shot) -> str:
         lines.append(f"  excluded by staff: {s.manual_exclusion} ({s.manual_excluded_at})")
     for r in s.exclusions:
         lines.append(f"  excluded automatically: {r}")
-    launch = s.launch or {}
-    if launch.get("speed_mps") is not None:
-        lines.append(f"  launch: {launch.get('speed_mps'):.1f} m/s, spin {_num(launch.get('spin_rps'), '.1f')} "
-                     f"rev/s, angle of attack {_num(launch.get('aoa_deg'), '.1f')} deg")
-    p = s.prediction or {}
-    if p.get("x_cm") is not None:
-        lines.append(f"  impact: x {p['x_cm']:+.1f} cm, z {p['z_cm']:+.1f} cm, radial {p['radial_cm']:.1f} cm"
-                     + (" (hit the ice first)" if p.get("hit_ice") else ""))
+    launch = s.launch
+    if launch.speed_mps is not None:
+        lines.append(f"  launch: {launch.speed_mps:.1f} m/s, spin {_num(launch.spin_rps, '.1f')} "
+                     f"rev/s, angle of attack {_num(launch.aoa_deg, '.1f')} deg")
+    p = s.prediction
+    if p is not None and p.xz_cm is not None:
+        lines.append(f"  impact: x {p.x_cm:+.1f} cm, z {p.z_cm:+.1f} cm, radial {_num(p.radial_cm, '.1f')} cm"
+                     + (" (hit the ice first)" if p.hit_ice else ""))
     lines.append(f"  imported {s.created_at}" + (f" in batch {s.batch_id}" if s.batch_id else "")
                  + (f", changed {s.updated_at}" if s.updated_at != s.created_at else ""))
     return "\n".join(lines)

@@ -53,26 +53,27 @@ class ReportResult:
 
 def _point(shot, player, session) -> ShotPoint | None:
     """A stored ok shot as a ShotPoint (impact and measured position relative to the target centre)."""
-    pred = shot.prediction or {}
-    if shot.status != "ok" or "x_cm" not in pred:
+    pred = shot.prediction
+    if shot.status != "ok" or pred is None or pred.xz_cm is None:
         return None
     tgt = session.target(shot.target)
-    m = shot.measured or {}
+    m = shot.measured
     # The report's validation takes the impact as E, so a measurement counts only when it was taken
     # on the target plane itself (as every import does; `analyze --evaluate-at` may differ).
-    plane = pred.get("plane_y_m")
-    same_plane = plane is None or m.get("y_m") is None or abs(m["y_m"] - plane) < 1e-3
-    has_m = "x_cm" in m and "error_x_cm" in m and same_plane
+    plane = pred.plane_y_m
+    same_plane = m is None or plane is None or m.y_m is None or abs(m.y_m - plane) < 1e-3
+    has_m = m is not None and m.x_cm is not None and m.z_cm is not None and m.error_x_cm is not None and same_plane
+    speed = shot.launch.speed_mps
     return ShotPoint(
-        shot_type=shot.shot_type, target=shot.target, x_m=pred["x_cm"] / 100.0, z_m=pred["z_cm"] / 100.0,
-        speed_mps=float((shot.launch or {}).get("speed_mps", float("nan"))),
+        shot_type=shot.shot_type, target=shot.target, x_m=pred.x_cm / 100.0, z_m=pred.z_cm / 100.0,
+        speed_mps=float("nan") if speed is None else speed,
         target_diameter_m=tgt.diameter_m, target_height_m=tgt.height_m, player=player.name,
         handedness=player.hand, session_date=session.date,
-        measured_x_m=m["x_cm"] / 100.0 if has_m else None,
-        measured_z_m=m["z_cm"] / 100.0 if has_m else None,
-        evaluation_y_m=m.get("y_m") if has_m else None,
-        sigma_x_m=_cm_to_m(pred.get("sigma_x_cm")), sigma_z_m=_cm_to_m(pred.get("sigma_z_cm")),
-        sigma_corr=_finite_or_none(pred.get("corr")))
+        measured_x_m=m.x_cm / 100.0 if has_m else None,
+        measured_z_m=m.z_cm / 100.0 if has_m else None,
+        evaluation_y_m=m.y_m if has_m else None,
+        sigma_x_m=_cm_to_m(pred.sigma_x_cm), sigma_z_m=_cm_to_m(pred.sigma_z_cm),
+        sigma_corr=_finite_or_none(pred.corr))
 
 
 def _finite_or_none(v) -> float | None:
@@ -209,7 +210,7 @@ def write_player_report(store, player, session_id: int | None = None, out: str |
     points = shot_points(store, player=who.id, session_ids=list(by_id), shots=own)
     mine = [s for s in own if s.session_id in by_id]
     excluded = tuple(_excluded(s, by_id[s.session_id]) for s in mine
-                     if s.status != "ok" or "x_cm" not in (s.prediction or {}))
+                     if s.status != "ok" or s.prediction is None or s.prediction.xz_cm is None)
     cells = accuracy_table(points)
     where = f"session {session_id}" if session_id is not None else "the selected sessions"
     message = zero_shot_message(who.name, excluded, where) if not points and excluded else ""
@@ -322,7 +323,7 @@ def write_session_report(store, session_id: int, out: str | Path | None = None, 
     points = shot_points(store, session_ids=[session.id], shots=shots)
     ids = sorted({s.player_id for s in shots},
                  key=lambda i: (name_sort_key(players[i].name), i))
-    not_ok = [s for s in shots if s.status != "ok" or "x_cm" not in (s.prediction or {})]
+    not_ok = [s for s in shots if s.status != "ok" or s.prediction is None or s.prediction.xz_cm is None]
     rows = tuple(player_row(players[i].name, players[i].hand, [p for p in points if p.player == players[i].name],
                             sum(s.player_id == i for s in not_ok)) for i in ids)
     excluded = tuple((s.player, s.original_name, s.shot_type, s.target, s.status,

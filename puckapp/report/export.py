@@ -20,6 +20,7 @@ import pandas as pd
 
 from puckapp.errors import PuckappError
 from puckapp.physics.params import SCALE_KEYS, spec
+from puckapp.store.records import Measurement, Prediction
 
 FORMATS: tuple[str, ...] = ("csv", "parquet", "json")
 REASON_SEPARATOR = "; "
@@ -79,19 +80,19 @@ def _model_options_text(o: Mapping[str, Any]) -> str:
 
 def shot_row(shot, player, session) -> dict[str, Any]:
     """One export row of a stored shot (see COLUMNS)."""
-    launch = shot.launch or {}
-    pred = shot.prediction or {}
-    meas = shot.measured or {}
+    launch = shot.launch
+    pred = shot.prediction or Prediction(None, None)
+    meas = shot.measured or Measurement(None, None)
     opts = shot.model_options or {}
     target = next((t for t in session.targets if t.id == shot.target_id), None)
-    px, pz = _num(pred.get("x_cm")), _num(pred.get("z_cm"))
+    px, pz = _num(pred.x_cm), _num(pred.z_cm)
     dia = target.diameter_m if target else math.nan
     on = None if math.isnan(px) or math.isnan(pz) or math.isnan(dia) else \
         bool(math.hypot(px, pz) <= 50.0 * dia)
-    ex, ez = _num(meas.get("error_x_cm")), _num(meas.get("error_z_cm"))
+    ex, ez = _num(meas.error_x_cm), _num(meas.error_z_cm)
     analysis = (shot.extra or {}).get("analysis") or {}
     codes = analysis.get("reason_codes") or []
-    speed = _num(launch.get("speed_mps"))
+    speed = _num(launch.speed_mps)
     coeff = opts.get("coefficients_csv") or opts.get("coefficients")
     return {
         "shot_id": shot.id, "player": player.name, "player_id": player.id, "hand": player.hand,
@@ -101,20 +102,20 @@ def shot_row(shot, player, session) -> dict[str, Any]:
         "shot_type": shot.shot_type, "file": shot.original_name, "capture_file": shot.capture_file,
         "format": shot.format,
         "launch_speed_mps": speed, "launch_speed_kmh": 3.6 * speed,
-        "elevation_deg": _num(launch.get("elevation_deg")),
-        "azimuth_deg": _num(launch.get("azimuth_deg")), "aoa_deg": _num(launch.get("aoa_deg")),
-        "spin_rps": _num(launch.get("spin_rps")),
-        "release_x_m": _vec(launch.get("position_m"), 0),
-        "release_y_m": _vec(launch.get("position_m"), 1),
-        "release_z_m": _vec(launch.get("position_m"), 2),
+        "elevation_deg": _num(launch.elevation_deg),
+        "azimuth_deg": _num(launch.azimuth_deg), "aoa_deg": _num(launch.aoa_deg),
+        "spin_rps": _num(launch.spin_rps),
+        "release_x_m": _vec(launch.position_m, 0),
+        "release_y_m": _vec(launch.position_m, 1),
+        "release_z_m": _vec(launch.position_m, 2),
         "predicted_x_cm": px, "predicted_z_cm": pz,
-        "predicted_radial_cm": _num(pred.get("radial_cm")),
-        "predicted_time_s": _num(pred.get("time_s")),
-        "predicted_sigma_x_cm": _num(pred.get("sigma_x_cm")), "predicted_sigma_z_cm": _num(pred.get("sigma_z_cm")),
-        "predicted_corr": _num(pred.get("corr")), "hit_ice": _flag(pred.get("hit_ice")),
+        "predicted_radial_cm": _num(pred.radial_cm),
+        "predicted_time_s": _num(pred.time_s),
+        "predicted_sigma_x_cm": _num(pred.sigma_x_cm), "predicted_sigma_z_cm": _num(pred.sigma_z_cm),
+        "predicted_corr": _num(pred.corr), "hit_ice": pred.hit_ice if shot.prediction is not None else None,
         "on_target": on,
-        "measured_x_cm": _num(meas.get("x_cm")), "measured_z_cm": _num(meas.get("z_cm")),
-        "measured_y_m": _num(meas.get("y_m")), "error_x_cm": ex, "error_z_cm": ez,
+        "measured_x_cm": _num(meas.x_cm), "measured_z_cm": _num(meas.z_cm),
+        "measured_y_m": _num(meas.y_m), "error_x_cm": ex, "error_z_cm": ez,
         "error_radial_cm": math.hypot(ex, ez) if not (math.isnan(ex) or math.isnan(ez)) else math.nan,
         "status": shot.status,
         "reasons": REASON_SEPARATOR.join(str(r) for r in shot.reasons) or None,

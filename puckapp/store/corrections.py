@@ -36,6 +36,7 @@ from puckapp.store.models import (
     MAX_NAME_CHARS,
 )
 from puckapp.store.players import get_player
+from puckapp.store.records import stored
 from puckapp.store.sessions import create_session, get_session, shots_per_target
 from puckapp.store.shots import _delete_shot_rows, _unlink_captures, capture_path_for, get_shot, update_shot_results
 
@@ -91,7 +92,7 @@ def _snapshot(shot: Shot) -> dict[str, Any]:
     """The fields of a shot an audit entry records before and after a change."""
     return {"player": shot.player, "session_id": shot.session_id, "target": shot.target,
             "shot_type": shot.shot_type, "status": shot.status, "manual_exclusion": shot.manual_exclusion,
-            "prediction": shot.prediction, "file": shot.original_name}
+            "prediction": stored(shot.prediction), "file": shot.original_name}
 
 
 # ---------------------------------------------------------------------------- re-analysis

@@ -18,6 +18,7 @@ from puckapp.store.db import Store
 from puckapp.store.sessions import get_session
 from puckapp.store.shots import add_shot, get_shot, list_shots, update_shot_results
 from puckapp.store.players import get_player
+from puckapp.store.records import LaunchRecord, Measurement, Prediction
 
 
 _P = PARAMETERS
@@ -185,17 +186,18 @@ def analysis_record(res) -> dict:
         st = res.launch.state
         launch["state"] = {"position": list(st.position), "velocity": list(st.velocity),
                            "orientation": list(st.orientation), "omega": list(st.omega)}
-    prediction = dict(j["impact"]) if j.get("impact") else None
-    if prediction is not None:
-        prediction["target_centre_m"] = [float(v) for v in res.target_centre_m]
+    prediction = None
+    if j.get("impact"):
+        prediction = Prediction.from_json({**j["impact"], "target_centre_m": [float(v) for v in res.target_centre_m]})
     measured = None
     if j.get("measured"):
-        measured = dict(j["measured"])
-        if j.get("error"):
-            measured["error_x_cm"] = j["error"]["x_cm"]
-            measured["error_z_cm"] = j["error"]["z_cm"]
+        error = j.get("error") or {}
+        measured = Measurement.from_json({**j["measured"], **({"error_x_cm": error["x_cm"], "error_z_cm": error["z_cm"]}
+                                                              if error else {})})
     return {"format": getattr(res, "format", None) or Path(res.file).suffix.lstrip("."),
-            "launch": launch, "prediction": prediction, "measured": measured,
+            "launch": LaunchRecord.from_json(launch).to_json(),
+            "prediction": prediction.to_json() if prediction else None,
+            "measured": measured.to_json() if measured else None,
             "status": j["status"], "exclusions": list(j.get("reasons") or []),
             "rate_hz": j.get("rate_hz"), "release_frame": j.get("release_frame"),
             "analysis": j}
@@ -274,17 +276,15 @@ def _rerun_uncertainty(shot, params, impact) -> dict:
     """The impact's 1 sigma ellipse re-propagated through the new model from the stored launch-state
     covariance (sigma_x_cm, sigma_z_cm, corr; None when the shot has none)."""
     from puckapp.capture.uncertainty import LaunchCovariance, impact_uncertainty
-    from puckapp.physics import LaunchState
 
     none = {"sigma_x_cm": None, "sigma_z_cm": None, "corr": None}
     stored = ((shot.extra or {}).get("analysis") or {}).get("uncertainty")
-    state = (shot.launch or {}).get("state")
-    if not stored or not state or impact.stopped_by != "plane":
+    state = shot.launch.launch_state()
+    if not stored or state is None or impact.stopped_by != "plane":
         return none
     try:
         cov = LaunchCovariance.from_json(stored)
-        u = impact_uncertainty(LaunchState(**{k: tuple(v) for k, v in state.items()}), cov, params,
-                               impact.plane_y_m)
+        u = impact_uncertainty(state, cov, params, impact.plane_y_m)
     except (KeyError, TypeError, ValueError, PuckappError):
         return none
     return u.to_json() if u is not None else none
@@ -296,32 +296,29 @@ def rerun_model(store: Store, model_options: ModelOptions | None, *, session_id:
 
     model_options=None: each shot with its session's model (profile or default)."""
     from puckapp.capture.analyze import predict
-    from puckapp.physics import LaunchState
 
     shots = [get_shot(store, i) for i in shot_ids] if shot_ids is not None else list_shots(store, session_id)
     n = 0
     sessions: dict[int, tuple] = {}
     for shot in shots:
-        state = (shot.launch or {}).get("state")
-        if shot.status != "ok" or not state or not shot.prediction:
+        state = shot.launch.launch_state()
+        if shot.status != "ok" or state is None or shot.prediction is None or shot.prediction.target_centre_m is None:
             continue
         if shot.session_id not in sessions:
             session = get_session(store, shot.session_id)
             options = model_options if model_options is not None else session_model(store, session)
             sessions[shot.session_id] = (session, options, options.params(session.air_density))
         session, options, params = sessions[shot.session_id]
-        centre = np.asarray(shot.prediction["target_centre_m"], float)
-        eval_y = (shot.measured or {}).get("y_m")
-        impact, model_at_eval = predict(LaunchState(**{k: tuple(v) for k, v in state.items()}), centre,
-                                        params, eval_y)
-        prediction = {**_impact_dict(impact), "target_centre_m": list(map(float, centre)),
-                      **_rerun_uncertainty(shot, params, impact)}
-        update = {"prediction": prediction}
-        if shot.measured and model_at_eval is not None:
-            m = dict(shot.measured)
-            m["error_x_cm"] = float((model_at_eval[0] - centre[0]) * 100 - m["x_cm"])
-            m["error_z_cm"] = float((model_at_eval[2] - centre[2]) * 100 - m["z_cm"])
-            update["measured"] = m
+        centre = np.asarray(shot.prediction.target_centre_m, float)
+        eval_y = shot.measured.y_m if shot.measured is not None else None
+        impact, model_at_eval = predict(state, centre, params, eval_y)
+        prediction = Prediction.from_json({**_impact_dict(impact), "target_centre_m": list(map(float, centre)),
+                                           **_rerun_uncertainty(shot, params, impact)})
+        update: dict = {"prediction": prediction.to_json()}
+        m = shot.measured
+        if m is not None and m.x_cm is not None and m.z_cm is not None and model_at_eval is not None:
+            update["measured"] = m.with_error((model_at_eval[0] - centre[0]) * 100 - m.x_cm,
+                                              (model_at_eval[2] - centre[2]) * 100 - m.z_cm).to_json()
         update_shot_results(store, shot.id, update, options.to_json(params.rho))
         n += 1
     return n

@@ -9,6 +9,8 @@ from datetime import date as _date
 from typing import Any
 
 from puckapp.errors import PuckappError
+from puckapp.store.records import (LaunchRecord, Measurement, Prediction, launch_record, measurement_or_none,
+                                   prediction_or_none, stored)
 
 HANDS: tuple[str, ...] = ("L", "R")
 SHOT_TYPES: tuple[str, ...] = ("wrist", "slap")
@@ -122,9 +124,10 @@ class Shot:
     capture_file: str
     original_name: str
     format: str
-    launch: dict[str, Any] = field(default_factory=dict, hash=False)
-    prediction: dict[str, Any] | None = field(default=None, hash=False)
-    measured: dict[str, Any] | None = field(default=None, hash=False)
+    # Typed records (puckapp.store.records), read from any stored version; a dict given here is read as one.
+    launch: LaunchRecord = field(default_factory=LaunchRecord, hash=False)
+    prediction: Prediction | None = field(default=None, hash=False)
+    measured: Measurement | None = field(default=None, hash=False)
     status: str = "ok"
     exclusions: tuple[str, ...] = ()
     model_options: dict[str, Any] = field(default_factory=dict, hash=False)
@@ -137,6 +140,11 @@ class Shot:
     manual_exclusion: str | None = None
     manual_excluded_at: str | None = None
     batch_id: int | None = None  # the import batch that stored it (undo of the last import)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "launch", launch_record(self.launch))
+        object.__setattr__(self, "prediction", prediction_or_none(self.prediction))
+        object.__setattr__(self, "measured", measurement_or_none(self.measured))
 
     @property
     def excluded_by_staff(self) -> bool:
@@ -160,8 +168,8 @@ class Shot:
                 "session_id": self.session_id, "target_id": self.target_id, "target": self.target,
                 "shot_type": self.shot_type, "capture_sha256": self.capture_sha256,
                 "capture_file": self.capture_file, "original_name": self.original_name,
-                "format": self.format, "launch": self.launch, "prediction": self.prediction,
-                "measured": self.measured, "status": self.status, "exclusions": list(self.exclusions),
+                "format": self.format, "launch": stored(self.launch), "prediction": stored(self.prediction),
+                "measured": stored(self.measured), "status": self.status, "exclusions": list(self.exclusions),
                 "model_options": self.model_options, "extra": self.extra,
                 "created_at": self.created_at, "updated_at": self.updated_at,
                 "manual_exclusion": self.manual_exclusion, "excluded_by_staff": self.excluded_by_staff,

@@ -267,7 +267,7 @@ def calibration_shots(store: Store, session_ids: Iterable[int], *, player: str |
     `CalibrationShot`s (M in global coordinates at its evaluation plane, the session's air density,
     the player's hand). Returns (shots, skipped) with a reason for every shot left out."""
     from puckapp.analysis.profile_fit import CalibrationShot
-    from puckapp.physics import DEFAULT_RHO, LaunchState
+    from puckapp.physics import DEFAULT_RHO
     from puckapp.store.players import get_player
     from puckapp.store.sessions import get_session
     from puckapp.store.shots import list_shots
@@ -279,25 +279,23 @@ def calibration_shots(store: Store, session_ids: Iterable[int], *, player: str |
         session = get_session(store, sid)
         rho = session.air_density if session.air_density is not None else DEFAULT_RHO
         for shot in list_shots(store, session.id, player=who):
-            state = (shot.launch or {}).get("state")
-            m = shot.measured or {}
-            centre = (shot.prediction or {}).get("target_centre_m")
+            m = shot.measured
+            centre = shot.prediction.target_centre_m if shot.prediction is not None else None
             if shot.status != "ok":
                 skipped.append(f"shot {shot.id}: {shot.status}")
                 continue
-            if not state or centre is None or not {"x_cm", "z_cm", "y_m"} <= set(m):
+            if (not shot.launch.state or centre is None or m is None
+                    or m.x_cm is None or m.z_cm is None or m.y_m is None):
                 skipped.append(f"shot {shot.id}: no measured position")
                 continue
             if shot.player_id not in hands:
                 hands[shot.player_id] = get_player(store, shot.player_id).hand
-            try:
-                launch = LaunchState(**{k: tuple(float(x) for x in v) for k, v in state.items()})
-            except (TypeError, ValueError, PuckappError):
+            launch = shot.launch.launch_state()
+            if launch is None:
                 skipped.append(f"shot {shot.id}: stored launch state is damaged")
                 continue
-            measured = (float(centre[0]) + m["x_cm"] / 100.0, float(m["y_m"]),
-                        float(centre[2]) + m["z_cm"] / 100.0)
-            out.append(CalibrationShot(launch=launch, plane_y=float(m["y_m"]), measured=measured,
+            measured = (float(centre[0]) + m.x_cm / 100.0, m.y_m, float(centre[2]) + m.z_cm / 100.0)
+            out.append(CalibrationShot(launch=launch, plane_y=m.y_m, measured=measured,
                                        rho=float(rho), hand=hands[shot.player_id], shot_id=shot.id,
                                        session_id=session.id, shot_type=shot.shot_type,
                                        target=shot.target))

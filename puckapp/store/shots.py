@@ -26,6 +26,7 @@ from puckapp.store import audit
 from puckapp.store.db import CAPTURES_DIRNAME, Store, from_json, next_id, to_json, utc_now
 from puckapp.store.models import Player, Shot, check_shot_type, check_status
 from puckapp.store.players import get_player
+from puckapp.store.records import stored
 from puckapp.store.sessions import get_session
 
 TEMP_PREFIX = ".incoming-"
@@ -112,6 +113,7 @@ def _rows(rows) -> list[Shot]:
 
 
 def _dict_json(value: Any, what: str, *, nullable: bool) -> str | None:
+    value = stored(value)  # a record (store.records) is stored as its current version's JSON
     if value is None:
         if nullable:
             return None

@@ -71,18 +71,14 @@ def fmt(value: Any, spec: str = ".1f", missing: str = "–") -> str:
 
 def impact_cm(shot: Any) -> tuple[float, float] | None:
     """(x, z) of a shot's predicted impact relative to the target centre in cm, or None."""
-    p = getattr(shot, "prediction", None) or {}
-    if "x_cm" in p and "z_cm" in p and p["x_cm"] is not None and p["z_cm"] is not None:
-        return float(p["x_cm"]), float(p["z_cm"])
-    if "x_m" in p and "z_m" in p and p["x_m"] is not None and p["z_m"] is not None:
-        return 100.0 * float(p["x_m"]), 100.0 * float(p["z_m"])
-    return None
+    p = getattr(shot, "prediction", None)  # a store.records.Prediction: any stored version, in cm
+    return p.xz_cm if p is not None else None
 
 
 def radial_cm(shot: Any) -> float | None:
-    p = getattr(shot, "prediction", None) or {}
-    if p.get("radial_cm") is not None:
-        return float(p["radial_cm"])
+    p = getattr(shot, "prediction", None)
+    if p is not None and p.radial_cm is not None:
+        return p.radial_cm
     xz = impact_cm(shot)
     return None if xz is None else math.hypot(*xz)
 
