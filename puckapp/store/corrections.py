@@ -17,7 +17,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from puckapp.errors import PuckappError
+from puckapp.errors import PuckappError, StoreConflict
 from puckapp.store import audit
 from puckapp.store.batches import Batch, get_batch, last_batch
 from puckapp.store.db import Store, utc_now
@@ -388,16 +388,78 @@ def _new_targets(current: Session, edit: SessionEdit, shots_at: dict[int, int]):
     return out, moved
 
 
+MAX_ATTEMPTS = 3  # computations redone when what they were based on changed before they could be written
+# Tests set this to run something (another process's write) while a re-analysis is being computed.
+_test_hook: Callable[[str], None] | None = None
+
+
+@dataclass(frozen=True)
+class _Snapshot:
+    """What a session's re-analysis is computed from: the session, its shot counts, shots and model."""
+
+    session: Session
+    counts: dict[int, int]
+    shots: tuple[Shot, ...]
+    profile: Any
+
+
+_NO_PROFILE, _SESSION_PROFILE = object(), object()
+
+
+def _session_snapshot(store: Store, session_id: int, profile_name: Any = _NO_PROFILE) -> _Snapshot:
+    """profile_name: a profile's name (or 'default'), _SESSION_PROFILE (the session's), or _NO_PROFILE."""
+    from puckapp.store.profiles import get_profile, resolve_profile
+    from puckapp.store.shots import list_shots
+
+    session = get_session(store, session_id)
+    profile = None
+    if profile_name is _SESSION_PROFILE:
+        profile = get_profile(store, int(session.profile_id)) if session.profile_id is not None else None
+    elif profile_name is not _NO_PROFILE:
+        profile = resolve_profile(store, profile_name)
+    return _Snapshot(session, shots_per_target(store, session.id), tuple(list_shots(store, session.id)), profile)
+
+
+def _compute_then_write(store: Store, session_id: int, compute: Callable[[_Snapshot], Any],
+                        write: Callable[[Any, Any], Any], what: str, profile_name: Any = _NO_PROFILE) -> Any:
+    """Run `compute(snapshot)` (the long work: re-analysing captures) outside any write transaction,
+    then `write(conn, plan)` in a short one, after checking under the write lock that the session,
+    its shots and its model are still those the plan was computed from. If another process changed
+    them meanwhile the plan is computed again (MAX_ATTEMPTS in all), then StoreConflict: nothing written."""
+    for _ in range(MAX_ATTEMPTS):
+        snap = _session_snapshot(store, session_id, profile_name)
+        plan = compute(snap)
+        if _test_hook is not None:
+            _test_hook("computed")
+        with store.transaction() as conn:
+            if _session_snapshot(store, session_id, profile_name) != snap:
+                continue
+            return write(conn, plan)
+    raise StoreConflict(f"{what}: session {session_id} or its shots kept changing in another process while "
+                        f"they were re-analysed ({MAX_ATTEMPTS} attempts); nothing was changed, run it again")
+
+
+@dataclass(frozen=True)
+class _EditPlan:
+    cur: Session
+    changed: tuple[str, ...]
+    values: tuple[Any, ...]  # date, facility, temperature, humidity, pressure, air density, marker, notes, profile id
+    targets: tuple[tuple[int | None, TargetSpec], ...]
+    profile_changed: bool
+    records: dict[int, dict[str, Any]]
+
+
 def edit_session(store: Store, session_id: int, edit: SessionEdit, *,
                  density_fn: DensityFn | None = None) -> SessionEditResult:
     """Change a session's date, facility, air, reference marker, notes and targets in one transaction.
 
     When the change moves predictions (air density used, reference marker, a target's offset), the
     affected shots are re-analysed from their captures with the new setup; `reanalysed` says how many.
+    The re-analysis runs before the write transaction, so other processes (a watch import) can write
+    meanwhile; the write checks that nothing it was based on changed (see _compute_then_write).
     """
-    with store.transaction() as conn:
-        cur = get_session(store, session_id)
-        shots_at = shots_per_target(store, cur.id)
+    def compute(snap: _Snapshot) -> _EditPlan:
+        cur, shots_at = snap.session, snap.counts
         day = check_date(edit.date) if edit.date is not None else cur.date
         facility = check_text(edit.facility, "facility", MAX_NAME_CHARS) if edit.facility is not None else cur.facility
         t, rh, p, rho = _new_air(cur, edit, density_fn)
@@ -406,9 +468,8 @@ def edit_session(store: Store, session_id: int, edit: SessionEdit, *,
             marker = check_name(edit.reference_marker, "reference marker") if edit.reference_marker.strip() else None
         notes = check_text(edit.notes, "notes") if edit.notes is not None else cur.notes
         targets, moved = _new_targets(cur, edit, shots_at)
-        from puckapp.store.profiles import resolve_profile
 
-        model = resolve_profile(store, edit.profile) if edit.profile is not None else None
+        model = snap.profile if edit.profile is not None else None
         profile_id = (model.id if model else None) if edit.profile is not None else cur.profile_id
         profile_changed = profile_id != cur.profile_id
 
@@ -435,9 +496,33 @@ def edit_session(store: Store, session_id: int, edit: SessionEdit, *,
         for tid, o in old_targets.items():
             if tid not in kept:
                 changed.append(f"target {o.name} removed")
+        records: dict[int, dict[str, Any]] = {}
+        if changed:
+            # The session as it will be, to re-analyse with (the write stores the same values).
+            new = dataclasses.replace(cur, temperature_c=t, humidity_pct=rh, pressure_pa=p, air_density=rho,
+                                      reference_marker=marker)
+            old_rho, new_rho = effective_density(cur)[0], effective_density(new)[0]
+            everything = marker != cur.reference_marker or not math.isclose(old_rho, new_rho, rel_tol=0, abs_tol=1e-12)
+            # A new model re-analyses every analysed shot with it (excluded shots have no prediction to move).
+            todo = [s for s in snap.shots if everything or s.target_id in moved
+                    or (profile_changed and s.status == "ok")]
+            by_id = {tid: spec for tid, spec in targets if tid is not None}
+            options = None
+            if profile_changed:
+                from puckapp.store.importer import ModelOptions
+
+                options = model.model_options() if model else ModelOptions()
+            records = {s.id: reanalyse(store, s, new, by_id[s.target_id], options) for s in todo}
+        return _EditPlan(cur, tuple(changed), (day, facility, t, rh, p, rho, marker, notes, profile_id),
+                         tuple(targets), profile_changed, records)
+
+    def write(conn, plan: _EditPlan) -> SessionEditResult:
+        cur, changed, targets = plan.cur, list(plan.changed), plan.targets
+        day, facility, t, rh, p, rho, marker, notes, profile_id = plan.values
         if not changed:
             return SessionEditResult(cur, (), 0)
-
+        old_targets = {x.id: x for x in cur.targets}
+        kept = {tid for tid, _ in targets}
         conn.execute("UPDATE sessions SET date = ?, facility = ?, temperature_c = ?, humidity_pct = ?,"
                      " pressure_pa = ?, air_density = ?, reference_marker = ?, notes = ?, profile_id = ?"
                      " WHERE id = ?", (day, facility, t, rh, p, rho, marker, notes, profile_id, cur.id))
@@ -458,28 +543,19 @@ def edit_session(store: Store, session_id: int, edit: SessionEdit, *,
                 conn.execute("UPDATE targets SET name = ?, dx = ?, dy = ?, dz = ?, diameter_m = ?, height_m = ?"
                              " WHERE id = ?", (spec.name, *spec.offset, spec.diameter_m, spec.height_m, tid))
         new = get_session(store, cur.id)
-        old_rho, new_rho = effective_density(cur)[0], effective_density(new)[0]
-        everything = marker != cur.reference_marker or not math.isclose(old_rho, new_rho, rel_tol=0, abs_tol=1e-12)
-        from puckapp.store.shots import list_shots
-
-        # A new model re-analyses every analysed shot with it (excluded shots have no prediction to move).
-        todo = [s for s in list_shots(store, cur.id) if everything or s.target_id in moved
-                or (profile_changed and s.status == "ok")]
-        by_id = {x.id: x for x in new.targets}
-        options = None
-        if profile_changed:
-            from puckapp.store.importer import ModelOptions
-
-            options = model.model_options() if model else ModelOptions()
-        for s in todo:
-            _store_record(store, s.id, reanalyse(store, s, new, by_id[s.target_id], options))
+        for shot_id, record in plan.records.items():
+            _store_record(store, shot_id, record)
+        todo = list(plan.records)
         summary = (f"edited session {cur.id}: " + "; ".join(changed)
                    + (f" (re-analysed {len(todo)} shot(s))" if todo else ""))
         audit.record(conn, "session.edit", "session", [cur.id], summary,
                      {"before": cur.to_dict(), "after": new.to_dict(), "changes": changed,
-                      "reanalysed": [s.id for s in todo]})
+                      "reanalysed": todo})
         new = get_session(store, cur.id)
-    return SessionEditResult(new, tuple(changed), len(todo), profile_changed)
+        return SessionEditResult(new, tuple(changed), len(todo), plan.profile_changed)
+
+    return _compute_then_write(store, session_id, compute, write, "session edit",
+                               _NO_PROFILE if edit.profile is None else edit.profile)
 
 
 def new_session_like(store: Store, like_id: int, *, date: str, facility: str | None = None,
@@ -511,19 +587,26 @@ def new_session_like(store: Store, like_id: int, *, date: str, facility: str | N
 
 def apply_session_model(store: Store, session_id: int, *, why: str = "its model profile changed") -> int:
     """Re-analyse a session's analysed (ok) shots from their captures with the session's model
-    (after its profile was replaced by a new calibration), in one transaction; returns how many."""
-    from puckapp.store.importer import session_model
-    from puckapp.store.shots import list_shots
+    (after its profile was replaced by a new calibration); returns how many. The captures are
+    analysed outside the write transaction, written in one short one (see _compute_then_write)."""
+    from puckapp.store.importer import ModelOptions
 
-    with store.transaction() as conn:
-        session = get_session(store, session_id)
-        options = session_model(store, session)
-        todo = [s for s in list_shots(store, session.id) if s.status == "ok"]
+    def compute(snap: _Snapshot):
+        session = snap.session
+        options = snap.profile.model_options() if snap.profile is not None else ModelOptions()
         by_id = {t.id: t for t in session.targets}
-        for s in todo:
-            _store_record(store, s.id, reanalyse(store, s, session, by_id[s.target_id], options))
-        if todo:
+        todo = [s for s in snap.shots if s.status == "ok"]
+        return session, options, {s.id: reanalyse(store, s, session, by_id[s.target_id], options) for s in todo}
+
+    def write(conn, plan) -> int:
+        session, options, records = plan
+        for shot_id, record in records.items():
+            _store_record(store, shot_id, record)
+        if records:
             audit.record(conn, "session.model", "session", [session.id],
-                         f"re-analysed {len(todo)} shot(s) of session {session.id} with {options.label()}: {why}",
-                         {"reanalysed": [s.id for s in todo], "profile": options.profile})
-    return len(todo)
+                         f"re-analysed {len(records)} shot(s) of session {session.id} with {options.label()}: {why}",
+                         {"reanalysed": list(records), "profile": options.profile})
+        return len(records)
+
+    return _compute_then_write(store, session_id, compute, write, "re-analysis with the session's model",
+                               _SESSION_PROFILE)
