@@ -13,9 +13,18 @@ from puckapp.errors import PuckappError
 
 
 def default_demo_dir() -> Path:
-    """sessions/demo next to the package (a checkout or editable install), else ./sessions/demo."""
-    here = Path(__file__).resolve().parents[2] / "sessions" / "demo"
-    return here if (here / "manifest.json").is_file() else Path("sessions") / "demo"
+    """sessions/demo of a checkout (or editable install); else the installed copy a wheel puts in
+    <prefix>/share/puckapp/sessions/demo; else ./sessions/demo."""
+    import sys
+    import sysconfig
+
+    candidates = [Path(__file__).resolve().parents[2] / "sessions" / "demo"]
+    for prefix in (sysconfig.get_path("data"), sys.prefix, sys.base_prefix):
+        candidates.append(Path(prefix) / "share" / "puckapp" / "sessions" / "demo")
+    for here in candidates:
+        if (here / "manifest.json").is_file():
+            return here
+    return Path("sessions") / "demo"
 
 
 def register(sub) -> None:
@@ -25,9 +34,10 @@ def register(sub) -> None:
                                    "near and far, two sessions), import every capture and write each "
                                    "player's PDF accuracy report and staff report, and each session's "
                                    "summary of every player on it.")
-    p.add_argument("--out", metavar="FILE.pdf",
+    p.add_argument("--out", metavar="FILE.pdf|DIR/",
                    help="the first player's report (the others beside it, under their default "
-                        "names); default reports/<name>_p<id>_<sessions>[_staff].pdf")
+                        "names), or a folder (ending in / or existing) for every report under its "
+                        "default name; default reports/<name>_p<id>_<sessions>[_staff].pdf")
     p.add_argument("--sessions", metavar="DIR", default=None, help="demo session folder (manifest.json)")
     p.add_argument("--data", metavar="DIR", default=None,
                    help="use this (new, empty) data directory instead of a temporary one, and keep it")
@@ -49,15 +59,28 @@ def load_manifest(folder: Path) -> dict:
     return manifest
 
 
-def run_demo(folder: Path, data_dir: Path, out: Path | None = None) -> dict:
+def split_out(out: str | Path | None) -> tuple[Path | None, Path | None]:
+    """(first report's file, folder for the others) from --out: a folder when it ends in a separator,
+    exists as one, or has no .pdf suffix; else a file, the others beside it."""
+    if out is None:
+        return None, None
+    text = str(out)
+    path = Path(out)
+    if text.endswith(("/", "\\")) or path.is_dir() or path.suffix.lower() != ".pdf":
+        return None, path
+    return path, path.parent
+
+
+def run_demo(folder: Path, data_dir: Path, out: Path | str | None = None) -> dict:
     """Create players and sessions, import all captures, write each player's report and staff report,
-    and each session's summary."""
+    and each session's summary (into --out's folder when given, see split_out)."""
     from puckapp.physics import air_density
     from puckapp.report.build import write_player_report, write_session_report
     from puckapp.store import TargetSpec, add_player, create_session, open_store
     from puckapp.store.importer import import_captures
 
     manifest = load_manifest(folder)
+    first_out, folder_out = split_out(out)
     t0 = time.perf_counter()
     summary = {"data_dir": str(data_dir), "sessions": [], "reports": {}, "outcomes": {"ok": 0, "excluded": 0, "error": 0}}
     with open_store(data_dir) as store:
@@ -82,8 +105,7 @@ def run_demo(folder: Path, data_dir: Path, out: Path | None = None) -> dict:
             summary["sessions"].append({"id": s.id, "date": s.date, "errors": errors})
         t_import = time.perf_counter() - t0
         for i, p in enumerate(manifest["players"]):
-            folder_out = out.parent if out is not None else None
-            res = write_player_report(store, p["name"], None, out if (out is not None and i == 0) else None,
+            res = write_player_report(store, p["name"], None, first_out if i == 0 else None,
                                       directory=folder_out)
             staff = write_player_report(store, p["name"], None, None, directory=folder_out, staff=True)
             summary["reports"][p["name"]] = {"pdf": str(res.path), "staff_pdf": str(staff.path),
@@ -91,7 +113,7 @@ def run_demo(folder: Path, data_dir: Path, out: Path | None = None) -> dict:
                                              "cells": [c.to_json() for c in res.cells]}
         summary["session_summaries"] = {
             str(sess["id"]): str(write_session_report(store, sess["id"],
-                                                      directory=out.parent if out is not None else None).path)
+                                                      directory=folder_out).path)
             for sess in summary["sessions"]}
     summary["import_s"] = t_import
     summary["total_s"] = time.perf_counter() - t0
@@ -104,10 +126,10 @@ def run(args: argparse.Namespace) -> int:
         data_dir = Path(args.data)
         if data_dir.exists() and any(data_dir.iterdir()):
             raise PuckappError(f"data directory {data_dir} is not empty: the demo builds a fresh database")
-        summary = run_demo(folder, data_dir, Path(args.out) if args.out else None)
+        summary = run_demo(folder, data_dir, args.out)
     else:
         with tempfile.TemporaryDirectory(prefix="puckapp-demo-") as tmp:
-            summary = run_demo(folder, Path(tmp), Path(args.out) if args.out else None)
+            summary = run_demo(folder, Path(tmp), args.out)
             summary["data_dir"] = None
     if args.json:
         print(json.dumps(summary))

@@ -24,6 +24,7 @@ from reportlab.platypus import (
     CondPageBreak, KeepTogether, PageBreak, Paragraph, SimpleDocTemplate, Spacer, Table, TableStyle,
 )
 
+from puckapp import __version__
 from puckapp.analysis.accuracy import (
     QUADRANT_KEYS, SHOT_TYPE_ORDER, AccuracyCell, ShotPoint, accuracy_cell, accuracy_table,
     order_names, quadrant_counts, session_trend, study_average_table,
@@ -625,7 +626,7 @@ class _NumberedCanvas(Canvas):
 
     def _draw_footer(self, total: int) -> None:
         text, x0, x1, y = self.footer
-        page = f"Page {self._pageNumber} of {total}"
+        page = f"puckapp {__version__} {DASH} Page {self._pageNumber} of {total}"
         self.saveState()
         self.setFillColor(colors.HexColor("#666666"))
         self.setStrokeColor(colors.HexColor("#c8ced6"))
@@ -695,7 +696,7 @@ def build_pdf(path: Path, story: list, size: tuple[float, float], footer_text: s
         doc = SimpleDocTemplate(
             str(path), pagesize=size, leftMargin=MARGIN_X, rightMargin=MARGIN_X,
             topMargin=MARGIN_TOP, bottomMargin=MARGIN_BOTTOM, title=title, author="puckapp", subject=subject,
-            keywords=keywords, creator="puckapp", pageCompression=1 if compress else 0, invariant=1,
+            keywords=keywords, creator=f"puckapp {__version__}", pageCompression=1 if compress else 0, invariant=1,
             initialFontName=FONT)   # no stray, non-embedded Helvetica on any page
         doc.build(story, canvasmaker=Numbered)
     except OSError as e:
