@@ -6,7 +6,6 @@ Other command modules reuse `add_data_argument(parser)` and `open_store_from_arg
 from __future__ import annotations
 
 import argparse
-import functools
 import json
 import os
 import sys
@@ -15,7 +14,7 @@ from typing import Any
 
 from puckapp.display import printable
 from puckapp.errors import PuckappError
-from puckapp.store.engine import StoreDamaged, store_target
+from puckapp.store.engine import store_target
 from puckapp.store import (
     DEFAULT_TARGET_DIAMETER_M,
     DEFAULT_TARGET_HEIGHT_M,
@@ -66,15 +65,10 @@ def open_store_from_args(args: argparse.Namespace, *, create: bool = True) -> St
 
 
 def store_errors(func: Handler) -> Handler:
-    """Turn SQLite errors surfacing mid-command (corruption, I/O) into one-line PuckappErrors."""
-    @functools.wraps(func)
-    def wrapper(args: argparse.Namespace) -> int:
-        try:
-            return func(args)
-        except StoreDamaged as exc:
-            where = resolve_data_dir(getattr(args, "data", None))
-            raise PuckappError(f"{exc} (the database is damaged: run `puckapp doctor --data {where}`)") from None
-    return wrapper
+    """Turn store failures surfacing mid-command (corruption, I/O) into one-line StoreErrors (exit 2)."""
+    from puckapp.store.errors import guarded
+
+    return guarded(lambda args: resolve_data_dir(getattr(args, "data", None)))(func)
 
 
 def confirm(question: str, yes: bool) -> None:

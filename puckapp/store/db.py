@@ -115,7 +115,7 @@ class Store:
     def __init__(self, conn: Connection | sqlite3.Connection, data_dir: Path, *, ephemeral: bool = False,
                  read_only: bool = False, problems: tuple[str, ...] = (), url: str | None = None) -> None:
         if isinstance(conn, sqlite3.Connection):
-            conn = SqliteConnection(conn, f"database {data_dir / DB_FILENAME}")
+            conn = SqliteConnection(conn, f"database {data_dir / DB_FILENAME}", str(data_dir))
         self.conn: Connection = conn
         self.data_dir = data_dir
         self.url = url  # the PostgreSQL URI (no password), None for SQLite

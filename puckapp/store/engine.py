@@ -21,7 +21,7 @@ import sqlite3
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
-from puckapp.errors import PuckappError
+from puckapp.errors import PuckappError, StoreDamaged, StoreError
 
 SQLITE = "sqlite"
 POSTGRESQL = "postgresql"
@@ -34,10 +34,6 @@ PASSWORD_HINT = ("put the password in ~/.pgpass (or the file PGPASSFILE names) o
 Row = dict[str, Any]
 
 
-class StoreError(PuckappError):
-    """A database failure, in puckapp's words (the driver's exception never leaves the store)."""
-
-
 class StoreUnavailable(StoreError):
     """The database server cannot be reached (stopped, network gone): retry later, nothing stored."""
 
@@ -48,10 +44,6 @@ class StoreReadOnly(StoreError):
 
 class StoreIntegrityError(StoreError):
     """A constraint refused the change (a unique key or a foreign key)."""
-
-
-class StoreDamaged(StoreError):
-    """The database file or its content is damaged (run `puckapp doctor`)."""
 
 
 def host_name() -> str:
@@ -166,20 +158,18 @@ class Connection:
         self.execute("SELECT 1").fetchone()
 
 
-def translate_sqlite(exc: sqlite3.Error, where: str) -> StoreError:
-    """puckapp's error for an SQLite exception."""
+def translate_sqlite(exc: sqlite3.Error, where: str, data_dir: str | None = None) -> StoreError:
+    """puckapp's error for an SQLite exception: a refused constraint or a read-only store here, the
+    rest as store.errors.translate words them (damage points to `puckapp doctor`)."""
     text = str(exc)
     if isinstance(exc, sqlite3.IntegrityError):
         return StoreIntegrityError(f"{where}: {text}")
-    if isinstance(exc, sqlite3.OperationalError):
-        if "readonly" in text or "read-only" in text or "query_only" in text:
-            return StoreReadOnly(f"{where} is read-only: {text}")
-        err = StoreError(f"{where} failed: {text}")
-        err.damaged = False  # type: ignore[attr-defined]
-        return err
-    err = StoreDamaged(f"{where} failed: {text}")
-    err.damaged = True  # type: ignore[attr-defined]
-    return err
+    if isinstance(exc, sqlite3.OperationalError) and ("readonly" in text or "read-only" in text):
+        return StoreReadOnly(f"{where} is read-only: {text}")
+    from puckapp.store.errors import translate
+
+    err = translate(exc, data_dir or where)
+    return err if err is not None else StoreError(f"{where} failed: {text}")
 
 
 class SqliteConnection(Connection):
@@ -187,9 +177,10 @@ class SqliteConnection(Connection):
 
     dialect = SQLITE
 
-    def __init__(self, raw: sqlite3.Connection, where: str = "database") -> None:
+    def __init__(self, raw: sqlite3.Connection, where: str = "database", data_dir: str | None = None) -> None:
         self.raw = raw
         self.where = where
+        self.data_dir = data_dir
 
     def execute(self, sql: str, params: Sequence[Any] | Mapping[str, Any] = ()) -> Cursor:
         try:
@@ -198,7 +189,7 @@ class SqliteConnection(Connection):
             rows = cur.fetchall() if cur.description else []
             return Cursor(rows, cur.rowcount)
         except sqlite3.Error as exc:
-            raise translate_sqlite(exc, self.where) from None
+            raise translate_sqlite(exc, self.where, self.data_dir) from None
 
     def begin(self) -> None:
         self.execute("BEGIN IMMEDIATE")
@@ -207,7 +198,7 @@ class SqliteConnection(Connection):
         try:
             self.raw.commit()
         except sqlite3.Error as exc:
-            raise translate_sqlite(exc, self.where) from None
+            raise translate_sqlite(exc, self.where, self.data_dir) from None
 
     def rollback(self) -> None:
         try:
@@ -236,9 +227,7 @@ def translate_pg(exc: Exception, where: str) -> StoreError:
     if isinstance(exc, (psycopg.OperationalError, psycopg.InterfaceError)) and not isinstance(
             exc, (pge.QueryCanceled, pge.LockNotAvailable, pge.DeadlockDetected)):
         return StoreUnavailable(f"{where} is unreachable ({first})")
-    err = StoreError(f"{where} failed: {first}")
-    err.damaged = False  # type: ignore[attr-defined]
-    return err
+    return StoreError(f"{where} failed: {first}")
 
 
 class PgConnection(Connection):

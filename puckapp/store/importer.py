@@ -13,24 +13,30 @@ from pathlib import Path
 import numpy as np
 
 from puckapp.errors import PuckappError
+from puckapp.physics.params import PARAMETERS, PROFILE_KEYS, SCALE_KEYS
 from puckapp.store.db import Store
 from puckapp.store.engine import StoreUnavailable
 from puckapp.store.sessions import get_session
 from puckapp.store.shots import add_shot, get_shot, list_shots, update_shot_results
 from puckapp.store.players import get_player
+from puckapp.store.records import LaunchRecord, Measurement, Prediction
 
-CAPTURE_SUFFIXES = (".csv", ".c3d", ".tsv")
+
+_P = PARAMETERS
+# The model parameters ModelOptions carries (the rest of ModelParams: air from the session, puck shipped).
+MODEL_OPTION_KEYS: tuple[str, ...] = ("aero", *PROFILE_KEYS)
 
 
 @dataclass(frozen=True)
 class ModelOptions:
     """The flight-model choices stored with every shot, so a result can be traced and re-run."""
 
-    aero: bool = True
-    magnus: bool = False
-    cl_scale: float = 1.0
-    cd_scale: float = 1.0
-    cm_scale: float = 1.0
+    # The model parameters (puckapp.physics.params; test_params checks these fields are its PARAMETERS).
+    aero: bool = _P["aero"].default
+    magnus: bool = _P["magnus"].default
+    cl_scale: float = _P["cl_scale"].default
+    cd_scale: float = _P["cd_scale"].default
+    cm_scale: float = _P["cm_scale"].default
     coefficients_csv: str | None = None  # path of a user table; None = the shipped default
     magnus_k: float | None = None  # Magnus coefficient; None = the shipped default
     profile: str | None = None  # name of the model profile these options came from, if any
@@ -42,10 +48,8 @@ class ModelOptions:
         from puckapp.physics import ModelParams, default_table, load_table_csv
 
         table = load_table_csv(self.coefficients_csv) if self.coefficients_csv else default_table()
-        kw = dict(aero=self.aero, magnus=self.magnus, cl_scale=self.cl_scale,
-                  cd_scale=self.cd_scale, cm_scale=self.cm_scale, coefficients=table)
-        if self.magnus_k is not None:
-            kw["magnus_k"] = self.magnus_k
+        kw = {k: getattr(self, k) for k in MODEL_OPTION_KEYS if getattr(self, k) is not None}
+        kw["coefficients"] = table
         if rho is not None:
             kw["rho"] = rho
         return ModelParams(**kw)
@@ -54,12 +58,14 @@ class ModelOptions:
     def from_profile(cls, name: str, parameters: dict, *, fitted_at: str | None = None,
                      sessions=()) -> "ModelOptions":
         """The options a model profile stands for (its parameters: cl/cd/cm scales, magnus, magnus_k)."""
-        return cls(aero=True, magnus=bool(parameters.get("magnus", False)),
-                   cl_scale=float(parameters.get("cl_scale", 1.0)),
-                   cd_scale=float(parameters.get("cd_scale", 1.0)),
-                   cm_scale=float(parameters.get("cm_scale", 1.0)),
-                   magnus_k=(float(parameters["magnus_k"]) if parameters.get("magnus_k") is not None
-                             else None), profile=name, profile_fitted_at=fitted_at or None,
+        kw: dict = {}
+        for k in PROFILE_KEYS:
+            v = parameters.get(k)
+            if v is None:  # not stored: the shipped value (magnus_k None means just that)
+                kw[k] = None if k == "magnus_k" else _P[k].default
+            else:
+                kw[k] = bool(v) if _P[k].is_bool else float(v)
+        return cls(aero=True, **kw, profile=name, profile_fitted_at=fitted_at or None,
                    profile_sessions=tuple(int(i) for i in sessions) if sessions else None)
 
     def label(self) -> str:
@@ -67,7 +73,7 @@ class ModelOptions:
         if self.profile:
             return f"model profile '{self.profile}'"
         plain = (self.aero and not self.magnus and not self.coefficients_csv
-                 and (self.cl_scale, self.cd_scale, self.cm_scale) == (1.0, 1.0, 1.0))
+                 and all(getattr(self, k) == _P[k].default for k in SCALE_KEYS))
         return "default model" if plain else "custom model options"
 
     def to_json(self, rho: float | None = None) -> dict:
@@ -79,8 +85,8 @@ class ModelOptions:
 
     @classmethod
     def from_json(cls, d: dict) -> "ModelOptions":
-        kw = {k: d[k] for k in ("aero", "magnus", "cl_scale", "cd_scale", "cm_scale", "coefficients_csv",
-                                "magnus_k", "profile", "profile_fitted_at", "profile_sessions") if k in d}
+        kw = {k: d[k] for k in (*MODEL_OPTION_KEYS, "coefficients_csv", "profile", "profile_fitted_at",
+                                "profile_sessions") if k in d}
         if kw.get("profile_sessions") is not None:
             kw["profile_sessions"] = tuple(int(i) for i in kw["profile_sessions"])
         return cls(**kw)
@@ -123,6 +129,8 @@ class MarkerInfo:
 
 def capture_files(paths: Iterable[str | Path]) -> list[Path]:
     """Expand folders into the capture files they hold (sorted); files are kept as given."""
+    from puckapp.capture.formats import suffixes
+
     out: list[Path] = []
     for p in map(Path, paths):
         try:
@@ -131,11 +139,11 @@ def capture_files(paths: Iterable[str | Path]) -> list[Path]:
             is_dir = False
         if is_dir:
             try:
-                found = sorted(f for f in p.iterdir() if f.is_file() and f.suffix.lower() in CAPTURE_SUFFIXES)
+                found = sorted(f for f in p.iterdir() if f.is_file() and f.suffix.lower() in suffixes())
             except OSError as exc:
                 raise PuckappError(f"{p}: cannot list the folder ({exc.strerror or exc})") from None
             if not found:
-                raise PuckappError(f"{p}: folder holds no capture files ({', '.join(CAPTURE_SUFFIXES)})")
+                raise PuckappError(f"{p}: folder holds no capture files ({', '.join(suffixes())})")
             out += found
         else:
             out.append(p)
@@ -179,17 +187,18 @@ def analysis_record(res) -> dict:
         st = res.launch.state
         launch["state"] = {"position": list(st.position), "velocity": list(st.velocity),
                            "orientation": list(st.orientation), "omega": list(st.omega)}
-    prediction = dict(j["impact"]) if j.get("impact") else None
-    if prediction is not None:
-        prediction["target_centre_m"] = [float(v) for v in res.target_centre_m]
+    prediction = None
+    if j.get("impact"):
+        prediction = Prediction.from_json({**j["impact"], "target_centre_m": [float(v) for v in res.target_centre_m]})
     measured = None
     if j.get("measured"):
-        measured = dict(j["measured"])
-        if j.get("error"):
-            measured["error_x_cm"] = j["error"]["x_cm"]
-            measured["error_z_cm"] = j["error"]["z_cm"]
+        error = j.get("error") or {}
+        measured = Measurement.from_json({**j["measured"], **({"error_x_cm": error["x_cm"], "error_z_cm": error["z_cm"]}
+                                                              if error else {})})
     return {"format": getattr(res, "format", None) or Path(res.file).suffix.lstrip("."),
-            "launch": launch, "prediction": prediction, "measured": measured,
+            "launch": LaunchRecord.from_json(launch).to_json(),
+            "prediction": prediction.to_json() if prediction else None,
+            "measured": measured.to_json() if measured else None,
             "status": j["status"], "exclusions": list(j.get("reasons") or []),
             "rate_hz": j.get("rate_hz"), "release_frame": j.get("release_frame"),
             "analysis": j}
@@ -270,17 +279,15 @@ def _rerun_uncertainty(shot, params, impact) -> dict:
     """The impact's 1 sigma ellipse re-propagated through the new model from the stored launch-state
     covariance (sigma_x_cm, sigma_z_cm, corr; None when the shot has none)."""
     from puckapp.capture.uncertainty import LaunchCovariance, impact_uncertainty
-    from puckapp.physics import LaunchState
 
     none = {"sigma_x_cm": None, "sigma_z_cm": None, "corr": None}
     stored = ((shot.extra or {}).get("analysis") or {}).get("uncertainty")
-    state = (shot.launch or {}).get("state")
-    if not stored or not state or impact.stopped_by != "plane":
+    state = shot.launch.launch_state()
+    if not stored or state is None or impact.stopped_by != "plane":
         return none
     try:
         cov = LaunchCovariance.from_json(stored)
-        u = impact_uncertainty(LaunchState(**{k: tuple(v) for k, v in state.items()}), cov, params,
-                               impact.plane_y_m)
+        u = impact_uncertainty(state, cov, params, impact.plane_y_m)
     except (KeyError, TypeError, ValueError, PuckappError):
         return none
     return u.to_json() if u is not None else none
@@ -292,32 +299,29 @@ def rerun_model(store: Store, model_options: ModelOptions | None, *, session_id:
 
     model_options=None: each shot with its session's model (profile or default)."""
     from puckapp.capture.analyze import predict
-    from puckapp.physics import LaunchState
 
     shots = [get_shot(store, i) for i in shot_ids] if shot_ids is not None else list_shots(store, session_id)
     n = 0
     sessions: dict[int, tuple] = {}
     for shot in shots:
-        state = (shot.launch or {}).get("state")
-        if shot.status != "ok" or not state or not shot.prediction:
+        state = shot.launch.launch_state()
+        if shot.status != "ok" or state is None or shot.prediction is None or shot.prediction.target_centre_m is None:
             continue
         if shot.session_id not in sessions:
             session = get_session(store, shot.session_id)
             options = model_options if model_options is not None else session_model(store, session)
             sessions[shot.session_id] = (session, options, options.params(session.air_density))
         session, options, params = sessions[shot.session_id]
-        centre = np.asarray(shot.prediction["target_centre_m"], float)
-        eval_y = (shot.measured or {}).get("y_m")
-        impact, model_at_eval = predict(LaunchState(**{k: tuple(v) for k, v in state.items()}), centre,
-                                        params, eval_y)
-        prediction = {**_impact_dict(impact), "target_centre_m": list(map(float, centre)),
-                      **_rerun_uncertainty(shot, params, impact)}
-        update = {"prediction": prediction}
-        if shot.measured and model_at_eval is not None:
-            m = dict(shot.measured)
-            m["error_x_cm"] = float((model_at_eval[0] - centre[0]) * 100 - m["x_cm"])
-            m["error_z_cm"] = float((model_at_eval[2] - centre[2]) * 100 - m["z_cm"])
-            update["measured"] = m
+        centre = np.asarray(shot.prediction.target_centre_m, float)
+        eval_y = shot.measured.y_m if shot.measured is not None else None
+        impact, model_at_eval = predict(state, centre, params, eval_y)
+        prediction = Prediction.from_json({**_impact_dict(impact), "target_centre_m": list(map(float, centre)),
+                                           **_rerun_uncertainty(shot, params, impact)})
+        update: dict = {"prediction": prediction.to_json()}
+        m = shot.measured
+        if m is not None and m.x_cm is not None and m.z_cm is not None and model_at_eval is not None:
+            update["measured"] = m.with_error((model_at_eval[0] - centre[0]) * 100 - m.x_cm,
+                                              (model_at_eval[2] - centre[2]) * 100 - m.z_cm).to_json()
         update_shot_results(store, shot.id, update, options.to_json(params.rho))
         n += 1
     return n

@@ -7,18 +7,20 @@ turns a session's stored shots into the inputs of `puckapp.analysis.profile_fit`
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from puckapp.errors import PuckappError
+from puckapp.physics import params as params_spec
 from puckapp.store import audit
 from puckapp.store.db import Store, from_json, to_json, utc_now
 from puckapp.store.engine import StoreIntegrityError
 from puckapp.store.models import check_name
 
-PARAMETER_KEYS: tuple[str, ...] = ("cl_scale", "cd_scale", "cm_scale", "magnus", "magnus_k")
+# What a profile stores, from the model-parameter spec: cl_scale, cd_scale, cm_scale, magnus, magnus_k.
+PARAMETER_KEYS: tuple[str, ...] = params_spec.PROFILE_KEYS
+_NUMBER_KEYS = tuple(k for k in PARAMETER_KEYS if not params_spec.spec(k).is_bool)
 # What staff type for "no profile: the shipped model" (session edit --profile default); never a profile's name.
 DEFAULT_MODEL = "default"
 
@@ -61,7 +63,7 @@ def profile_summary(name: str, parameters: dict[str, Any], fitted_at: str | None
                     session_ids: Iterable[int] | None, date_text=lambda d: d[:10]) -> str:
     """"'Rink 2': C_L x 1.236, Magnus k 0.198; fitted 2026-11-14 on session 3" (what a report's Model
     line, `session show` and the TUI say about a profile)."""
-    parts = [f"C_{k[1].upper()} \u00d7 {float(parameters[k]):.3f}" for k in ("cl_scale", "cd_scale", "cm_scale")
+    parts = [f"{params_spec.spec(k).symbol} \u00d7 {float(parameters[k]):.3f}" for k in params_spec.SCALE_KEYS
              if isinstance(parameters.get(k), (int, float)) and abs(float(parameters[k]) - 1.0) > 5e-4]
     if parameters.get("magnus"):
         k = parameters.get("magnus_k")
@@ -134,7 +136,7 @@ def _row(r: Mapping[str, Any]) -> Profile:
     if not isinstance(values["parameters_json"].get("magnus", False), bool) or any(
             not isinstance(values["parameters_json"].get(k, 1.0), (int, float))
             or isinstance(values["parameters_json"].get(k, 1.0), bool)
-            for k in ("cl_scale", "cd_scale", "cm_scale", "magnus_k")):
+            for k in _NUMBER_KEYS):
         raise DamagedProfile(pid, pname, "parameters_json", "holds values that are not numbers")
     return Profile(id=pid, name=pname, parameters=values["parameters_json"], fit=values["fit_json"],
                    session_ids=tuple(values["sessions_json"]), n_shots=int(r["n_shots"]), notes=r["notes"],
@@ -145,13 +147,9 @@ def _check_parameters(parameters: dict[str, Any]) -> dict[str, Any]:
     missing = [k for k in PARAMETER_KEYS if k not in parameters]
     if missing:
         raise PuckappError(f"profile parameters lack {', '.join(missing)}")
-    out: dict[str, Any] = {"magnus": bool(parameters["magnus"])}
-    for k in ("cl_scale", "cd_scale", "cm_scale", "magnus_k"):
-        v = parameters[k]
-        if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0):
-            raise PuckappError(f"profile parameter {k} must be a finite number >= 0, got {v!r}")
-        out[k] = float(v)
-    return out
+    values = {k: parameters[k] for k in PARAMETER_KEYS}
+    values.update({k: bool(v) for k, v in values.items() if params_spec.spec(k).is_bool})
+    return params_spec.check_values(values, PARAMETER_KEYS, "profile parameter")
 
 
 def stored_name(store: Store, name: str) -> str | None:
@@ -271,7 +269,7 @@ def calibration_shots(store: Store, session_ids: Iterable[int], *, player: str |
     `CalibrationShot`s (M in global coordinates at its evaluation plane, the session's air density,
     the player's hand). Returns (shots, skipped) with a reason for every shot left out."""
     from puckapp.analysis.profile_fit import CalibrationShot
-    from puckapp.physics import DEFAULT_RHO, LaunchState
+    from puckapp.physics import DEFAULT_RHO
     from puckapp.store.players import get_player
     from puckapp.store.sessions import get_session
     from puckapp.store.shots import list_shots
@@ -283,25 +281,23 @@ def calibration_shots(store: Store, session_ids: Iterable[int], *, player: str |
         session = get_session(store, sid)
         rho = session.air_density if session.air_density is not None else DEFAULT_RHO
         for shot in list_shots(store, session.id, player=who):
-            state = (shot.launch or {}).get("state")
-            m = shot.measured or {}
-            centre = (shot.prediction or {}).get("target_centre_m")
+            m = shot.measured
+            centre = shot.prediction.target_centre_m if shot.prediction is not None else None
             if shot.status != "ok":
                 skipped.append(f"shot {shot.id}: {shot.status}")
                 continue
-            if not state or centre is None or not {"x_cm", "z_cm", "y_m"} <= set(m):
+            if (not shot.launch.state or centre is None or m is None
+                    or m.x_cm is None or m.z_cm is None or m.y_m is None):
                 skipped.append(f"shot {shot.id}: no measured position")
                 continue
             if shot.player_id not in hands:
                 hands[shot.player_id] = get_player(store, shot.player_id).hand
-            try:
-                launch = LaunchState(**{k: tuple(float(x) for x in v) for k, v in state.items()})
-            except (TypeError, ValueError, PuckappError):
+            launch = shot.launch.launch_state()
+            if launch is None:
                 skipped.append(f"shot {shot.id}: stored launch state is damaged")
                 continue
-            measured = (float(centre[0]) + m["x_cm"] / 100.0, float(m["y_m"]),
-                        float(centre[2]) + m["z_cm"] / 100.0)
-            out.append(CalibrationShot(launch=launch, plane_y=float(m["y_m"]), measured=measured,
+            measured = (float(centre[0]) + m.x_cm / 100.0, m.y_m, float(centre[2]) + m.z_cm / 100.0)
+            out.append(CalibrationShot(launch=launch, plane_y=m.y_m, measured=measured,
                                        rho=float(rho), hand=hands[shot.player_id], shot_id=shot.id,
                                        session_id=session.id, shot_type=shot.shot_type,
                                        target=shot.target))

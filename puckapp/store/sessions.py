@@ -161,6 +161,6 @@ def delete_session(store: Store, session_id: int, *, force: bool = False) -> int
 
 
 def shots_per_target(store: Store, session_id: int) -> dict[int, int]:
-    """Target id -> how many shots of the session were aimed at it (targets with none are absent)."""
+    """How many shots each of a session's targets holds (target id -> count; targets without shots absent)."""
     return {int(r["target_id"]): int(r["n"]) for r in store.conn.execute(
         "SELECT target_id, count(*) AS n FROM shots WHERE session_id = ? GROUP BY target_id", (int(session_id),))}

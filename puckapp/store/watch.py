@@ -42,9 +42,9 @@ STORE_RETRY_S = 2.0  # while the store is unreachable, how often it is tried aga
 
 
 def _suffixes() -> tuple[str, ...]:
-    from puckapp.store.importer import CAPTURE_SUFFIXES
+    from puckapp.capture.formats import suffixes
 
-    return CAPTURE_SUFFIXES
+    return suffixes()
 
 
 def check_settle(value: Any) -> float:
