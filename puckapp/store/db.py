@@ -520,3 +520,12 @@ def open_pg_store(url: str, *, create: bool = True, local_dir: str | os.PathLike
         raise
     local = Path(local_dir).expanduser() if local_dir is not None else pg_cache_dir(url)
     return Store(conn, local, read_only=not create, url=url.strip())
+
+
+def store_health(store: Store) -> str | None:
+    """None if the store answers now, else why not (a PostgreSQL server stopped or unreachable)."""
+    try:
+        store.conn.ping()
+    except PuckappError as exc:
+        return str(exc)
+    return None

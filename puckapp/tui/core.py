@@ -34,14 +34,10 @@ class Core:
 
     def health(self) -> str | None:
         """None if the store answers now, else why not (a PostgreSQL server stopped or unreachable)."""
-        from puckapp.errors import PuckappError
+        from puckapp.store.db import store_health
 
-        try:
-            with self.lock:
-                self.store.conn.ping()
-        except PuckappError as exc:
-            return str(exc)
-        return None
+        with self.lock:
+            return store_health(self.store)
 
     @classmethod
     def open(cls, data_dir: str | Path, *, create_parents: bool = False) -> "Core":
