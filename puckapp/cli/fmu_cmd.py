@@ -18,6 +18,7 @@ from puckapp.errors import PuckappError
 __all__ = ["build_fmu", "build_wind_source", "build_examples", "register", "slave_dir"]
 
 SSP_NAME = "puck_wind.ssp"
+KINDS = ("native", "python")
 OSP_DIR = "osp"
 
 
@@ -27,8 +28,18 @@ def register(sub) -> None:
                                    "around it. See fmu/README.md.")
     fsub = p.add_subparsers(dest="fmu_command", metavar="ACTION", parser_class=type(p))
     b = fsub.add_parser("build", help="build PuckFlight.fmu",
-                        description="Build PuckFlight.fmu: puckapp's physics behind the FMI 2.0 "
-                                    "co-simulation interface (pythonfmu slave, isolated per build).")
+                        description="Build PuckFlight.fmu, an FMI 2.0 co-simulation FMU. The default "
+                                    "(--kind native) holds puckapp's compiled flight core only: no Python "
+                                    "on the host; binaries for linux64 (glibc 2.17+) and win64, and "
+                                    "sources/ for any other platform. --kind python: puckapp's Python "
+                                    "physics behind a pythonfmu slave (needs CPython, numpy and scipy "
+                                    "on the host). See fmu/README.md.")
+    b.add_argument("--kind", choices=KINDS, default="native",
+                   help="native: the compiled core, no Python on the host (default); python: the "
+                        "pythonfmu slave over puckapp's Python physics")
+    b.add_argument("--coefficients", metavar="FILE.csv",
+                   help="bake this coefficient table (alpha_deg,cd,cl,cm, as simulate --coefficients) "
+                        "into the native FMU")
     b.add_argument("--out", default="PuckFlight.fmu", metavar="FILE.fmu",
                    help="FMU to write (default ./PuckFlight.fmu)")
     b.add_argument("--profile", metavar="NAME",
@@ -51,8 +62,8 @@ def register(sub) -> None:
 
 def _wrapper_option(p) -> None:
     p.add_argument("--wrapper", choices=WRAPPERS, default="auto",
-                   help="Linux binary: puckapp's C wrapper (compiled here, needs a C compiler), "
-                        "pythonfmu 0.7's, or auto (puckapp's when a compiler is found; default)")
+                   help="--kind python only: its Linux binary, puckapp's C wrapper (compiled here, needs "
+                        "a C compiler), pythonfmu 0.7's, or auto (puckapp's when a compiler is found; default)")
 
 
 def _report(info: BuildInfo) -> None:
@@ -72,6 +83,15 @@ def profile_start_values(parameters: dict) -> dict:
 def run_build(args: argparse.Namespace) -> int:
     start = None
     profile = None
+    if args.kind == "python" and args.coefficients:
+        raise PuckappError("--coefficients: only the native FMU bakes a coefficient table (drop --kind python)")
+    if args.kind == "native" and args.wrapper != "auto":
+        raise PuckappError("--wrapper: only for --kind python (the native FMU has no Python wrapper)")
+    table = None
+    if args.coefficients:
+        from puckapp.physics.coefficients import load_table_csv
+
+        table = load_table_csv(args.coefficients)
     if args.profile is not None:
         from puckapp.cli.store_cmds import open_store_from_args, store_errors
         from puckapp.store.profiles import resolve_profile
@@ -83,7 +103,17 @@ def run_build(args: argparse.Namespace) -> int:
         profile = lookup(args)
         if profile is not None:
             start = profile_start_values(profile.parameters)
-    _report(build(PUCKFLIGHT, Path(args.out), start_values=start, wrapper=args.wrapper))
+    if args.kind == "native":
+        from puckapp.cli.fmu_native import ProfileInfo, build_native
+
+        info = None if profile is None else ProfileInfo(profile.name, profile.created_at or None,
+                                                         dict(start))
+        nb = build_native(Path(args.out), start_values=start, table=table, profile=info)
+        print(f"wrote {nb.path} ({nb.path.stat().st_size / 1024:.0f} KiB, GUID {nb.guid}, native)")
+        for note in nb.notes:
+            print(f"  {note}")
+    else:
+        _report(build(PUCKFLIGHT, Path(args.out), start_values=start, wrapper=args.wrapper))
     if profile is not None:
         from puckapp.display import printable
 
