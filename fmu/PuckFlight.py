@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import START_VALUES  # written by the build: the start values baked into this FMU
+from .puckapp import __version__
 from .puckapp.errors import PuckappError
 from .puckapp.physics.cosim import OUTPUT_NAMES, CosimSetup, advance, output_values
 from .pythonfmu.default_experiment import DefaultExperiment
@@ -61,7 +62,7 @@ class PuckFlight(SafeSlave):
     INPUTS = INPUTS
     author = "puckapp"
     description = "6-DOF ice-hockey puck flight (puckapp.physics): launch state -> pose, wind input"
-    version = "0.2.0"
+    version = __version__
     # stopTime is set by the build to cover the start-value shot's flight to the ice
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.1, step_size=0.001)
     # What the build's perturbation cannot see: a launch at or below z = 0 starts on the ice.
@@ -119,7 +120,7 @@ class PuckFlight(SafeSlave):
     def _initialise(self) -> str | None:
         wind = tuple(float(self._values[n]) for n in INPUTS)
         if not all(np.isfinite(wind)):
-            self._error(f"input wind {wind} is not finite: the initial alpha uses calm air, and steps "
+            self._warning(f"input wind {wind} is not finite: the initial alpha uses calm air, and steps "
                         f"are discarded until it is finite")
             wind = (0.0, 0.0, 0.0)
         try:

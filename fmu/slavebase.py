@@ -15,8 +15,12 @@ import math
 import sys
 from dataclasses import dataclass
 
+from . import FMU_GUID  # written by the build: FMU states are tied to it
 from .pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from .pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+ERROR = int(Fmi2Status.error)
+TIME_TOLERANCE = 1e-9  # relative: a communication point this close to the FMU's time is that time
 
 
 @dataclass(frozen=True)
@@ -184,7 +188,8 @@ class SafeSlave(Fmi2Slave):
         problem = self.check_parameter(name, value)
         if problem:
             self._problems[name] = problem
-            self._error(f"invalid parameter {problem}; not applied (it stays {self._values[name]!r})")
+            self._warning(f"invalid parameter {problem}; not applied (it stays {self._values[name]!r}); "
+                          f"fmi2ExitInitializationMode will refuse the instance")
             return Fmi2Status.warning
         self._problems.pop(name, None)
         self._values[name] = value
@@ -195,62 +200,77 @@ class SafeSlave(Fmi2Slave):
         """Hook: a parameter got a new valid value before initialisation ended."""
 
     # --- life cycle -----------------------------------------------------------------------------
+    def _sequence_error(self, call: str, allowed: tuple[str, ...]):
+        """fmi2Error for a call the FMI 2.0 state machine does not allow in the current mode."""
+        if self._mode in allowed:
+            return None
+        self._error(f"{call} is not allowed in mode {self._mode} (FMI 2.0 call sequence)")
+        return ERROR
+
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
+        if (bad := self._sequence_error("fmi2SetupExperiment", ("instantiated",))) is not None:
+            return bad
         try:
             start = float(start_time)
         except Exception:
             start = math.nan
         if not math.isfinite(start):
-            self._error(f"fmi2SetupExperiment: start time must be finite, got {start_time!r}; "
-                        f"using {self._t!r}")
-            return int(Fmi2Status.warning)
+            self._error(f"fmi2SetupExperiment: start time must be finite, got {start_time!r}")
+            return ERROR
         self._t = start
         return None
 
     def enter_initialization_mode(self):
+        if (bad := self._sequence_error("fmi2EnterInitializationMode", ("instantiated",))) is not None:
+            return bad
         self._mode = "init"
         return None
 
     def exit_initialization_mode(self):
+        if (bad := self._sequence_error("fmi2ExitInitializationMode", ("init",))) is not None:
+            return bad
         try:
             reason = "; ".join(self._problems.values()) or self._initialise()
         except Exception as exc:
             reason = f"unexpected {type(exc).__name__}: {exc}"
-        self._mode = "step"
         if reason:
             self._invalid = reason
+            self._mode = "error"
             self.wants_to_terminate = True
-            self._error(f"invalid parameters: {reason}. Every step of this instance will be "
-                        f"discarded; set valid values after fmi2Reset")
-            # fmi2Warning, not fmi2Error: libcosim aborts the whole process on an error status
-            # during initialisation (measured); the steps then say fmi2Discard.
-            return int(Fmi2Status.warning)
+            self._error(f"invalid parameters: {reason}. fmi2Reset and valid values start over")
+            return ERROR
+        self._mode = "step"
         self._invalid = None
         return None
 
     def terminate(self):
+        if (bad := self._sequence_error("fmi2Terminate", ("step",))) is not None:
+            return bad
         self._mode = "terminated"
         return None
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
+    def do_step(self, current_time: float, step_size: float):
+        """True (fmi2OK), fmi2Discard for a non-finite input (state unchanged), fmi2Error for a call
+        out of sequence, a communication point that is not the FMU's time, or a bad step size."""
         try:
+            if (bad := self._sequence_error("fmi2DoStep", ("step",))) is not None:
+                return bad
             t, h = float(current_time), float(step_size)
-            if self._invalid is not None:
-                why = f"the instance has invalid parameters ({self._invalid})"
-            elif self._mode != "step":
-                why = "terminated" if self._mode == "terminated" else "fmi2DoStep before fmi2ExitInitializationMode"
-            elif not (math.isfinite(t) and math.isfinite(h) and h >= 0):
-                why = f"the communication point and step size must be finite, step size >= 0 (h={h!r})"
-            else:
-                bad = [f"{n} = {self._values[n]!r}" for n in self.INPUTS if not math.isfinite(self._values[n])]
-                why = f"input {', '.join(bad)} is not finite" if bad else self._advance(t, h)
-                if why is True:
-                    self._t = t + h
-                    return True
-            self._error(f"step from t={current_time!r} discarded: {why}")
+            if not math.isfinite(t) or abs(t - self._t) > TIME_TOLERANCE * max(1.0, abs(self._t)):
+                self._error(f"fmi2DoStep: the communication point {current_time!r} is not the FMU's time {self._t!r}")
+                return ERROR
+            if not (math.isfinite(h) and h >= 0):
+                self._error(f"fmi2DoStep: the step size must be finite and >= 0, got {step_size!r}")
+                return ERROR
+            bad_inputs = [f"{n} = {self._values[n]!r}" for n in self.INPUTS if not math.isfinite(self._values[n])]
+            why = f"input {', '.join(bad_inputs)} is not finite" if bad_inputs else self._advance(t, h)
+            if why is True:
+                self._t = t + h
+                return True
+            self._discard(f"step from t={current_time!r} discarded: {why}; the state is unchanged")
         except Exception as exc:  # never raise into the host: discard the step, keep the state
-            self._error(f"step from t={current_time!r} discarded: {type(exc).__name__}: {exc}")
-        return False
+            self._discard(f"step from t={current_time!r} discarded: {type(exc).__name__}: {exc}")
+        return int(Fmi2Status.discard)
 
     def _initialise(self) -> str | None:
         raise NotImplementedError
@@ -259,13 +279,19 @@ class SafeSlave(Fmi2Slave):
         raise NotImplementedError
 
     def _error(self, message: str) -> None:
-        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.error, "logStatusError")
+
+    def _warning(self, message: str) -> None:
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.warning, "logStatusWarning")
+
+    def _discard(self, message: str) -> None:
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.discard, "logStatusDiscard")
 
     # --- FMU state ------------------------------------------------------------------------------
     STATE_VERSION = 1
 
     def _base_state(self) -> dict:
-        return {"v": self.STATE_VERSION, "model": type(self).__name__, "mode": self._mode, "t": self._t,
+        return {"v": self.STATE_VERSION, "model": type(self).__name__, "guid": FMU_GUID, "mode": self._mode, "t": self._t,
                 "values": dict(self._values), "out": dict(self._out), "problems": dict(self._problems),
                 "invalid": self._invalid, "terminate": self.wants_to_terminate}
 
@@ -274,6 +300,8 @@ class SafeSlave(Fmi2Slave):
             raise ValueError("not a state of this FMU")
         if state.get("v") != self.STATE_VERSION or state.get("model") != type(self).__name__:
             raise ValueError(state.get("error") or "not a state of this FMU and version")
+        if state.get("guid") != FMU_GUID:
+            raise ValueError(f"the state belongs to another build (GUID {state.get('guid')}, this one is {FMU_GUID})")
         return {n: state["values"][n] for n in self._values}
 
     def _restore_base(self, state: dict, values: dict) -> None:

@@ -159,7 +159,7 @@ static void vlog(const fmi2CallbackFunctions *cb, const char *name, const Instan
         if (!c || !c->logging_on || !c->log_cat[4]) return;
     }
     vsnprintf(msg, sizeof msg, fmt, ap);
-    /* the logger's message is a format string: escape '%' */
+    /* the logger's message is a format string (fmpy, libcosim format it): escape '%' */
     {
         char safe[2100];
         size_t j = 0;
@@ -168,7 +168,7 @@ static void vlog(const fmi2CallbackFunctions *cb, const char *name, const Instan
             safe[j++] = msg[i];
         }
         safe[j] = 0;
-        cb->logger(cb->componentEnvironment, name ? name : "PuckFlight", s, CATEGORIES[idx], "%s", safe);
+        cb->logger(cb->componentEnvironment, name ? name : "PuckFlight", s, CATEGORIES[idx], safe);
     }
 }
 

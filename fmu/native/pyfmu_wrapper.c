@@ -85,6 +85,7 @@ static PyObject *py_none, *py_true, *py_false;
 static pthread_mutex_t py_lock = PTHREAD_MUTEX_INITIALIZER;
 static int py_ready = 0;
 static char py_error[2048];
+static char py_chosen[3072]; /* which Python runs the slave (logged at instantiation) */
 
 static void *find_symbol(void *lib, const char *name) { return dlsym(lib ? lib : RTLD_DEFAULT, name); }
 
@@ -126,6 +127,62 @@ static void read_text(const char *path, char *buf, size_t n) {
     fclose(f);
 }
 
+/* Installation prefix of the libpython that provides the C API: dladdr gives its file; the home is
+   the first parent directory (up to 3 levels) holding lib/pythonX.Y/os.py. */
+static void python_home_of(void *lib, char *home, size_t nhome, char *libfile, size_t nlib) {
+    Dl_info info;
+    char path[PATH_MAX], ver[16] = "", probe[PATH_MAX + 64];
+    const char *base, *v;
+    (void)lib;
+    (void)ver;
+    home[0] = 0;
+    if (!dladdr((void *)py.IsInitialized, &info) || !info.dli_fname) return;
+    if (!realpath(info.dli_fname, path)) snprintf(path, sizeof path, "%s", info.dli_fname);
+    snprintf(libfile, nlib, "%s", path);
+    base = strrchr(path, '/');
+    base = base ? base + 1 : path;
+    v = strstr(base, "libpython");
+    {
+        int major = 0, minor = 0;
+        if (!v || sscanf(v + 9, "%d.%d", &major, &minor) != 2) return; /* libpython3.so: no version */
+        snprintf(ver, sizeof ver, "%d.%d", major, minor);
+    }
+    if (!*ver) return;
+    for (int up = 0; up < 4; up++) {
+        char *s = strrchr(path, '/');
+        if (!s || s == path) return;
+        *s = 0;
+        snprintf(probe, sizeof probe, "%s/lib/python%s/os.py", path, ver);
+        FILE *f = fopen(probe, "r");
+        if (f) {
+            fclose(f);
+            snprintf(home, nhome, "%s", path);
+            return;
+        }
+    }
+}
+
+/* py_chosen += the interpreter's version, prefix and site-packages (logged at each instantiation). */
+static void describe_python(void) {
+    size_t used;
+    PyObject *sys = py.ImportModule("sys"), *site = py.ImportModule("site");
+    PyObject *version = sys ? py.GetAttrString(sys, "version") : NULL;
+    PyObject *prefix = sys ? py.GetAttrString(sys, "prefix") : NULL;
+    PyObject *exe = sys ? py.GetAttrString(sys, "executable") : NULL;
+    PyObject *pkgs = site ? py.CallMethod(site, "getsitepackages", NULL) : NULL;
+    PyObject *pkgs_s = pkgs ? py.Str(pkgs) : NULL;
+    PyObject *vs = version ? py.Str(version) : NULL, *ps = prefix ? py.Str(prefix) : NULL, *es = exe ? py.Str(exe) : NULL;
+    py.ErrClear();
+    used = strlen(py_chosen);
+    snprintf(py_chosen + used, sizeof py_chosen - used, "%sPython %.40s, sys.prefix %s, sys.executable %s, "
+             "site-packages %s", used ? "; " : "",
+             vs ? py.UnicodeAsUTF8AndSize(vs, NULL) : "?", ps ? py.UnicodeAsUTF8AndSize(ps, NULL) : "?",
+             es ? py.UnicodeAsUTF8AndSize(es, NULL) : "?", pkgs_s ? py.UnicodeAsUTF8AndSize(pkgs_s, NULL) : "?");
+    py.ErrClear();
+    xdecref(pkgs_s); xdecref(pkgs); xdecref(vs); xdecref(ps); xdecref(es);
+    xdecref(version); xdecref(prefix); xdecref(exe); xdecref(site); xdecref(sys);
+}
+
 /* Make the Python C API usable: the host's interpreter if there is one, else load libpython. */
 static int ensure_python(const char *resources) {
     pthread_mutex_lock(&py_lock);
@@ -164,8 +221,17 @@ static int ensure_python(const char *resources) {
     if (!bind_api(lib)) { pthread_mutex_unlock(&py_lock); return 0; }
     if (!py.IsInitialized()) {
         /* Our own interpreter: no signal handlers (the host owns them), GIL released for all threads.
-           It is never finalised: see the file comment. */
+           It is never finalised: see the file comment. Its home is the installation the loaded
+           libpython belongs to (found with dladdr), not the first python3 on PATH: without this a
+           host started with env -i PATH=/usr/bin:/bin got /usr's standard library and no numpy. */
+        char home[PATH_MAX] = "", libfile[PATH_MAX] = "";
+        const char *user_home = getenv("PYTHONHOME");
+        python_home_of(lib, home, sizeof home, libfile, sizeof libfile);
+        if (*home && !(user_home && *user_home)) setenv("PYTHONHOME", home, 1);
         py.InitializeEx(0);
+        if (*home && !(user_home && *user_home)) unsetenv("PYTHONHOME"); /* the host's children: untouched */
+        snprintf(py_chosen, sizeof py_chosen, "libpython %s, home %s", *libfile ? libfile : "(unknown)",
+                 (user_home && *user_home) ? user_home : (*home ? home : "(its built-in prefix)"));
         PyObject *sys = py.ImportModule("sys");
         if (sys) {
             PyObject *argv = py.BuildValue("[s]", "PuckFlight");
@@ -175,7 +241,9 @@ static int ensure_python(const char *resources) {
         py.ErrClear();
         py.EvalSaveThread();
     }
+    if (!*py_chosen) snprintf(py_chosen, sizeof py_chosen, "the host process's own interpreter");
     PyGILState_STATE_ g = py.GILStateEnsure();
+    describe_python();
     py_none = py.BuildValue("");
     py_true = py.BoolFromLong(1);
     py_false = py.BoolFromLong(0);
@@ -243,11 +311,13 @@ static void logf_(const Component *c, fmi2Status s, const char *fmt, ...) {
     emit(&c->cb, c->name, c->logging_on, c, s, status_category(s), msg);
 }
 
-/* Forward the slave's queued LogMsg objects (status, category, msg) and empty the queue. */
-static void drain_log(Component *c) {
-    if (!c->queue) return;
+/* Forward the slave's queued LogMsg objects (status, category, msg) and empty the queue; returns the
+   worst status among them, so that a call never returns a status better than what it logged. */
+static fmi2Status drain_log(Component *c) {
+    fmi2Status worst = fmi2OK;
+    if (!c->queue) return worst;
     Py_ssize_t_ n = py.ListSize(c->queue);
-    if (n <= 0) { if (n < 0) py.ErrClear(); return; }
+    if (n <= 0) { if (n < 0) py.ErrClear(); return worst; }
     for (Py_ssize_t_ i = 0; i < n; i++) {
         PyObject *m = py.ListGetItem(c->queue, i);
         PyObject *st = m ? py.GetAttrString(m, "status") : NULL;
@@ -258,12 +328,14 @@ static void drain_log(Component *c) {
         const char *cs = (cat && cat != py_none) ? py.UnicodeAsUTF8AndSize(cat, NULL) : NULL;
         const char *ms = txts ? py.UnicodeAsUTF8AndSize(txts, NULL) : NULL;
         if (s < 0 || s > 4) s = fmi2Error;
+        if ((fmi2Status)s > worst && (fmi2Status)s != fmi2Pending) worst = (fmi2Status)s;
         py.ErrClear();
         emit(&c->cb, c->name, c->logging_on, c, (fmi2Status)s, cs, ms ? ms : "(unreadable log message)");
         xdecref(st); xdecref(cat); xdecref(txt); xdecref(txts);
     }
     py.ListSetSlice(c->queue, 0, n, NULL);
     py.ErrClear();
+    return worst;
 }
 
 /* The pending Python exception as "what: Type: message" (and the traceback with debug logging). */
@@ -309,7 +381,10 @@ static fmi2Status result_status(Component *c, PyObject *res, const char *what, i
         s = (v < 0 || v > 4) ? fmi2Error : (fmi2Status)v;
     }
     xdecref(res);
-    drain_log(c);
+    {
+        fmi2Status logged = drain_log(c);
+        if (logged > s) s = logged;
+    }
     return s;
 }
 
@@ -470,6 +545,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free_component(c);
         return NULL;
     }
+    logf_(c, fmi2OK, "Python running the slave: %s", py_chosen);
     GIL_BEGIN
     int ok = load_class(c, fmuGUID) && make_instance(c);
     if (!ok) {
@@ -581,7 +657,10 @@ static fmi2Status get_values(Component *c, const fmi2ValueReference vr[], size_t
         }
         if (py.ErrOccurred()) s = result_status(c, NULL, what, 0);
         if (keep) { xdecref(*keep); *keep = res; } else xdecref(res);
-        drain_log(c);
+        {
+            fmi2Status logged = drain_log(c);
+            if (logged > s) s = logged; /* an unknown value reference is logged as an error */
+        }
     }
     GIL_END
     return s;

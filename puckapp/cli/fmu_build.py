@@ -196,8 +196,14 @@ _COMPILED: dict[str, tuple[bytes, str]] = {}  # sources' hash -> (binary, compil
 
 
 def _compile_wrapper(native: Path, dest: Path) -> str:
-    """Compile fmu/native/pyfmu_wrapper.c into dest; returns the compiler's version line."""
-    cc = _compiler()
+    """Compile fmu/native/pyfmu_wrapper.c into dest; returns the compiler's version line.
+
+    With the ziglang package (a dependency) the binary targets glibc 2.17, so it loads on RHEL 7/8 and
+    Ubuntu 18.04+ (a build with this machine's gcc would need its glibc, 2.34 for dlopen here)."""
+    from puckapp.cli.fmu_native import GLIBC, _zig
+
+    zig = _zig()
+    cc = " ".join([*zig, "-target", f"x86_64-linux-gnu.{GLIBC}"]) if zig else _compiler()
     if cc is None:
         raise PuckappError("no C compiler (cc, gcc or clang; or set CC)")
     key = hashlib.sha256(b"".join(f.name.encode() + f.read_bytes() for f in sorted(native.iterdir())
@@ -216,12 +222,18 @@ def _compile(cc: str, native: Path, dest: Path) -> str:
         for f in native.iterdir():
             if f.suffix in (".c", ".h"):
                 shutil.copy2(f, Path(tmp) / f.name)
-        cmd = [cc, "-std=c11", "-shared", "-fPIC", "-O2", "-g0", "-s", "-fvisibility=hidden",
+        prog = cc.split(" ") if " -m ziglang " in cc else [cc]
+        cmd = [*prog, "-std=c11", "-shared", "-fPIC", "-O2", "-g0", "-s", "-fvisibility=hidden",
                "-o", str(dest), src.name, "-ldl", "-lpthread", "-lm"]
-        r = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True)
+        env = dict(os.environ)
+        env.setdefault("ZIG_GLOBAL_CACHE_DIR", str(Path(tempfile.gettempdir()) / "puckapp-zig-cache"))
+        r = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True, env=env)
         if r.returncode != 0:
             raise PuckappError(f"compiling the FMU binary failed ({' '.join(cmd)}): "
                                f"{(r.stderr or r.stdout).strip()[:2000]}")
+    if len(prog) > 1:
+        v = subprocess.run([*prog[:3], "version"], capture_output=True, text=True)
+        return f"zig cc {v.stdout.strip()} ({prog[-1]}: loads on glibc 2.17 or newer)"
     v = subprocess.run([cc, "--version"], capture_output=True, text=True)
     return (v.stdout.splitlines() or ["?"])[0]
 
@@ -527,7 +539,7 @@ def _flight_time(make) -> float:
         raise PuckappError("the start values do not initialise: " + "; ".join(m.msg for m in inst.log_queue))
     t, h = 0.0, 0.01
     while t < 10.0 and not inst._landed:
-        if not inst.do_step(t, h):
+        if inst.do_step(t, h) is not True:
             raise PuckappError("the start-value shot does not fly: " + "; ".join(m.msg for m in inst.log_queue))
         t += h
     impact = inst._impact if inst._landed else 10.0
