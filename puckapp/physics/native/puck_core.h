@@ -67,6 +67,7 @@ typedef struct {
     double coef[PUCK_MAX_KNOTS][12]; /* per interval: cd, cl, cm cubic powers 3..0 in (alpha - knot) */
     /* derived: set by puck_params_prepare */
     double ix, iz, qa, chord;
+    double inv_ix, inv_iz, inv_mass;
     int prepared;
 } puck_params;
 
@@ -96,6 +97,10 @@ typedef struct {
 
 /* Version of this API (PUCK_CORE_API_VERSION), for a binding to check the library it loaded. */
 int puck_api_version(void);
+
+/* sizeof(puck_params), sizeof(puck_stop), sizeof(puck_result) for which = 0, 1, 2 (a binding checks its
+ * mirror of the structs against them); -1 for another which. */
+long puck_struct_size(int which);
 
 /* A short English sentence for a return code (static string, never NULL). */
 const char *puck_strerror(int code);
