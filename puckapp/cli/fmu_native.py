@@ -288,11 +288,32 @@ def targets() -> tuple[list[Target], list[str]]:
 _COMPILED: dict[str, bytes] = {}  # (sources, command) hash -> binary, per process
 
 
+def _compiler_identity(command: tuple[str, ...]) -> str:
+    """Which compiler a command runs (its file's size and time; ziglang's version): part of the cache key."""
+    if len(command) > 2 and command[1:3] == ("-m", "ziglang"):
+        try:
+            from importlib.metadata import version
+
+            return f"ziglang {version('ziglang')}"
+        except Exception:
+            return "ziglang"
+    try:
+        st = Path(command[0]).stat()
+        return f"{command[0]} {st.st_size} {int(st.st_mtime)}"
+    except OSError:
+        return command[0]
+
+
 def compile_target(t: Target, sources: dict[str, bytes]) -> bytes:
     """Compile the sources for one target (cached per process); raises PuckappError with the reason."""
-    key = hashlib.sha256(json.dumps([t.command, CFLAGS, sorted((k, hashlib.sha256(v).hexdigest())
-                                                               for k, v in sources.items())]).encode()).hexdigest()
+    key = hashlib.sha256(json.dumps([t.command, CFLAGS, _compiler_identity(t.command),
+                                     sorted((k, hashlib.sha256(v).hexdigest())
+                                            for k, v in sources.items())]).encode()).hexdigest()
     if key in _COMPILED:
+        return _COMPILED[key]
+    cached = _cache_dir() / f"{key}-{t.filename}"
+    if cached.is_file():
+        _COMPILED[key] = cached.read_bytes()
         return _COMPILED[key]
     with tempfile.TemporaryDirectory(prefix="puckapp_native_") as tmp:
         for name, data in sources.items():
@@ -310,7 +331,20 @@ def compile_target(t: Target, sources: dict[str, bytes]) -> bytes:
                                f"{(r.stderr or r.stdout).strip()[:1500]}")
         data = (Path(tmp) / t.filename).read_bytes()
     _COMPILED[key] = data
+    try:  # a cache for the next process; the same sources and command give the same binary
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        part = cached.with_name(f"{cached.name}.{os.getpid()}.part")
+        part.write_bytes(data)
+        part.replace(cached)
+    except OSError:
+        pass
     return data
+
+
+def _cache_dir() -> Path:
+    """Compiled binaries by (sources, command) hash, in the temp folder (never the user's data)."""
+    uid = os.getuid() if hasattr(os, "getuid") else "user"
+    return Path(tempfile.gettempdir()) / f"puckapp-fmu-binaries-{uid}"
 
 
 # ---- the build ----------------------------------------------------------------------------------
@@ -461,7 +495,7 @@ def model_description(guid: str, start: dict, stop: float, profile: ProfileInfo 
         ET.SubElement(cats, "Category", name=name, description=text)
     ET.SubElement(root, "DefaultExperiment", startTime="0", stopTime=f"{stop:g}", stepSize="0.001")
     va = ET.SubElement(root, "VendorAnnotations")
-    tool = ET.SubElement(va, "Tool", name="puckapp")
+    tool = ET.SubElement(ET.SubElement(va, "Tool", name="puckapp"), "Build", kind="native")  # one child
     if profile is not None:
         prof = ET.SubElement(tool, "Profile", name=profile.name, fitted=profile.fitted_at or "")
         for k, v in sorted(profile.parameters.items()):

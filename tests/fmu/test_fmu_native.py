@@ -64,10 +64,18 @@ def c_host(tmp_path_factory) -> Path:
 
 
 def _run_host(cmd: list[str], env: dict, timeout: float = 120) -> str:
-    r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout)
-    assert r.returncode == 0 and r.stdout.rstrip().endswith("OK"), (
-        f"exit {r.returncode}\nstdout:\n{r.stdout[-4000:]}\nstderr:\n{r.stderr[-2000:]}")
-    return r.stdout
+    """Run a host to its exit; output through files, not pipes: Wine's server and service processes
+    outlive the host and would hold a pipe open."""
+    import tempfile
+
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        r = subprocess.run(cmd, stdout=out, stderr=err, stdin=subprocess.DEVNULL, env=env, timeout=timeout)
+        out.seek(0)
+        err.seek(0)
+        stdout, stderr = out.read(), err.read()
+    assert r.returncode == 0 and stdout.rstrip().endswith("OK"), (
+        f"exit {r.returncode}\nstdout:\n{stdout[-4000:]}\nstderr:\n{stderr[-2000:]}")
+    return stdout
 
 
 def test_the_c_glue_and_the_model_description_agree_on_value_references(native_dir):
@@ -130,7 +138,19 @@ def test_the_win64_binary_runs_under_wine_20_times(native_dir, c_host, tmp_path_
            "WINEPREFIX": str(tmp_path_factory.mktemp("wineprefix")), "WINEDEBUG": "-all"}
     win_dir = "Z:" + str(native_dir).replace("/", "\\")
     guid = _guid(native_dir)
-    outs = [_run_host([wine, str(exe), win_dir, guid], env, timeout=300) for _ in range(20)]
+    # One persistent wineserver for the 20 runs (else each run starts and stops its own, ~5 s each);
+    # the first run also creates the prefix (~20-40 s once).
+    server = shutil.which("wineserver")
+    outs = [_run_host([wine, str(exe), win_dir, guid], env, timeout=300)]
+    if server:
+        subprocess.run([server, "-p"], env=env, check=False, timeout=60, stdin=subprocess.DEVNULL,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        outs += [_run_host([wine, str(exe), win_dir, guid], env, timeout=120) for _ in range(19)]
+    finally:
+        if server:
+            subprocess.run([server, "-k"], env=env, check=False, timeout=60, stdin=subprocess.DEVNULL,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     linux = _run_host([str(c_host), str(native_dir), guid], CLEAN_ENV)
     pos = [re.search(r"t=0.3 x=(\S+) y=(\S+) z=(\S+)", o).groups() for o in (outs[0], linux)]
     print("win64 under Wine:", pos[0], "linux64:", pos[1])
@@ -202,8 +222,10 @@ def test_fmpy_landing_figures(native_fmu):
     flight, _, _ = reference({}, t=None)
     print(f"fmpy, 1 ms steps: impact_time {last['impact_time']:.6f} s, distance {last['distance']:.4f} m, "
           f"y {last['y']:.4f} m; puckapp simulate: {flight.t:.6f} s, y {flight.position[1]:.4f} m")
-    assert bool(last["hit_ice"]) and abs(last["impact_time"] - flight.t) < 5e-5
-    assert abs(last["y"] - flight.position[1]) < 1e-4
+    # the ice stop is located on each integrator step's interpolant: 1 ms restarts and simulate's one
+    # run place it ~1e-5 s apart (25 m/s: ~0.2 mm); during the flight they agree to 1e-6 m (above)
+    assert bool(last["hit_ice"]) and abs(last["impact_time"] - flight.t) < 3e-5
+    assert abs(last["y"] - flight.position[1]) < 1e-3
 
 
 def test_invalid_start_values_raise_in_fmpy(native_fmu):
@@ -239,7 +261,8 @@ def test_libcosim_agrees_with_simulate(native_fmu):
 def test_a_default_and_a_profile_build_in_one_process(tmp_path):
     """Two builds side by side: their own parameters and table, and each refuses the other's state."""
     from fmpy import read_model_description
-    from fmpy.fmi2 import FMICallException, FMU2Slave
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
 
     from puckapp.cli.fmu_native import ProfileInfo, build_native
     from puckapp.physics.coefficients import CoefficientTable, default_table
