@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import START_VALUES  # written by the build: the start values baked into this FMU
-from .puckapp import __version__
+from . import PUCKAPP_VERSION, START_VALUES  # written by the build: the version, the start values
 from .puckapp.errors import PuckappError
 from .puckapp.physics.cosim import OUTPUT_NAMES, CosimSetup, advance, output_values
 from .pythonfmu.default_experiment import DefaultExperiment
@@ -20,14 +19,14 @@ from .slavebase import Param, SafeSlave
 
 # In CosimSetup's field order; magnus_k is registered last so that older value references stay.
 PARAMETERS = {
-    "x0": Param("m", "launch centre of mass x (right of the shooter)"),
-    "y0": Param("m", "launch centre of mass y (toward the target)"),
-    "z0": Param("m", "launch centre of mass z (above the ice)"),
-    "speed": Param("m/s", "launch speed (> 0)", 0.0, None, open=True),
+    "x0": Param("m", "launch centre of mass x (right of the shooter)", -100.0, 100.0),
+    "y0": Param("m", "launch centre of mass y (toward the target)", -100.0, 100.0),
+    "z0": Param("m", "launch centre of mass z (above the ice)", 0.0, 100.0),
+    "speed": Param("m/s", "launch speed (0 < speed <= 100)", 0.0, 100.0, open=True, hi_closed=True),
     "elevation": Param("deg", "velocity angle above the horizontal (-90 < e < 90)", -90.0, 90.0, open=True),
     "azimuth": Param("deg", "velocity angle from +Y toward +X"),
     "aoa": Param("deg", "angle of attack, + when the air meets the bottom face", -90.0, 90.0),
-    "spin": Param("rev/s", "spin about the face normal, + counter-clockwise seen from above"),
+    "spin": Param("rev/s", "spin about the face normal, + counter-clockwise seen from above", -200.0, 200.0),
     "rho": Param("kg/m3", "air density (0 < rho <= 5)", 0.0, 5.0, open=True, hi_closed=True),
     "mass": Param("kg", "puck mass (> 0)", 0.0, None, open=True),
     "radius": Param("m", "puck radius (> 0)", 0.0, None, open=True),
@@ -62,7 +61,7 @@ class PuckFlight(SafeSlave):
     INPUTS = INPUTS
     author = "puckapp"
     description = "6-DOF ice-hockey puck flight (puckapp.physics): launch state -> pose, wind input"
-    version = __version__
+    version = PUCKAPP_VERSION
     # stopTime is set by the build to cover the start-value shot's flight to the ice
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.1, step_size=0.001)
     # What the build's perturbation cannot see: a launch at or below z = 0 starts on the ice.

@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- The puck_wind system for libcosim (Open Simulation Platform): `puckapp fmu examples` writes this
      file with PuckFlight.fmu and WindSource.fmu beside it. Run it with
-     `cosim run OspSystemStructure.xml -d 1.1` or libcosimpy's CosimExecution.from_osp_config_file. -->
+     `cosim run OspSystemStructure.xml -d 1.2` (the puck lands at 1.158 s) or libcosimpy's CosimExecution.from_osp_config_file. -->
 <OspSystemStructure xmlns="http://opensimulationplatform.com/MSMI/OSPSystemStructure" version="0.1">
   <StartTime>0.0</StartTime>
   <BaseStepSize>0.001</BaseStepSize>

@@ -11,7 +11,9 @@ from __future__ import annotations
 import math
 
 from .pythonfmu.default_experiment import DefaultExperiment
+from . import PUCKAPP_VERSION  # written by the build
 from .slavebase import Param, SafeSlave
+
 
 PARAMETERS = {
     "mean_x": Param("m/s", "steady wind x, global axes"),
@@ -38,7 +40,7 @@ class WindSource(SafeSlave):
     PARAMETERS = PARAMETERS
     author = "puckapp"
     description = "Wind velocity over time: steady wind and one 1-cosine gust along y (example source)"
-    version = "0.2.0"
+    version = PUCKAPP_VERSION
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.1, step_size=0.001)
 
     def __init__(self, **kwargs):

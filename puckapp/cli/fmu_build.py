@@ -304,8 +304,11 @@ def build(spec: SlaveSpec, out: Path | str, *, start_values: dict | None = None,
                 if wrapper == "puckapp":
                     raise
                 notes.append(f"binary: pythonfmu 0.7's, because {exc} (see fmu/README.md for its limits)")
-    for plat_name, path in stock.items():
-        binaries[plat_name] = path.read_bytes()
+    # linux64 only: pythonfmu's win64/darwin64 binaries were never run with this slave, and
+    # puckapp's wrapper is not built for Windows (fmu/README.md, "The Python kind"); the native
+    # FMU (the default kind) is the one for Windows hosts.
+    if "linux64" in stock:
+        binaries["linux64"] = stock["linux64"].read_bytes()
     if compiled is not None:
         binaries[plat] = compiled
     used = "puckapp" if compiled is not None else "pythonfmu"
@@ -344,7 +347,8 @@ def build(spec: SlaveSpec, out: Path | str, *, start_values: dict | None = None,
         files[f"resources/{package}/{rel}"] = data
     files[f"resources/{package}/__init__.py"] = (
         f'"""{spec.model} FMU runtime package, build {tag}: the slave and the code it runs, isolated."""\n'
-        f"FMU_GUID = {guid!r}\nMODEL = {spec.model!r}\nSTART_VALUES = {start!r}\n").encode()
+        f"FMU_GUID = {guid!r}\nMODEL = {spec.model!r}\nSTART_VALUES = {start!r}\n"
+        f"PUCKAPP_VERSION = {__version__!r}\n").encode()
     _check_isolated({k: v for k, v in files.items() if k.endswith(".py")}, names)
     needs = "numpy and scipy" if spec.embed_puckapp else "nothing beyond Python's standard library"
     files[f"resources/{entry}.py"] = _entry_module(spec.model, package, tag, needs).encode()
@@ -473,7 +477,10 @@ def _model_description(resources: Path, entry: str, package: str, spec: SlaveSpe
         root = inst.to_xml(options)
         stop = _flight_time(make) if spec.embed_puckapp else None
         deps = _initial_dependencies(make, inst)
-        ranges = {n: (p.lo, p.hi) for n, p in cls.PARAMETERS.items()}
+        # min/max say exactly what is accepted: an open bound is declared as the nearest double inside
+        ranges = {n: (None if p.lo is None else math.nextafter(p.lo, math.inf) if p.open else p.lo,
+                      None if p.hi is None else math.nextafter(p.hi, -math.inf) if p.open and not p.hi_closed
+                      else p.hi) for n, p in cls.PARAMETERS.items()}
     root.set("guid", guid)
     import pythonfmu
 

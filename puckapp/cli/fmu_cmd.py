@@ -55,6 +55,8 @@ def register(sub) -> None:
                                     "1.0) and DIR/osp/ (the same system as an OSP system structure for "
                                     "libcosim, with both FMUs beside it).")
     e.add_argument("--dir", default=".", metavar="DIR", help="folder to write into (default .)")
+    e.add_argument("--kind", choices=KINDS, default="native",
+                   help="PuckFlight's kind (default native); the wind source is a Python FMU either way")
     _wrapper_option(e)
     e.set_defaults(func=run_examples)
     p.set_defaults(func=lambda args: (p.print_help(), 0)[1])
@@ -124,12 +126,12 @@ def run_build(args: argparse.Namespace) -> int:
 
 
 def run_examples(args: argparse.Namespace) -> int:
-    for path in build_examples(Path(args.dir), wrapper=args.wrapper):
+    for path in build_examples(Path(args.dir), wrapper=args.wrapper, kind=args.kind):
         print(f"wrote {path}")
     return 0
 
 
-def build_examples(folder: Path, *, wrapper: str = "auto") -> list[Path]:
+def build_examples(folder: Path, *, wrapper: str = "auto", kind: str = "native") -> list[Path]:
     """Write folder/puck_wind.ssp and folder/osp/ (OspSystemStructure.xml and both FMUs)."""
     folder = Path(folder)
     if not folder.is_dir():
@@ -137,7 +139,12 @@ def build_examples(folder: Path, *, wrapper: str = "auto") -> list[Path]:
     examples = slave_dir() / "examples"
     osp = folder / OSP_DIR
     osp.mkdir(exist_ok=True)
-    puck = build(PUCKFLIGHT, osp / "PuckFlight.fmu", wrapper=wrapper)
+    if kind == "native":
+        from puckapp.cli.fmu_native import build_native
+
+        puck_path = build_native(osp / "PuckFlight.fmu").path
+    else:
+        puck_path = build(PUCKFLIGHT, osp / "PuckFlight.fmu", wrapper=wrapper).path
     wind = build(WINDSOURCE, osp / "WindSource.fmu", wrapper=wrapper)
     shutil.copyfile(examples / "OspSystemStructure.xml", osp / "OspSystemStructure.xml")
     ssp = folder / SSP_NAME
@@ -145,8 +152,8 @@ def build_examples(folder: Path, *, wrapper: str = "auto") -> list[Path]:
     with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zf:
         zf.writestr(zipfile.ZipInfo("SystemStructure.ssd", (1980, 1, 1, 0, 0, 0)),
                     (examples / "SystemStructure.ssd").read_bytes(), zipfile.ZIP_DEFLATED)
-        for info in (puck, wind):
-            zf.writestr(zipfile.ZipInfo(f"resources/{info.path.name}", (1980, 1, 1, 0, 0, 0)),
-                        info.path.read_bytes(), zipfile.ZIP_STORED)
+        for path in (puck_path, wind.path):
+            zf.writestr(zipfile.ZipInfo(f"resources/{path.name}", (1980, 1, 1, 0, 0, 0)),
+                        path.read_bytes(), zipfile.ZIP_STORED)
     part.replace(ssp)
-    return [ssp, osp / "OspSystemStructure.xml", puck.path, wind.path]
+    return [ssp, osp / "OspSystemStructure.xml", puck_path, wind.path]
