@@ -68,6 +68,9 @@ class SafeSlave(Fmi2Slave):
         if self.resources and sys.path and sys.path[0] == self.resources:
             del sys.path[0]
         self.wants_to_terminate = False
+        # puckapp's binary sets this: it passes a returned status on. pythonfmu 0.7's binary reads
+        # do_step's result as a bool (and ignores other methods' results): give it False there.
+        self.statuses_reach_host = False
         self._mode = "instantiated"  # -> "init" -> "step" -> "terminated"
         self._problems: dict[str, str] = {}
         self._invalid: str | None = None
@@ -254,14 +257,14 @@ class SafeSlave(Fmi2Slave):
         out of sequence, a communication point that is not the FMU's time, or a bad step size."""
         try:
             if (bad := self._sequence_error("fmi2DoStep", ("step",))) is not None:
-                return bad
+                return self._step_failed(bad)
             t, h = float(current_time), float(step_size)
             if not math.isfinite(t) or abs(t - self._t) > TIME_TOLERANCE * max(1.0, abs(self._t)):
                 self._error(f"fmi2DoStep: the communication point {current_time!r} is not the FMU's time {self._t!r}")
-                return ERROR
+                return self._step_failed(ERROR)
             if not (math.isfinite(h) and h >= 0):
                 self._error(f"fmi2DoStep: the step size must be finite and >= 0, got {step_size!r}")
-                return ERROR
+                return self._step_failed(ERROR)
             bad_inputs = [f"{n} = {self._values[n]!r}" for n in self.INPUTS if not math.isfinite(self._values[n])]
             why = f"input {', '.join(bad_inputs)} is not finite" if bad_inputs else self._advance(t, h)
             if why is True:
@@ -270,7 +273,10 @@ class SafeSlave(Fmi2Slave):
             self._discard(f"step from t={current_time!r} discarded: {why}; the state is unchanged")
         except Exception as exc:  # never raise into the host: discard the step, keep the state
             self._discard(f"step from t={current_time!r} discarded: {type(exc).__name__}: {exc}")
-        return int(Fmi2Status.discard)
+        return self._step_failed(int(Fmi2Status.discard))
+
+    def _step_failed(self, status: int):
+        return status if self.statuses_reach_host else False
 
     def _initialise(self) -> str | None:
         raise NotImplementedError

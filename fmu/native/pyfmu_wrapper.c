@@ -438,6 +438,9 @@ static int make_instance(Component *c) {
         if (inst) {
             PyObject *queue = py.CallMethod(inst, "_get_log_queue", NULL);
             if (queue) {
+                /* tell the slave that its statuses reach the host (pythonfmu's binary drops them) */
+                py.SetAttrString(inst, "statuses_reach_host", py_true);
+                py.ErrClear();
                 xdecref(c->instance); xdecref(c->queue);
                 c->instance = inst; c->queue = queue;
                 ok = 1;

@@ -58,22 +58,23 @@ int main(int argc, char **argv) {
     EXPECT(step(c, 0.3, 0.001, fmi2True), fmi2Discard);
     EXPECT(step(c, 0.3, 0.001, fmi2True), fmi2Discard);
     EXPECT(setr(c, &vwind, 1, &zero), fmi2OK);
-    EXPECT(step(c, 0.3, -0.001, fmi2True), fmi2Discard);
+    EXPECT(step(c, 0.3, -0.001, fmi2True), fmi2Error);
     EXPECT(setr(c, &vspeed, 1, &fast), fmi2Error);
     EXPECT(step(c, 0.3, 0.001, fmi2True), fmi2OK);
     fmi2Real y2;
     EXPECT(getr(c, &vr[1], 1, &y2), fmi2OK);
     if (!(y2 > v[1])) { printf("the puck did not move on after the errors\n"); return 4; }
 
-    /* a second instance with invalid parameters: logged, initialises with a warning, never steps */
+    /* a second instance with invalid parameters: a warning when set, an error at the end of
+       initialisation; then only reset or free are allowed */
     fmi2Component bad = inst("bad", fmi2CoSimulation, argv[2], res, &cb, fmi2False, fmi2False);
     if (!bad) { printf("second instantiate failed\n"); return 3; }
     EXPECT(setup(bad, fmi2False, 0.0, 0.0, fmi2False, 0.0), fmi2OK);
     EXPECT(enter(bad), fmi2OK);
     EXPECT(setr(bad, &vmass, 1, &heavy), fmi2Warning);
-    EXPECT(exit_(bad), fmi2Warning);
-    EXPECT(step(bad, 0.0, 0.001, fmi2True), fmi2Discard);
-    EXPECT(term(bad), fmi2OK);
+    EXPECT(exit_(bad), fmi2Error);
+    EXPECT(step(bad, 0.0, 0.001, fmi2True), fmi2Error);
+    EXPECT(term(bad), fmi2Error);
     freei(bad);
 
     /* a wrong GUID is refused at instantiation */

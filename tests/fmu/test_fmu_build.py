@@ -174,7 +174,10 @@ def test_the_ssp_and_the_osp_system_structure_run_in_libcosim(examples, tmp_path
 def test_without_a_c_compiler_the_build_falls_back_to_pythonfmus_binary_and_says_so(tmp_path, monkeypatch):
     from puckapp.cli import fmu_build
 
+    from puckapp.cli import fmu_native
+
     monkeypatch.setattr(fmu_build, "_compiler", lambda: None)
+    monkeypatch.setattr(fmu_native, "_zig", lambda: None)
     monkeypatch.setattr(fmu_build, "_COMPILED", {})
     info = fmu_build.build(fmu_build.PUCKFLIGHT, tmp_path / "auto.fmu")
     assert info.wrapper == "pythonfmu" and "no C compiler" in " ".join(info.notes)

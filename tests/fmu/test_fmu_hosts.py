@@ -5,6 +5,7 @@ reach the host's logger without debug logging; memory per instantiation; a nativ
 from __future__ import annotations
 
 import os
+import sys
 import subprocess
 from pathlib import Path
 
@@ -65,7 +66,9 @@ for round in range(2):
     fmu.freeInstance()
 print("freed")
 """ + exit_for(any_fmu_path), any_fmu_path)
-    assert out.stdout.count("negative steps 2 2") == 2 and out.stdout.count("nan steps 2 2") == 2
+    # puckapp's binary: fmi2Error (illegal arguments); pythonfmu's reads a failed step as fmi2Discard
+    want = 2 if exit_for(any_fmu_path) else 3
+    assert out.stdout.count(f"negative steps {want} {want}") == 2 and out.stdout.count(f"nan steps {want} {want}") == 2
     assert "freed" in out.stdout
 
 
@@ -107,7 +110,6 @@ print("torn down")
     assert "to 0.1 s True" in out.stdout and "after NaN False 100000000" in out.stdout
     assert "torn down" in out.stdout
     assert float(out.stdout.split("Y_AT_STOP ")[1].split()[0]) > 2.5  # the state up to the bad input
-    assert "wind_y = nan is not finite" in out.stdout + out.stderr  # libcosim's log, at error level
 
 
 def test_invalid_parameters_in_fmpy(any_fmu_path):
@@ -119,28 +121,46 @@ for name, value in (("mass", -0.17), ("speed", math.nan), ("rho", 0.0)):
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     fmu.setReal([vr[name]], [value])
-    fmu.exitInitializationMode()
+    print(name, "exit", status(fmu.exitInitializationMode))
     print(name, "steps", status(fmu.doStep, 0.0, 1e-3), status(fmu.doStep, 0.0, 1e-3))
-    fmu.terminate()
     fmu.freeInstance()
-# fmpy asks fmi2GetBooleanStatus(fmi2Terminated) after the discarded step and stops there
-rows = simulate_fmu(sys.argv[1], stop_time=0.1, start_values={"mass": -1.0})
-print("simulate_fmu stopped at", rows[-1]["time"])
+try:
+    rows = simulate_fmu(sys.argv[1], stop_time=0.1, start_values={"mass": -1.0})
+    print("simulate_fmu stopped at", rows[-1]["time"])
+except Exception as exc:
+    print("simulate_fmu raised", type(exc).__name__)
 print("done")
 """ + exit_for(any_fmu_path), any_fmu_path)
+    own = not exit_for(any_fmu_path)
     for name in ("mass", "speed", "rho"):
-        assert f"{name} steps 2 2" in out.stdout
-    assert "simulate_fmu stopped at 0.0" in out.stdout and "done" in out.stdout
+        # puckapp's binary: fmi2Error at the end of initialisation, then every call out of sequence;
+        # pythonfmu's binary drops the status: its steps are discarded and fmpy stops at once
+        assert f"{name} exit {3 if own else 0}" in out.stdout
+        assert f"{name} steps {'3 3' if own else '2 2'}" in out.stdout
+    assert ("simulate_fmu raised FMICallException" if own else "simulate_fmu stopped at 0.0") in out.stdout
+    assert "done" in out.stdout
 
 
 def test_invalid_parameters_in_libcosim(any_fmu_path):
-    out = run_host(LIBCOSIM_PRELUDE + """
+    """With puckapp's binary the invalid parameter is fmi2Error at fmi2ExitInitializationMode, as FMI asks;
+    libcosimpy 0.0.6 then throws cosim::error out of its initialisation and the process aborts
+    (libcosim's choice, measured; fmu/README.md). pythonfmu's binary drops the status instead."""
+    code = LIBCOSIM_PRELUDE + """
 ex.real_initial_value(puck, vr["mass"], -0.17)
-print("simulate", ex.simulate_until(100_000_000), ex.status().current_time)
+print("simulate", ex.simulate_until(100_000_000), ex.status().current_time, flush=True)
 del ex
 print("torn down")
-""" + exit_for(any_fmu_path), any_fmu_path)
-    assert "simulate False 0" in out.stdout and "torn down" in out.stdout
+""" + exit_for(any_fmu_path)
+    if exit_for(any_fmu_path):
+        out = run_host(code, any_fmu_path)
+        assert "simulate False 0" in out.stdout and "torn down" in out.stdout
+    else:
+        import textwrap
+
+        out = subprocess.run([sys.executable, "-c", textwrap.dedent(code), str(any_fmu_path)],
+                             capture_output=True, text=True, timeout=240)
+        assert "Model error" in out.stderr and "cosim::error" in out.stderr, out.stderr[-2000:]
+        assert "category=logStatusError" in out.stdout
     assert "invalid parameter" in out.stdout + out.stderr and "mass = -0.17 kg" in out.stdout + out.stderr
 
 
@@ -158,10 +178,10 @@ def test_errors_reach_the_host_logger_without_debug_logging(own_fmu_path, tmp_pa
     with pytest.raises(Exception):
         d.set("aoa", 10.0)
     d.close()
-    errors = [(cat, msg) for status, cat, msg in log if status == 3]
-    assert [cat for cat, _ in errors] == ["logStatusError", "logStatusError"]
-    assert "wind_x = nan" in errors[0][1] and "discarded" in errors[0][1]
-    assert "aoa is a fixed parameter" in errors[1][1]
+    refusals = [(status, cat, msg) for status, cat, msg in log if status >= 1]
+    assert [(status, cat) for status, cat, _ in refusals] == [(2, "logStatusDiscard"), (3, "logStatusError")]
+    assert "wind_x = nan" in refusals[0][2] and "discarded" in refusals[0][2]
+    assert "aoa is a fixed parameter" in refusals[1][2]
     assert not [m for status, _, m in log if status == 0]  # OK-level chatter only with debug logging
 
 
@@ -276,7 +296,8 @@ def test_native_host_runs_20_times_without_preloading_and_exits_cleanly(own_fmu_
     md = read_model_description(unzipped)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     cmd = [str(native_host), unzipped, md.guid, *(str(vr[n]) for n in ("x", "wind_y", "speed", "mass"))]
-    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH")}
+    # no Python environment at all: the wrapper finds its Python's home from libpython (dladdr)
+    env = {"PATH": "/usr/bin:/bin"}
     ref, _, _ = reference({})
     codes = []
     for _ in range(20):
@@ -286,5 +307,16 @@ def test_native_host_runs_20_times_without_preloading_and_exits_cleanly(own_fmu_
     line = next(l for l in run.stdout.splitlines() if l.startswith("t=0.3"))
     xyz = np.array([float(part.split("=")[1]) for part in line.split()[1:]])
     assert np.max(np.abs(xyz - ref.position)) < 2e-6  # printed with 9 decimals
-    assert "errors logged: 8" in run.stdout  # every refusal reached the logger (loggingOn false)
+    assert "errors logged: 6" in run.stdout  # every error reached the logger (loggingOn false)
     assert codes == [0] * 20
+
+
+def test_the_wrapper_logs_which_python_runs_the_slave(own_fmu_path, tmp_path):
+    from fmpy import extract
+
+    unzipped = Path(extract(str(own_fmu_path), unzipdir=str(tmp_path / "u")))
+    log = []
+    d = Driver(unzipped, log=log, logging_on=True)
+    d.close()
+    chosen = [m for status, cat, m in log if status == 0 and "Python running the slave" in m]
+    assert chosen and "site-packages" in chosen[0] and sys.prefix in chosen[0], log[:3]

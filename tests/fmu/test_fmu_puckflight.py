@@ -273,25 +273,40 @@ def test_after_the_ice_the_puck_stays_there(driver):
 
 @pytest.mark.parametrize("bad", [{"mass": -0.17}, {"speed": math.nan}, {"rho": 0.0}, {"max_step": -1.0},
                                  {"elevation": 90.0}])
-def test_invalid_parameters_are_logged_as_errors_and_every_step_is_discarded(own_fmu_path, driver, bad):
+def test_invalid_parameters_are_an_error_at_the_end_of_initialisation(own_fmu_path, fmu_dir, driver, bad):
     """(own_fmu_path: the statuses and the logging without debug logging are puckapp's binary's.)"""
+    from fmpy import read_model_description
     from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    from fmu_helpers import _callbacks
 
     log = []
-    d = driver(name="bad", start=bad, log=log)  # debug logging off: errors reach the host anyway
-    name = next(iter(bad))
-    errors = [msg for status, cat, msg in log if status == 3 and cat == "logStatusError"]
-    assert any(name in msg and "invalid parameter" in msg for msg in errors)
-    from puckapp.physics.cosim import CosimSetup
-
-    assert d.get(name) == getattr(CosimSetup(), name)  # refused: the value is not applied
+    md = read_model_description(str(fmu_dir))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(fmu_dir), modelIdentifier="PuckFlight", instanceName="bad")
+    fmu.instantiate(loggingOn=False, callbacks=_callbacks(
+        lambda _e, _i, status, cat, msg: log.append((status, cat.decode(), msg.decode()))))
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    name, value = next(iter(bad.items()))
+    fmu.setReal([vr[name]], [value])  # fmi2Warning (fmpy does not raise): refused, reported again below
     with pytest.raises(FMICallException) as exc:
-        d.step(0.001)
-    assert exc.value.status == 2  # fmi2Discard, the instance lives on
-    assert any("discarded" in msg and "invalid parameters" in msg for _, _, msg in log)
-    good = driver(name="good")  # the same process goes on
-    good.step(0.01)
-    assert good.outputs()[1] > 0.2
+        fmu.exitInitializationMode()
+    assert exc.value.status == 3  # fmi2Error
+    assert [(s, c) for s, c, _ in log] == [(1, "logStatusWarning"), (3, "logStatusError")]
+    assert name in log[1][2] and "invalid parameters" in log[1][2]
+    with pytest.raises(FMICallException) as exc:
+        fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
+    assert exc.value.status == 3  # the instance is in the error state
+    fmu.reset()  # and fmi2Reset starts over
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+    assert fmu.getReal([vr["y"]])[0] > 0.2
+    fmu.terminate()
+    fmu.freeInstance()
 
 
 def test_a_fixed_parameter_cannot_change_after_initialisation(own_fmu_path, driver):
