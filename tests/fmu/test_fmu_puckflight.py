@@ -63,13 +63,15 @@ def test_model_description_validates_and_has_the_contract(fmu_path):
     assert float(v["z0"].start) == 0.0127 and float(v["rho"].start) == 1.29
     assert float(v["mass"].start) == 0.17 and float(v["radius"].start) == 0.0381
     assert float(v["magnus_k"].start) == pytest.approx(DEFAULT_MAGNUS_K)
-    # Ranges the model enforces are declared.
+    # min/max say exactly what is accepted: an open bound is the nearest double inside it.
     ranges = {n: (v[n].min, v[n].max) for n in PARAMS if v[n].type == "Real"}
-    assert ranges["rho"] == ("0.0", "5.0") and ranges["aoa"] == ("-90.0", "90.0")
-    assert ranges["elevation"] == ("-90.0", "90.0")
-    assert all(ranges[n][0] == "0.0" for n in ("speed", "mass", "radius", "thickness", "cl_scale",
-                                                 "cd_scale", "cm_scale", "max_step", "magnus_k"))
-    assert ranges["x0"] == ranges["spin"] == ranges["azimuth"] == (None, None)
+    tiny, below_90 = repr(math.nextafter(0.0, 1.0)), repr(math.nextafter(90.0, 0.0))
+    assert ranges["rho"] == (tiny, "5.0") and ranges["aoa"] == ("-90.0", "90.0")
+    assert ranges["elevation"] == ("-" + below_90, below_90) and ranges["speed"] == (tiny, "100.0")
+    assert all(ranges[n][0] == tiny for n in ("mass", "radius", "thickness"))
+    assert all(ranges[n][0] == "0.0" for n in ("cl_scale", "cd_scale", "cm_scale", "max_step", "magnus_k"))
+    assert ranges["x0"] == ("-100.0", "100.0") and ranges["z0"] == ("0.0", "100.0")
+    assert ranges["spin"] == ("-200.0", "200.0") and ranges["azimuth"] == (None, None)
 
 
 def test_outputs_have_no_direct_feedthrough_and_measured_initial_dependencies(fmu_path):
