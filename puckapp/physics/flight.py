@@ -9,8 +9,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from puckapp.physics.dynamics import N_STATE
-from puckapp.physics.integrate import (DEFAULT_CHUNK, DEFAULT_RTOL, STOP_CODES, Stop, _fly_chunk,
-                                       _hermite_states, fly_batch, initial_state, initial_states)
+from puckapp.physics.integrate import (DEFAULT_CHUNK, DEFAULT_RTOL, STOP_CODES, Stop, _hermite_states,
+                                       fly_batch, fly_one, initial_state, initial_states)
 from puckapp.physics.model import LaunchState, ModelParams
 
 
@@ -104,18 +104,23 @@ class Flight:
 
 
 def simulate(launch: LaunchState, params: ModelParams | None = None, stop: Stop | None = None, *,
-             trajectory: bool = False, sample_dt: float = 0.001, rtol: float = DEFAULT_RTOL) -> Flight:
-    """Fly one launch state until it stops; optionally keep the trajectory sampled at sample_dt."""
+             trajectory: bool = False, sample_dt: float = 0.001, rtol: float = DEFAULT_RTOL,
+             engine: str | None = None) -> Flight:
+    """Fly one launch state until it stops; optionally keep the trajectory sampled at sample_dt.
+
+    engine: None (the compiled core where available, else the numpy reference), "compiled" or "numpy".
+    """
     params = params or ModelParams()
     stop = stop or Stop()
-    y0 = initial_state(launch, params)[:, None]
+    y0 = initial_state(launch, params)
     records: list | None = [] if trajectory else None
-    t, y, code = _fly_chunk(y0, params, stop, rtol, recorder=records)
+    t, y1, code = fly_one(y0, params, stop, rtol, recorder=records, engine=engine)
+    y = y1[:, None]
     obs = observables(y, params)
-    traj = _sample(records, float(t[0]), y, sample_dt, params) if trajectory else None
-    return Flight(float(t[0]), tuple(obs.position[0]), tuple(obs.velocity[0]),
-                  tuple(obs.quaternion[0]), tuple(obs.omega[0]), float(obs.alpha_deg[0]),
-                  float(obs.speed[0]), float(obs.spin_rps[0]), STOP_CODES[code[0]], traj)
+    traj = _sample(records, t, y, sample_dt, params) if trajectory else None
+    return Flight(t, tuple(obs.position[0].tolist()), tuple(obs.velocity[0].tolist()),
+                  tuple(obs.quaternion[0].tolist()), tuple(obs.omega[0].tolist()), float(obs.alpha_deg[0]),
+                  float(obs.speed[0]), float(obs.spin_rps[0]), STOP_CODES[code], traj)
 
 
 def _sample(records: list, t_end: float, y_end: np.ndarray, dt: float, params: ModelParams) -> Trajectory:
@@ -151,12 +156,13 @@ class BatchResult:
 
 def simulate_batch(position: np.ndarray, velocity: np.ndarray, quaternion: np.ndarray,
                    omega: np.ndarray, params: ModelParams | None = None, stop: Stop | None = None,
-                   *, rtol: float = DEFAULT_RTOL, chunk: int = DEFAULT_CHUNK) -> BatchResult:
+                   *, rtol: float = DEFAULT_RTOL, chunk: int = DEFAULT_CHUNK,
+                   engine: str | None = None) -> BatchResult:
     """Fly N launch states (arrays (N,3), (N,3), (N,4 xyzw), (N,3)) in chunks; arrays out."""
     params = params or ModelParams()
     stop = stop or Stop()
     out = fly_batch(initial_states(position, velocity, quaternion, omega, params), params, stop,
-                    rtol=rtol, chunk=chunk)
+                    rtol=rtol, chunk=chunk, engine=engine)
     return BatchResult(out.t, observables(out.state, params), tuple(out.stopped_by))
 
 

@@ -1,6 +1,10 @@
 """Fly a batch of launch states to a stop (target plane, ice, or time) with scipy's DOP853.
 
-All shots of a chunk are one stacked ODE system, integrated with scipy.integrate.DOP853 (8th order) step by step;
+Two implementations of the same integrator: the compiled core (physics/native, through physics.compiled),
+used whenever it can be built, and this module's numpy code, the reference the tests compare the core
+against and the fallback where no C compiler is available (`engine` chooses; doctor and bench say which).
+
+In the numpy reference, all shots of a chunk are one stacked ODE system, integrated with scipy.integrate.DOP853 (8th order) step by step;
 after each step the shots whose centre of mass crossed the target plane, or whose rim touched the ice,
 are located inside the step on the cubic Hermite interpolant of their state (values and derivatives at
 both step ends), so the stop is exact to the interpolant, not the nearest step. Chunks bound the memory
@@ -15,7 +19,6 @@ contact once the rim has cleared the ice; the centre of mass reaching z = 0 alwa
 from __future__ import annotations
 
 import math
-import time as _time
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,22 +37,22 @@ FIRST_STEP = 0.005  # s; the flight has no faster scale at launch than the ~40 H
 RESTART_FRACTION = 0.5  # go on with a smaller system once half of the chunk has stopped
 STOP_CODES = ("plane", "ice", "time")
 MAX_STEPS = 200_000  # integrator steps per chunk; a normal flight takes a few hundred
-WALL_LIMIT_S = 30.0  # seconds of computing per chunk; a 2048-shot chunk normally takes about one
+ENGINES = ("compiled", "numpy")
 
 
 @dataclass(frozen=True)
 class Stop:
     """When to stop: centre of mass crossing y = plane_y, the rim touching the ice, or time.
 
-    max_steps and wall_limit_s guard the computation itself: a chunk that needs more integrator
-    steps or more seconds of computing ends in a PuckappError instead of running on.
+    max_steps guards the computation itself, deterministically: a flight (a chunk, in the numpy
+    reference) that needs more integrator steps ends in a PuckappError instead of running on. There is
+    no wall-clock limit in the physics; time limits belong to the CLI and TUI callers.
     """
 
     plane_y: float | None = None
     time: float | None = None
     max_time: float = 10.0
     max_steps: int = MAX_STEPS
-    wall_limit_s: float = WALL_LIMIT_S
 
     def __post_init__(self) -> None:
         if self.plane_y is not None and not math.isfinite(self.plane_y):
@@ -60,8 +63,6 @@ class Stop:
             raise PuckappError(f"stop time must be at most {MAX_STOP_TIME_S:g} s, got {self.time:.6g}")
         if not (isinstance(self.max_steps, int) and self.max_steps >= 1):
             raise PuckappError(f"max_steps must be a whole number >= 1, got {self.max_steps!r}")
-        if not (math.isfinite(self.wall_limit_s) and self.wall_limit_s > 0):
-            raise PuckappError(f"wall_limit_s must be positive, got {self.wall_limit_s!r}")
         if self.plane_y is not None and self.time is not None:
             raise PuckappError("give either a target plane or a stop time, not both")
 
@@ -179,13 +180,39 @@ class BatchFlight:
         return len(self.t)
 
 
+def use_compiled(params: ModelParams, engine: str | None = None) -> bool:
+    """True if this flight runs on the compiled core: engine None picks it whenever it is available."""
+    if engine not in (None, *ENGINES):
+        raise PuckappError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    if engine == "numpy":
+        return False
+    from puckapp.physics import compiled
+
+    if compiled.fits(params):
+        return True
+    if engine == "compiled":
+        st = compiled.status()
+        raise PuckappError(st.line() if not st.available else
+                           f"the compiled core holds at most {compiled.MAX_ROWS} coefficient rows")
+    return False
+
+
 def fly_batch(y0: np.ndarray, params: ModelParams, stop: Stop, *, rtol: float = DEFAULT_RTOL,
-              chunk: int = DEFAULT_CHUNK) -> BatchFlight:
-    """Integrate stacked states y0 (14, N) until each shot stops; chunks of `chunk` shots."""
+              chunk: int = DEFAULT_CHUNK, engine: str | None = None) -> BatchFlight:
+    """Integrate stacked states y0 (14, N) until each shot stops.
+
+    On the compiled core every shot is flown on its own on every processor (results independent of
+    chunk and thread count); on the numpy reference, as one stacked system per chunk of `chunk` shots.
+    """
     y0 = np.asarray(y0, dtype=float).reshape(N_STATE, -1)
     n = y0.shape[1]
     if chunk < 1:
         raise PuckappError(f"chunk must be at least 1 shot, got {chunk!r}")
+    if use_compiled(params, engine):
+        from puckapp.physics import compiled
+
+        t_out, y_out, code = compiled.fly_batch(y0, params, stop, rtol)
+        return BatchFlight(t_out, y_out, code, params)
     t_out = np.empty(n)
     y_out = np.empty((N_STATE, n))
     code = np.empty(n, dtype=np.int8)
@@ -228,7 +255,6 @@ def _fly_chunk(y0: np.ndarray, params: ModelParams, stop: Stop, rtol: float, t0:
     live = np.ones(active.size, dtype=bool)
     n_live = live.size
     steps = 0
-    wall_end = _time.monotonic() + stop.wall_limit_s
     while solver.status == "running":
         msg = solver.step()
         if solver.status == "failed":
@@ -238,9 +264,6 @@ def _fly_chunk(y0: np.ndarray, params: ModelParams, stop: Stop, rtol: float, t0:
             raise PuckappError(f"flight integration stopped: more than {stop.max_steps} integrator steps "
                                f"(t = {solver.t:.4g} s of flight); the launch is outside what the model "
                                f"can fly")
-        if _time.monotonic() > wall_end:
-            raise PuckappError(f"flight integration stopped after {stop.wall_limit_s:g} s of computing "
-                               f"({steps} steps, t = {solver.t:.4g} s of flight)")
         t_new = solver.t
         y_new = solver.y.reshape(N_STATE, -1)
         f_new = solver.f.reshape(N_STATE, -1)
@@ -398,8 +421,23 @@ def _hermite_states(t0, t1, y0, y1, f0, f1, t) -> np.ndarray:
     return ((c[0] * s + c[1]) * s + c[2]) * s + c[3]
 
 
+def fly_one(y0: np.ndarray, params: ModelParams, stop: Stop, rtol: float = DEFAULT_RTOL, t0: float = 0.0, *,
+            recorder: list | None = None, engine: str | None = None) -> tuple[float, np.ndarray, int]:
+    """One state (14,) from t0 to its stop: (t, state (14,), stop code); recorder gets the steps."""
+    if use_compiled(params, engine):
+        from puckapp.physics import compiled
+
+        t, y, code, records = compiled.fly(y0, params, stop, rtol, t0, record=recorder is not None)
+        if recorder is not None:
+            recorder.extend(records)
+        return float(t), y, code
+    t, y, code = _fly_chunk(np.asarray(y0, float).reshape(N_STATE, 1), params, stop, rtol, t0, recorder=recorder)
+    return float(t[0]), y[:, 0], int(code[0])
+
+
 def advance_state(y: np.ndarray, params: ModelParams, t0: float, t1: float, *,
-                  plane_y: float | None = None, rtol: float = DEFAULT_RTOL) -> tuple[float, np.ndarray, str]:
+                  plane_y: float | None = None, rtol: float = DEFAULT_RTOL,
+                  engine: str | None = None) -> tuple[float, np.ndarray, str]:
     """Advance one state (14,) from t0 to t1, stopping early at the ice (or the plane if given).
 
     Returns (t_stop, state, stopped_by) with stopped_by "time" when t1 was reached. This is the
@@ -410,5 +448,5 @@ def advance_state(y: np.ndarray, params: ModelParams, t0: float, t1: float, *,
     stop = Stop(plane_y=plane_y, time=None, max_time=t1)
     if not (np.all(np.isfinite(np.asarray(y, float)))):
         raise PuckappError("advance_state needs a finite state")
-    t, out, code = _fly_chunk(np.asarray(y, float).reshape(N_STATE, 1), params, stop, rtol, t0)
-    return float(t[0]), out[:, 0], STOP_CODES[int(code[0])]
+    t, out, code = fly_one(np.asarray(y, float), params, stop, rtol, t0, engine=engine)
+    return t, out, STOP_CODES[code]

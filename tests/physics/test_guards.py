@@ -48,12 +48,14 @@ def test_the_limits_themselves_fly(capsys):
     assert code == 0 and json.loads(out)["stopped_by"] == "ice"  # starts on the ice: stops at once
 
 
-def test_max_steps_and_wall_clock_guards_end_in_clear_errors():
+def test_max_steps_guard_ends_in_a_clear_error():
     launch = launch_from_angles(30, 7, 0, 20, 25)
     with pytest.raises(PuckappError, match=r"flight integration stopped: more than 5 integrator steps \(t = "):
         simulate(launch, stop=Stop(plane_y=10.0, max_steps=5))
-    with pytest.raises(PuckappError, match=r"flight integration stopped after 1e-09 s of computing"):
-        simulate(launch, stop=Stop(plane_y=10.0, wall_limit_s=1e-9))
+    with pytest.raises(PuckappError, match=r"flight integration stopped: more than 5 integrator steps \(t = "):
+        simulate(launch, stop=Stop(plane_y=10.0, max_steps=5), engine="numpy")
+    with pytest.raises(TypeError):  # no wall-clock limit in the physics: time limits belong to callers
+        Stop(plane_y=10.0, wall_limit_s=1.0)
     with pytest.raises(PuckappError, match="max_steps must be a whole number"):
         Stop(max_steps=0)
     assert simulate(launch, stop=Stop(plane_y=10.0)).stopped_by == "plane"
