@@ -1,16 +1,15 @@
-"""The `puckapp` command: a thin argparse shell that dispatches to one module per subcommand."""
+"""The `puckapp` command: a thin argparse shell that dispatches to one module per subcommand.
+
+Start-up is lazy: `puckapp --version` imports nothing but the version, and a command imports only the
+module that registers it (COMMANDS); --help, no command, or an unknown one registers them all.
+"""
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import os
 import sys
-import warnings
 from collections.abc import Sequence
 
 from puckapp import __version__
-from puckapp.errors import PuckappError, PuckappWarning
 
 # Each module defines register(subparsers) that adds its parser(s) with set_defaults(func=...).
 COMMAND_MODULES: tuple[str, ...] = (
@@ -31,30 +30,71 @@ COMMAND_MODULES: tuple[str, ...] = (
     "puckapp.cli.doctor",
 )
 
+# Which module registers each top-level command, so that one command imports one module. A command
+# missing here still works (all modules are registered then); tests/test_cli_startup.py keeps it true.
+COMMANDS: dict[str, str] = {
+    "simulate": "puckapp.cli.simulate", "analyze": "puckapp.cli.analyze",
+    "sensitivity": "puckapp.cli.sensitivity", "bench": "puckapp.cli.bench",
+    "player": "puckapp.cli.store_cmds", "session": "puckapp.cli.store_cmds",
+    "import": "puckapp.cli.shots_cmds", "rerun": "puckapp.cli.shots_cmds",
+    "report": "puckapp.cli.report_cmd", "export": "puckapp.cli.export_cmd", "demo": "puckapp.cli.demo",
+    "fmu": "puckapp.cli.fmu_cmd", "tui": "puckapp.cli.tui_cmd", "shot": "puckapp.cli.shot_cmds",
+    "audit": "puckapp.cli.shot_cmds", "watch": "puckapp.cli.watch_cmd",
+    "calibrate": "puckapp.cli.calibrate_cmd", "profile": "puckapp.cli.calibrate_cmd",
+    "validate": "puckapp.cli.calibrate_cmd", "study": "puckapp.cli.calibrate_cmd",
+    "doctor": "puckapp.cli.doctor",
+}
+
 
 DESCRIPTION = ("Ice-hockey shot accuracy from a short motion capture: extract the puck's launch state, "
                "fly it with a 6-DOF aerodynamic model to the target plane, and report where the shot "
                "went. With no command, opens the terminal UI.")
 
 
-class _Parser(argparse.ArgumentParser):
-    """ArgumentParser whose errors are one line and exit code 2."""
+def _parser_class():
+    import argparse
 
-    def error(self, message: str) -> None:  # type: ignore[override]
-        from puckapp.display import printable
+    class _Parser(argparse.ArgumentParser):
+        """ArgumentParser whose errors are one line and exit code 2."""
 
-        sys.stderr.write(f"puckapp: error: {printable(message)}\n")
-        raise SystemExit(2)
+        def error(self, message: str) -> None:  # type: ignore[override]
+            from puckapp.display import printable
+
+            sys.stderr.write(f"puckapp: error: {printable(message)}\n")
+            raise SystemExit(2)
+
+    return _Parser
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _command_of(args: Sequence[str]) -> str | None:
+    """The command word of an argument list (after a global --data DIR), or None."""
+    i = 0
+    while i < len(args):
+        a = args[i]
+        if a == "--data":
+            i += 2
+        elif a.startswith("--data="):
+            i += 1
+        elif a.startswith("-"):
+            return None
+        else:
+            return a
+    return None
+
+
+def build_parser(command: str | None = None):
+    """The full parser, or with a known command only that command's module registered."""
+    import importlib
+
+    _Parser = _parser_class()
     parser = _Parser(prog="puckapp", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"puckapp {__version__}")
     parser.add_argument("--data", dest="global_data", metavar="DIR", default=None,
                         help="data directory for any command (also accepted after the command); "
                              "alone, opens the terminal UI on it")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name in COMMAND_MODULES:
+    module = COMMANDS.get(command) if command else None
+    for name in (module,) if module in COMMAND_MODULES else COMMAND_MODULES:
         importlib.import_module(name).register(sub)
     return parser
 
@@ -67,19 +107,30 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; library warnings are silenced and puckapp's own are one line each."""
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    if args_list == ["--version"]:  # the fast path: nothing else to import
+        sys.stdout.write(f"puckapp {__version__}\n")
+        return 0
+    import os
+    import warnings
+
+    from puckapp.errors import PuckappWarning
+
     with warnings.catch_warnings():
         if not os.environ.get("PUCKAPP_DEBUG"):
             warnings.simplefilter("ignore")
             warnings.simplefilter("default", PuckappWarning)
             warnings.showwarning = _show_warning
-        return _main(argv)
+        return _main(args_list)
 
 
-def _main(argv: Sequence[str] | None = None) -> int:
+def _main(args_list: list[str]) -> int:
+    import os
+
     from puckapp.display import printable
+    from puckapp.errors import PuckappError
 
-    args_list = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
+    parser = build_parser(_command_of(args_list) or ("tui" if not args_list else None))
     if not args_list:
         if "tui" in parser._subparsers._group_actions[0].choices:  # type: ignore[union-attr]
             args_list = ["tui"]

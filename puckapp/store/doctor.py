@@ -514,7 +514,9 @@ def summary_lines(report: DoctorReport) -> list[str]:
     c = report.counts
     head = (f"store {report.data_dir}: schema v{c.get('schema_version', '?')}, {c.get('players', '?')} player(s), "
             f"{c.get('sessions', '?')} session(s), {c.get('shots', '?')} shot(s), {c.get('captures', 0)} capture file(s)")
-    lines = [head, "checked: " + ", ".join(report.checks)]
+    from puckapp.physics import compiled
+
+    lines = [head, "checked: " + ", ".join(report.checks), compiled.status().line()]
     lines += [f"repaired: {r}" for r in report.repaired]
     for f in report.findings:
         tag = "note   " if f.kind == "orphan_capture" else "problem"
