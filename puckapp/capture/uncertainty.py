@@ -79,16 +79,19 @@ class ImpactUncertainty:
 
 def marker_noise(points: np.ndarray, body: np.ndarray, track: PuckTrack, rows: tuple[int, int]) -> tuple[float, int]:
     """(sigma per coordinate in m, degrees of freedom) from the phase frames' rigid-body fit residual."""
-    rss, dof = 0.0, 0
-    for k in range(*rows):
-        if not track.measured[k]:
-            continue
-        vis = ~np.isnan(points[k]).any(axis=1)
-        if vis.sum() < 3:
-            continue
-        model = track.com_raw[k] + Rotation.from_quat(track.quat[k]).apply(body[vis])
-        rss += float(np.sum((points[k][vis] - model) ** 2))
-        dof += 3 * int(vis.sum()) - 6
+    ks = np.arange(*rows)
+    ks = ks[track.measured[ks]]
+    vis = ~np.isnan(points[ks]).any(axis=2)  # (m, k)
+    n_vis = vis.sum(axis=1)
+    ks, vis, n_vis = ks[n_vis >= 3], vis[n_vis >= 3], n_vis[n_vis >= 3]
+    if not ks.size:
+        return math.nan, 0
+    # every frame's model of all markers at once; unseen markers contribute nothing
+    rot = Rotation.from_quat(track.quat[ks]).as_matrix()
+    model = track.com_raw[ks][:, None, :] + np.einsum("mij,kj->mki", rot, body)
+    resid = np.where(vis[:, :, None], points[ks] - model, 0.0)
+    rss = float(np.sum(resid ** 2))
+    dof = int(np.sum(3 * n_vis - 6))
     return (math.sqrt(rss / dof) if dof > 0 else math.nan), dof
 
 
@@ -100,6 +103,18 @@ def _left_jacobian_inv(phi: np.ndarray) -> np.ndarray:
         return np.eye(3) - 0.5 * k
     c = 1.0 / theta**2 - (1.0 + math.cos(theta)) / (2.0 * theta * math.sin(theta))
     return np.eye(3) - 0.5 * k + c * (k @ k)
+
+
+def _left_jacobian_inv_many(phi: np.ndarray) -> np.ndarray:
+    """_left_jacobian_inv for rows of rotation vectors (m, 3) -> (m, 3, 3)."""
+    theta = np.linalg.norm(phi, axis=1)
+    k = np.zeros((len(phi), 3, 3))
+    k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -phi[:, 2], phi[:, 1], -phi[:, 0]
+    k[:, 1, 0], k[:, 2, 0], k[:, 2, 1] = phi[:, 2], -phi[:, 1], phi[:, 0]
+    small = theta < 1e-6
+    th = np.where(small, 1.0, theta)
+    c = np.where(small, 0.0, 1.0 / th**2 - (1.0 + np.cos(th)) / (2.0 * th * np.sin(th)))
+    return np.eye(3) - 0.5 * k + c[:, None, None] * (k @ k)
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -116,17 +131,21 @@ def launch_covariance(points: np.ndarray, body: np.ndarray, track: PuckTrack, ro
     dt = t - 0.5 * (t[0] + t[-1])
     rots = Rotation.from_quat(track.quat[idx])
     s2 = sigma * sigma
-    # Per-frame rotation error covariance (global) and centre-of-markers variance.
-    sig_th = np.empty((n_f, 3, 3))
-    var_c = np.empty(n_f)
-    for i, k in enumerate(idx):
-        vis = ~np.isnan(points[k]).any(axis=1)
-        bb = body[vis] if vis.sum() >= 3 else body
-        c = bb - bb.mean(axis=0)
-        m = sum(float(cj @ cj) * np.eye(3) - np.outer(cj, cj) for cj in c)
-        r = rots[i].as_matrix()
-        sig_th[i] = r @ (s2 * np.linalg.inv(m)) @ r.T
-        var_c[i] = s2 / max(int(vis.sum()), 3)
+    # Per-frame rotation error covariance (global) and centre-of-markers variance; the body-frame
+    # part depends only on which markers a frame sees (computed once per visibility pattern).
+    vis_all = ~np.isnan(points[idx]).any(axis=2)  # (n_f, k)
+    inv_m: dict[bytes, np.ndarray] = {}
+    body_inv = np.empty((n_f, 3, 3))
+    for i in range(n_f):
+        vis = vis_all[i] if vis_all[i].sum() >= 3 else np.ones(len(body), bool)
+        key = vis.tobytes()
+        if key not in inv_m:
+            c = body[vis] - body[vis].mean(axis=0)
+            inv_m[key] = np.linalg.inv(np.sum(c * c) * np.eye(3) - c.T @ c)
+        body_inv[i] = inv_m[key]
+    r = rots.as_matrix()
+    sig_th = s2 * (r @ body_inv @ np.swapaxes(r, 1, 2))
+    var_c = s2 / np.maximum(vis_all.sum(axis=1), 3)
     n = Rotation.from_quat(orientation).apply([0.0, 0.0, 1.0])
     e1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
     e1 /= np.linalg.norm(e1)
@@ -135,13 +154,12 @@ def launch_covariance(points: np.ndarray, body: np.ndarray, track: PuckTrack, ro
 
     # Angular velocity: slope of the accumulated steps; coefficients G_k of each frame's error.
     w = (dt - dt.mean()) / np.sum((dt - dt.mean()) ** 2)
-    big_w = np.array([w[i + 1:].sum() for i in range(n_f - 1)])  # weight of step i in the slope
+    big_w = np.cumsum(w[::-1])[::-1][1:]  # weight of step i in the slope: sum of w[i + 1:]
     steps = rots[1:] * rots[:-1].inv()
+    jl = _left_jacobian_inv_many(steps.as_rotvec()) * big_w[:, None, None]  # (n_f - 1, 3, 3)
     g = np.zeros((n_f, 3, 3))
-    for i in range(n_f - 1):
-        jl = _left_jacobian_inv(steps[i].as_rotvec())
-        g[i + 1] += big_w[i] * jl
-        g[i] -= big_w[i] * jl @ steps[i].as_matrix()
+    g[1:] += jl
+    g[:-1] -= jl @ steps.as_matrix()
     # Mean-normal tilt: a = proj @ mean(dtheta_k).
     h_tilt = np.repeat((proj / n_f)[None], n_f, axis=0)  # (n_f, 2, 3)
     cov_w = np.einsum("kab,kbc,kdc->ad", g, sig_th, g)

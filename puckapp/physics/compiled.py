@@ -35,6 +35,7 @@ MAX_ROWS = 256
 MAX_KNOTS = 2 * (MAX_ROWS + 3) - 1
 RECORD_SIZE = 29
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-pthread")
+SMALL_BATCH = 64  # batches below this run on the calling thread
 ERR_MAX_STEPS = 5
 ERR_STEP_TOO_SMALL = 6
 
@@ -316,6 +317,8 @@ def fly_batch(y0: np.ndarray, params, stop, rtol: float, *, chunk: int = 65536, 
     y_out = np.empty((N_STATE, n))
     code = np.empty(n, dtype=np.int8)
     nt = threads() if n_threads is None else n_threads
+    if n_threads is None and n < SMALL_BATCH:
+        nt = 1  # a few shots: starting threads costs more than it gains, most of all on a busy machine
     for start in range(0, n, chunk):
         m = min(n, start + chunk) - start
         rows = np.ascontiguousarray(y0[:, start:start + m].T)
