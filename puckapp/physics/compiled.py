@@ -34,7 +34,7 @@ N_STATE = 14
 MAX_ROWS = 256
 MAX_KNOTS = 2 * (MAX_ROWS + 3) - 1
 RECORD_SIZE = 29
-CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-pthread")
+CFLAGS = ("-std=c99", "-O3", "-ffp-contract=off", "-fPIC", "-shared", "-pthread")
 SMALL_BATCH = 64  # batches below this run on the calling thread
 ERR_MAX_STEPS = 5
 ERR_STEP_TOO_SMALL = 6
@@ -151,13 +151,6 @@ def build(dest_dir: Path | None = None) -> Path:
     return target
 
 
-def _prebuilt() -> Path | None:
-    """A library built at install time next to the sources (setup.py's build hook), if any."""
-    for path in NATIVE_DIR.glob(f"libpuck_core*{_lib_suffix()}"):
-        return path
-    return None
-
-
 def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.puck_api_version.restype = ctypes.c_int
     lib.puck_struct_size.restype = ctypes.c_long
@@ -193,7 +186,7 @@ def _load() -> tuple[ctypes.CDLL | None, CoreStatus]:
             status = CoreStatus(False, "PUCKAPP_ENGINE=numpy")
         else:
             try:
-                path = _prebuilt() or build()
+                path = build()
                 lib = _declare(ctypes.CDLL(str(path)))
                 if lib.puck_api_version() != API_VERSION:
                     raise PuckappError(f"{path}: API version {lib.puck_api_version()}, expected {API_VERSION}")
