@@ -328,10 +328,13 @@ def fit_phase(track: PuckTrack, release: int, rows: tuple[int, int], gravity: fl
         smooth = Rotation.from_rotvec(np.outer(dt, spin_axis)) * orient
         if precession is not None:  # the normal itself turns (global frame), on top of the spin
             smooth = Rotation.from_rotvec(np.outer(dt, np.asarray(precession, float))) * smooth
-        for i, k in enumerate(idx):
-            vis = ~np.isnan(points[k]).any(axis=1)
-            if vis.sum() >= 3:
-                pos[i] = points[k][vis].mean(axis=0) - smooth[i].apply(body[vis].mean(axis=0))
+        vis_all = ~np.isnan(points[idx]).any(axis=2)  # (frames, k)
+        full = vis_all.all(axis=1)
+        if full.any():  # every marker seen: one batched rotation of the marker set's centre
+            pos[full] = points[idx[full]].mean(axis=1) - smooth[np.flatnonzero(full)].apply(body.mean(axis=0))
+        for i in np.flatnonzero(~full & (vis_all.sum(axis=1) >= 3)):
+            vis = vis_all[i]
+            pos[i] = points[idx[i]][vis].mean(axis=0) - smooth[int(i)].apply(body[vis].mean(axis=0))
     acc = np.array([0.0, 0.0, -gravity]) if acceleration is None else np.asarray(acceleration, float)
     pos -= 0.5 * np.outer(dt**2, acc)
     coef, *_ = np.linalg.lstsq(design, pos, rcond=None)
