@@ -8,7 +8,7 @@ import numpy as np
 from puckapp.cli.main import main
 from puckapp.physics import ModelParams, Stop, launch_from_angles, simulate
 from puckapp.store import open_store
-from puckapp.store.profiles import add_profile
+from puckapp.store.profiles import add_profile, list_profiles
 
 PROFILE = {"cl_scale": 1.23, "cd_scale": 1.05, "cm_scale": 0.95, "magnus": True, "magnus_k": 0.2}
 KEYS = ("cl_scale", "cd_scale", "cm_scale", "magnus", "magnus_k")
@@ -43,6 +43,11 @@ def test_the_profile_is_baked_into_the_start_values_and_the_flight(fmu_path, tmp
     assert {k: got[k] for k in KEYS} == PROFILE and md.guid != base.guid
     assert {k: v for k, v in got.items() if k not in KEYS} == {k: v for k, v in default.items() if k not in KEYS}
     assert default["magnus"] is False and default["cl_scale"] == 1.0
+    # the (native) model description names the profile, its fit date and its parameters
+    with open_store(data) as store:
+        fitted = list_profiles(store)[0].created_at
+    assert f"model profile 'rink', fitted {fitted}" in md.description
+    assert all(f"{k} {PROFILE[k]}" in md.description for k in KEYS)
 
     # The model itself, not only the XML: both FMUs against puckapp's own flight of the same launch.
     launch = launch_from_angles(got["speed"], got["elevation"], got["azimuth"], got["aoa"], got["spin"],
