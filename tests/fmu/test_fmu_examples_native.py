@@ -99,3 +99,22 @@ def test_ecos_runs_the_native_fmu_without_python(native_examples, tmp_path):
         print(f"ecos run {k}: impact_time {impact:.6f} s, distance {distance:.4f} m")
         # ecos writes 6 decimals
         assert abs(impact - ref["impact_time"]) < 1e-6 and abs(distance - ref["distance"]) < 1e-6
+
+
+def test_ecos_runs_the_ssp_to_the_landing(native_examples, tmp_path):
+    """The SSP in ecos under env -i: native PuckFlight, and the Python WindSource whose wrapper finds
+    its Python's home from libpython (dladdr)."""
+    exe, libdir = _ecos()
+    runner = tmp_path / "ecos"
+    shutil.copy2(exe, runner)
+    runner.chmod(runner.stat().st_mode | stat.S_IXUSR)
+    env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "LD_LIBRARY_PATH": str(libdir)}
+    r = subprocess.run([str(runner), "simulate", "--path", str(native_examples / "puck_wind.ssp"),
+                        "--stopTime", "1.2", "--stepSize", "0.001"],
+                       cwd=tmp_path, capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    rows = list(csv.reader(open(next(tmp_path.glob("*.csv")))))
+    last = dict(zip((c.strip() for c in rows[0]), (c.strip() for c in rows[-1])))
+    impact = float(last["puck::impact_time[REAL]"])
+    print(f"puck_wind.ssp in ecos: lands at {impact:.6f} s")
+    assert 1.1 < impact < 1.2
