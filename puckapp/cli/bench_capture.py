@@ -1,7 +1,8 @@
 """The capture section of `puckapp bench`: analyse a synthetic 1 s, 240 Hz Vicon CSV shot capture.
 
 capture_analysis_ms: median over 20 runs of analyze_capture (read + identify + track + fit + model
-to a 10 m target plane + measured position), aero on.
+to a 10 m target plane + measured position), aero on; capture_analysis_cpu_ms the same runs' CPU time
+of this thread (on a loaded machine the wall time grows with the other processes, this does not).
 capture_reference_ms: median over 20 runs of the honest baseline beside it: reading the same file's
 numbers with Python's csv module into floats (no analysis at all), i.e. the cost of just looking at
 the data the way a hand-written script would.
@@ -39,6 +40,16 @@ def _csv_floats(path: Path) -> int:
     return n
 
 
+def _median_cpu_ms(fn, runs: int) -> float:
+    """Median CPU time of this thread running fn, ms: what a busy machine's other processes do not add."""
+    times = []
+    for _ in range(runs):
+        t0 = time.thread_time()
+        fn()
+        times.append(time.thread_time() - t0)
+    return statistics.median(times) * 1e3
+
+
 def _median_ms(fn, runs: int) -> float:
     times = []
     for _ in range(runs):
@@ -64,6 +75,7 @@ def bench_capture(args=None, runs: int = 20) -> dict:
         write_capture(sc.capture, path, "vicon-csv")
         result = analyze_capture(path, options, params)  # warm-up (imports, caches)
         analysis = _median_ms(lambda: analyze_capture(path, options, params), runs)
+        analysis_cpu = _median_cpu_ms(lambda: analyze_capture(path, options, params), runs)
         reference = _median_ms(lambda: _csv_floats(path), runs)
         read = _median_ms(lambda: read_capture(path), runs)
         for fmt, ext in (("c3d", "c3d"), ("qtm-tsv", "tsv")):
@@ -82,7 +94,8 @@ def bench_capture(args=None, runs: int = 20) -> dict:
     spread = _median_ms(lambda: impact_uncertainty(state, result.launch_covariance, params,
                                                    result.impact.plane_y_m), runs)
     ident = _identification()
-    return {"capture_analysis_ms": analysis, "capture_reference_ms": reference, "capture_read_ms": read,
+    return {"capture_analysis_ms": analysis, "capture_analysis_cpu_ms": analysis_cpu,
+            "capture_reference_ms": reference, "capture_read_ms": read,
             "capture_uncertainty_ms": spread,
             "capture_read_c3d_ms": read_c3d, "capture_read_qtm_ms": read_qtm,
             "capture_c3d_inprocess_ms": inprocess, "capture_c3d_isolation_ratio": read_c3d / inprocess,
