@@ -6,11 +6,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from puckapp.physics.dynamics import N_STATE
 from puckapp.physics.integrate import (DEFAULT_CHUNK, DEFAULT_RTOL, STOP_CODES, Stop, _hermite_states,
-                                       fly_batch, fly_one, initial_state, initial_states)
+                                       face_normals, fly_batch, fly_one, initial_state, initial_states)
 from puckapp.physics.model import LaunchState, ModelParams
 
 
@@ -31,9 +30,11 @@ class Observables:
 def observables(states: np.ndarray, params: ModelParams) -> Observables:
     """Derived quantities of stacked states (14, N): the body quaternion is p * Rz(psi)."""
     s = np.asarray(states, float).reshape(N_STATE, -1)
-    p = Rotation.from_quat(s[6:10].T)  # normalises
-    q = p * Rotation.from_rotvec(np.column_stack([np.zeros((s.shape[1], 2)), s[13]]))
-    n = p.apply([0.0, 0.0, 1.0])
+    px, py, pz, pw = s[6:10] / np.sqrt(np.sum(s[6:10] ** 2, axis=0))  # normalised, as Rotation does
+    # q = p * Rz(psi): the quaternion product with (0, 0, sin(psi/2), cos(psi/2))
+    sh, ch = np.sin(0.5 * s[13]), np.cos(0.5 * s[13])
+    quat = np.column_stack([ch * px + sh * py, ch * py - sh * px, pw * sh + ch * pz, pw * ch - pz * sh])
+    n = face_normals(np.column_stack([px, py, pz, pw]))
     h = s[10:13].T
     hn = np.einsum("ij,ij->i", h, n)
     ws = hn / params.puck.inertia_axial
@@ -43,7 +44,6 @@ def observables(states: np.ndarray, params: ModelParams) -> Observables:
     us = np.linalg.norm(u, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         sin_a = np.where(us > 0, -np.einsum("ij,ij->i", u, n) / np.where(us > 0, us, 1.0), 0.0)
-    quat = q.as_quat()
     # One sign convention for the output quaternion: scalar part >= 0.
     quat *= np.where(quat[:, 3:4] < 0, -1.0, 1.0)
     return Observables(s[0:3].T.copy(), v.copy(), quat, omega, n,

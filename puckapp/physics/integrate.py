@@ -24,7 +24,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import DOP853
 from scipy.interpolate import CubicHermiteSpline
-from scipy.spatial.transform import Rotation
 
 from puckapp.errors import PuckappError
 from puckapp.physics.dynamics import N_STATE, Derivative
@@ -110,18 +109,24 @@ def initial_states(position: np.ndarray, velocity: np.ndarray, quaternion: np.nd
     _check_ranges(position, velocity, omega)
     if np.any(np.linalg.norm(quaternion, axis=1) < 1e-9):
         raise PuckappError("launch orientation quaternion must not be zero")
-    rot = Rotation.from_quat(quaternion)
-    n = rot.apply([0.0, 0.0, 1.0])
+    q = quaternion / np.linalg.norm(quaternion, axis=1)[:, None]  # as scipy's Rotation normalises
+    n = face_normals(q)
     ws = np.einsum("ij,ij->i", omega, n)
     wt = omega - ws[:, None] * n
     h = params.puck.inertia_transverse * wt + params.puck.inertia_axial * ws[:, None] * n
     y = np.empty((N_STATE, n_shots))
     y[0:3] = position.T
     y[3:6] = velocity.T
-    y[6:10] = rot.as_quat().T
+    y[6:10] = q.T
     y[10:13] = h.T
     y[13] = 0.0
     return y
+
+
+def face_normals(q: np.ndarray) -> np.ndarray:
+    """Third body axis in global axes, (N, 3), of unit quaternions q (N, 4; x, y, z, w)."""
+    x, y, z, w = q.T
+    return np.column_stack([2.0 * (x * z + y * w), 2.0 * (y * z - x * w), w * w - x * x - y * y + z * z])
 
 
 def _check_ranges(position: np.ndarray, velocity: np.ndarray, omega: np.ndarray) -> None:
