@@ -212,3 +212,17 @@ def test_fallback_is_said_and_concurrent_builds_are_safe(tmp_path):
     assert all(p.returncode == 0 for p in procs)
     assert len(libs) == 1
     assert [f.name for f in (tmp_path / "shared").iterdir()] == [Path(libs.pop()).name]  # no temp file left
+
+
+def test_bench_flight_reports_the_contract_keys():
+    """`puckapp bench --json` keys (speed is measured, not asserted; the impact difference is accuracy)."""
+    from puckapp.cli.bench import bench_flight
+
+    r = bench_flight(100, 10.0, 100)
+    for key in ("speedup", "single_shot_ms", "max_impact_diff_m", "batch_shots_per_s", "numpy_batch_shots_per_s",
+                "reference_shots_per_s", "speedup_vs_numpy_batch", "compiled_core_status"):
+        assert key in r
+    assert r["compiled_core"] is True and r["compiled_core_status"].startswith("compiled core: yes")
+    assert r["compared_shots"] == 100
+    assert 0.0 <= r["max_impact_diff_m"] <= 1e-6
+    assert r["speedup"] > 0 and r["single_shot_ms"] > 0
