@@ -29,6 +29,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "puckapp.cli.watch_cmd",
     "puckapp.cli.calibrate_cmd",
     "puckapp.cli.doctor",
+    "puckapp.cli.display_cmd",
 )
 
 
