@@ -78,9 +78,16 @@ def _display(args: argparse.Namespace) -> int:
     sys.stderr.write(f"puckapp display: serving {what} from {data_dir} (read-only) on {args.host}:{port}"
                      + ("" if local else "; every request needs the token in the URL above") + "; Ctrl+C stops\n")
     sys.stderr.flush()
+    hub = app.app.state.hub
+
+    class Server(uvicorn.Server):
+        def handle_exit(self, sig: int, frame: Any) -> None:
+            hub.closing = True        # open event streams end, so the server stops at once
+            super().handle_exit(sig, frame)
+
     config = uvicorn.Config(app, log_level="warning", access_log=False, lifespan="on",
-                            timeout_graceful_shutdown=1, server_header=False)
-    server = uvicorn.Server(config)
+                            timeout_graceful_shutdown=5, server_header=False)
+    server = Server(config)
     try:
         server.run(sockets=[sock])
     finally:

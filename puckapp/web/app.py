@@ -30,6 +30,7 @@ from puckapp.web.security import Guard
 
 STATIC_DIR = Path(__file__).resolve().parent / "static"
 HEARTBEAT_S = 15.0
+WAKE_S = 0.5          # an event stream looks this often whether the server is stopping
 
 
 def _clean(v: Any) -> Any:
@@ -119,11 +120,16 @@ def create_app(data_dir: str | Path, *, session_id: int | None = None, token: st
         async def stream():
             revision = start
             yield f"retry: 1000\nevent: hello\ndata: {json.dumps({'revision': revision})}\n\n"
-            while True:
-                changes = await hub.wait(revision, HEARTBEAT_S)
+            quiet = 0.0
+            while not hub.closing:
+                changes = await hub.wait(revision, WAKE_S)
                 if not changes:
-                    yield ": keep-alive\n\n"
+                    quiet += WAKE_S
+                    if quiet >= HEARTBEAT_S:
+                        quiet = 0.0
+                        yield ": keep-alive\n\n"
                     continue
+                quiet = 0.0
                 revision = max(c.revision for c in changes)
                 for c in changes:
                     if want is not None and c.session_id != want:

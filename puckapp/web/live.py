@@ -82,6 +82,7 @@ class Hub:
         self._cond: asyncio.Condition | None = None
         self._task: asyncio.Task | None = None
         self._warned = False
+        self.closing = False          # set when the server stops: event streams end
 
     async def start(self) -> None:
         self._cond = asyncio.Condition()
@@ -126,7 +127,7 @@ class Hub:
         return [c for c in self.changes if c.revision > revision]
 
     async def wait(self, revision: int, timeout_s: float) -> list[Change]:
-        """The changes after `revision`, waiting up to timeout_s for some (empty on timeout)."""
+        """The changes after `revision`, waiting up to timeout_s for some (empty on timeout or when closing)."""
         assert self._cond is not None
         if self.revision > revision:
             return self.since(revision)

@@ -86,13 +86,15 @@ def start_display(data: Path, *args: str) -> Display:
     return Display(proc, line[0].strip())
 
 
-def stop_display(d: Display) -> None:
+def stop_display(d: Display) -> tuple[int, str]:
+    """SIGTERM, as a service manager stops it: (exit code, stderr)."""
     d.proc.terminate()
     try:
-        d.proc.wait(15)
+        d.proc.wait(30)
     except subprocess.TimeoutExpired:
         d.proc.kill()
         d.proc.wait(5)
+    return d.proc.returncode, d.proc.stderr.read()
 
 
 @pytest.fixture

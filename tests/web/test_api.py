@@ -258,3 +258,23 @@ def test_display_url_form():
     assert display_url("0.0.0.0", 8765, 1, "t").startswith("http://") and "0.0.0.0" not in display_url("0.0.0.0", 8765, 1)
     assert is_local("127.0.0.1") and is_local("localhost") and is_local("::1") and is_local("127.0.0.2")
     assert not is_local("0.0.0.0") and not is_local("192.168.1.20") and not is_local("::")
+
+
+def test_root_follows_the_session_of_the_newest_shot(data_dir):
+    from puckapp.store import TargetSpec, create_session, open_store
+    from puckapp.store.importer import import_captures
+    from tests.web.conftest import CAPTURES
+
+    with client(data_dir) as c:
+        assert c.get("/api/lane").json()["session"]["id"] == 1
+        with open_store(data_dir) as store:
+            s2 = create_session(store, date="2026-12-12", air_density=1.2883, reference_marker="REF",
+                                targets=[TargetSpec("near", (2.0, 6.0, 0.76))])
+            import_captures(store, [CAPTURES / "s1_sam_wrist_near_04.tsv"], session_id=s2.id,
+                            player="Sam Okafor", shot_type="wrist", target="near")
+        lane = c.get("/api/lane").json()
+        assert lane["session"]["id"] == s2.id and lane["latest"]["player"] == "Sam Okafor"
+        assert lane["earlier"] == [] and lane["today"]["n"] == 1
+        assert c.get("/api/latest", params={"session": 1}).json()["player"] == "Alex Tremblay"
+    with client(data_dir, session_id=1) as c:            # `puckapp display --session 1` stays on 1
+        assert c.get("/api/lane").json()["latest"]["player"] == "Alex Tremblay"

@@ -155,19 +155,26 @@ def test_non_local_bind_without_the_token_gets_401(data_dir):
         stop_display(d)
 
 
-def test_event_stream_announces_a_new_shot(display, data_dir):
-    with httpx.Client(timeout=30) as c, c.stream("GET", f"{display.base}/api/events", params={"session": 1}) as r:
-        assert r.headers["content-type"].startswith("text/event-stream")
-        lines = r.iter_lines()
-        assert next(lines).startswith("retry:")
-        shot = _import(data_dir, "s1_sam_wrist_near_03.c3d", "Sam Okafor")
-        got = None
-        for line in lines:
-            if line.startswith("data:") and '"change"' in line:
-                got = json.loads(line[5:])
-                break
+def test_event_stream_announces_a_new_shot_and_the_server_stops_with_streams_open(data_dir):
+    d = start_display(data_dir, "--session", "1")
+    try:
+        with httpx.Client(timeout=30) as c, c.stream("GET", f"{d.base}/api/events", params={"session": 1}) as r:
+            assert r.headers["content-type"].startswith("text/event-stream")
+            lines = r.iter_lines()
+            assert next(lines).startswith("retry:")
+            shot = _import(data_dir, "s1_sam_wrist_near_03.c3d", "Sam Okafor")
+            got = None
+            for line in lines:
+                if line.startswith("data:") and '"change"' in line:
+                    got = json.loads(line[5:])
+                    break
+            rc, err = stop_display(d)          # while this stream is still open
+    finally:
+        if d.proc.poll() is None:
+            stop_display(d)
     assert got["change"] == "new" and got["shot_id"] == shot["id"] and got["session_id"] == 1
     assert got["shot"]["x_cm"] == shot["prediction"]["x_cm"] and got["shot"]["player"] == "Sam Okafor"
+    assert rc == 0 and "Traceback" not in err and "ERROR" not in err, err
 
 
 def test_display_refuses_a_bad_session_and_a_busy_port(data_dir):
