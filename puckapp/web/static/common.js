@@ -111,6 +111,12 @@ function drawFace(svg, opts) {
   return g;
 }
 
+// The shape of an element on the page (width / height), to fill it with the target face.
+function aspectOf(node, fallback) {
+  const r = node.getBoundingClientRect();
+  return r.width > 0 && r.height > 0 ? r.width / r.height : (fallback || 1.5);
+}
+
 function puck(g, x, z, cls, r) {
   return svgEl("circle", { cx: x.toFixed(2), cy: (-z).toFixed(2), r: r || PUCK_R_CM, class: cls }, g);
 }

@@ -70,10 +70,6 @@ function render(view) {
   document.body.dataset.shotId = String(shot.shot_id);
 }
 
-function aspectOf(svg) {
-  const r = svg.getBoundingClientRect();
-  return r.width > 0 && r.height > 0 ? r.width / r.height : 1.5;
-}
 
 let pending = false, again = false;
 async function refresh() {

@@ -80,12 +80,13 @@ async function main() {
   // the net face, from the shooter
   const front = $("front");
   const pts = s.x_cm != null ? [{ x: s.x_cm, z: s.z_cm }] : [];
-  const g = drawFace(front, { diameterCm: tg.diameter_m * 100, heightCm: (tg.centre_m[2] - ice) * 100, points: pts, aspect: 2.4 });
+  const g = drawFace(front, { diameterCm: tg.diameter_m * 100, heightCm: (tg.centre_m[2] - ice) * 100, points: pts, aspect: aspectOf(front) });
   if (s.x_cm != null) {
     const x = s.x_cm, z = -s.z_cm;
     svgEl("path", { d: `M ${x - 6} ${z - 6} L ${x + 6} ${z + 6} M ${x - 6} ${z + 6} L ${x + 6} ${z - 6}`, class: "endmark big" }, g);
   }
   document.body.dataset.ready = "1";
 }
+
 
 document.addEventListener("DOMContentLoaded", main);
