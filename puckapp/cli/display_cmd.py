@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import errno
+import signal
 import socket
 import sys
 from typing import Any
@@ -70,6 +71,24 @@ def _display(args: argparse.Namespace) -> int:
     sock = _bind(args.host, args.port)
     port = sock.getsockname()[1]
     app = create_app(data_dir, session_id=args.session, token=token, local=local)
+    hub = app.app.state.hub
+
+    class Server(uvicorn.Server):
+        """uvicorn's server, stopping on SIGINT / SIGTERM with exit 0 (uvicorn re-raises the signal
+        after its shutdown; `puckapp watch` and this command end normally on either)."""
+
+        def handle_exit(self, sig: int, frame: Any) -> None:
+            hub.closing = True        # open event streams end, so the server stops at once
+            if self.should_exit and sig == signal.SIGINT:
+                self.force_exit = True    # a second Ctrl+C: stop now
+            self.should_exit = True
+
+    config = uvicorn.Config(app, log_level="warning", access_log=False, lifespan="on",
+                            timeout_graceful_shutdown=5, server_header=False)
+    server = Server(config)
+    # A signal between the URL being printed and uvicorn taking over stops it too (exit 0).
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, server.handle_exit)
     url = display_url(args.host, port, args.session, token)
     sys.stdout.write(url + "\n")
     sys.stdout.flush()
@@ -78,20 +97,11 @@ def _display(args: argparse.Namespace) -> int:
     sys.stderr.write(f"puckapp display: serving {what} from {data_dir} (read-only) on {args.host}:{port}"
                      + ("" if local else "; every request needs the token in the URL above") + "; Ctrl+C stops\n")
     sys.stderr.flush()
-    hub = app.app.state.hub
-
-    class Server(uvicorn.Server):
-        def handle_exit(self, sig: int, frame: Any) -> None:
-            hub.closing = True        # open event streams end, so the server stops at once
-            super().handle_exit(sig, frame)
-
-    config = uvicorn.Config(app, log_level="warning", access_log=False, lifespan="on",
-                            timeout_graceful_shutdown=5, server_header=False)
-    server = Server(config)
     try:
         server.run(sockets=[sock])
     finally:
         sock.close()
+    sys.stderr.write("puckapp display: stopped\n")
     return 0
 
 
