@@ -39,6 +39,18 @@ def database_exists(data_dir: str | os.PathLike[str]) -> bool:
     return _stat(Path(data_dir).expanduser() / DB_FILENAME) is not None
 
 
+def database_identity(store: Store) -> tuple | None:
+    """What tells a reader that its store's database file is another one now (inode), or, for a store
+    read into memory because its schema was older, that the file has changed (size, mtime); None
+    without a file. A live view re-opens when this changes."""
+    try:
+        st = os.stat(store.db_path)
+    except OSError:
+        return None
+    copied = not store.ephemeral and store.conn.execute("PRAGMA database_list").fetchone()[2] == ""
+    return (st.st_ino, st.st_size, st.st_mtime_ns) if copied else (st.st_ino,)
+
+
 @dataclass(frozen=True)
 class ShotRevision:
     """What a live view needs to notice a change to one shot without reading its JSON."""

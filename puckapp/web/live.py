@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from puckapp.store import Store
-from puckapp.store.live import ShotRevision, database_exists, open_read_only, shot_revisions
+from puckapp.store.live import ShotRevision, database_exists, database_identity, open_read_only, shot_revisions
 
 T = TypeVar("T")
 POLL_S = 0.3
@@ -42,13 +42,20 @@ class Reader:
         self.data_dir = data_dir
         self.lock = threading.Lock()
         self.store: Store = open_read_only(data_dir)
+        self._file = self._identity()
+
+    def _identity(self) -> tuple | None:
+        return database_identity(self.store)
 
     def run(self, fn: Callable[..., T], *args: Any) -> T:
-        """fn(store, *args) with the Store to itself."""
+        """fn(store, *args) with the Store to itself; re-opened first when the database file appeared,
+        was replaced (e.g. by doctor --repair) or, for an in-memory copy, changed."""
         with self.lock:
-            if self.store.ephemeral and database_exists(self.data_dir):
+            if (self.store.ephemeral and database_exists(self.data_dir)) or (
+                    not self.store.ephemeral and self._identity() != self._file):
                 self.store.close()
                 self.store = open_read_only(self.data_dir)
+                self._file = self._identity()
             return fn(self.store, *args)
 
     def close(self) -> None:

@@ -278,3 +278,26 @@ def test_root_follows_the_session_of_the_newest_shot(data_dir):
         assert c.get("/api/latest", params={"session": 1}).json()["player"] == "Alex Tremblay"
     with client(data_dir, session_id=1) as c:            # `puckapp display --session 1` stays on 1
         assert c.get("/api/lane").json()["latest"]["player"] == "Alex Tremblay"
+
+
+def test_reader_opens_a_database_that_appears_later_and_a_replaced_one(data_dir, tmp_path):
+    import shutil
+
+    from puckapp.store.live import shot_revisions
+    from puckapp.web.live import Reader
+
+    empty = tmp_path / "later"
+    empty.mkdir()
+    reader = Reader(empty)
+    assert reader.store.ephemeral and reader.run(shot_revisions) == {}
+    shutil.copy(data_dir / "puckapp.sqlite3", empty / "puckapp.sqlite3")   # a store appears (copied, closed)
+    assert sorted(reader.run(shot_revisions)) == [1, 2, 3, 4]
+    assert not reader.store.ephemeral and (empty / "puckapp.sqlite3").stat().st_size > 0
+    # the file is replaced by another database (as a restore from backup would): the reader follows
+    other = tmp_path / "other"
+    shutil.copytree(data_dir, other)
+    puckapp("shot", "delete", "4", "--yes", "--data", str(other))
+    shutil.copy(other / "puckapp.sqlite3", empty / "new.sqlite3")
+    (empty / "new.sqlite3").replace(empty / "puckapp.sqlite3")
+    assert sorted(reader.run(shot_revisions)) == [1, 2, 3]
+    reader.close()
