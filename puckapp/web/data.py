@@ -11,7 +11,7 @@ import math
 from typing import Any
 
 from puckapp.analysis.accuracy import NET_HEIGHT_M, NET_WIDTH_M, accuracy_table, session_trend
-from puckapp.analysis.ellipse import dispersion_ellipse
+from puckapp.analysis.ellipse import shot_type_ellipses
 from puckapp.errors import PuckappError
 from puckapp.store import Store, get_player, get_session, list_sessions, list_shots
 from puckapp.store.models import Session, Shot
@@ -222,11 +222,9 @@ def player_view(store: Store, player_id: int, session_id: int | None) -> dict[st
         sel = [(sid, p) for sid, p in zip(ok_ids, points) if p.target == t.name]
         if not sel:
             continue
-        ellipses = []
-        for kind in dict.fromkeys(p.shot_type for _, p in sel):
-            e = dispersion_ellipse([p for _, p in sel if p.shot_type == kind])
-            if e is not None:
-                ellipses.append({"shot_type": kind, **e.to_json(), "outline": e.outline(72)})
+        ellipses = [{"shot_type": kind, **e.to_json(), "outline_1sd": e.outline(1.0, 72),
+                     "outline_2sd": e.outline(2.0, 72)}
+                    for kind, e in shot_type_ellipses([p for _, p in sel], t.name).items()]
         faces.append({"target": t.name, "diameter_cm": 100.0 * t.diameter_m, "height_cm": 100.0 * t.height_m,
                       "points": [{"shot_id": sid, "shot_type": p.shot_type, "x_cm": 100.0 * p.x_m,
                                   "z_cm": 100.0 * p.z_m, "on_target": p.on_target} for sid, p in sel],

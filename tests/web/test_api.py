@@ -174,9 +174,14 @@ def test_player_view_numbers_are_the_report_numbers(data_dir):
     face = view["faces"][0]
     assert face["target"] == "near" and len(face["points"]) == 4
     (ell,) = face["ellipses"]
-    assert ell["shot_type"] == "wrist" and ell["n"] == 4 and ell["semi_major_cm"] >= ell["semi_minor_cm"] > 0
+    assert ell["shot_type"] == "wrist" and ell["n"] == 4 and ell["sd_major_cm"] >= ell["sd_minor_cm"] > 0
     xs = [p["x_cm"] for p in face["points"]]
+    zs = [p["z_cm"] for p in face["points"]]
     assert ell["centre_x_cm"] == pytest.approx(sum(xs) / len(xs))
+    import numpy as np
+    cov = np.cov(np.stack([xs, zs]), ddof=1)                    # the ellipse's SDs are the covariance's
+    assert ell["sd_major_cm"] ** 2 + ell["sd_minor_cm"] ** 2 == pytest.approx(np.trace(cov))
+    assert ell["sd_major_cm"] * ell["sd_minor_cm"] == pytest.approx(math.sqrt(np.linalg.det(cov)))
     assert view["trend"][0]["n"] == 4 and view["trend"][0]["date"] == "2026-11-14"
 
 
@@ -224,28 +229,31 @@ def test_dispersion_ellipse_axes_and_coverage():
     import numpy as np
 
     from puckapp.analysis.accuracy import ShotPoint
-    from puckapp.analysis.ellipse import dispersion_ellipse
+    from puckapp.analysis.ellipse import dispersion_ellipse, shot_type_ellipses
 
     rng = np.random.default_rng(3)
-    cov = np.array([[0.04, 0.018], [0.018, 0.0225]])           # m^2: sd 20 cm and 15 cm, correlated
-    xz = rng.multivariate_normal([0.05, -0.02], cov, size=4000)
-    pts = [ShotPoint("wrist", "near", float(x), float(z), 30.0) for x, z in xz]
-    e = dispersion_ellipse(pts)
-    vals, vecs = np.linalg.eigh(np.cov(100 * xz, rowvar=False))
-    k = math.sqrt(-2 * math.log(0.05))                          # chi-square(2) 95 % quantile, closed form
-    assert e.semi_major_cm == pytest.approx(k * math.sqrt(vals[1]), rel=1e-9)
-    assert e.semi_minor_cm == pytest.approx(k * math.sqrt(vals[0]), rel=1e-9)
+    cov = np.array([[400.0, 180.0], [180.0, 225.0]])           # cm^2: SD 20 cm and 15 cm, correlated
+    xz = rng.multivariate_normal([5.0, -2.0], cov, size=4000)
+    e = dispersion_ellipse(xz[:, 0], xz[:, 1])
+    vals, vecs = np.linalg.eigh(np.cov(xz, rowvar=False))
+    assert e.sd_major_cm == pytest.approx(math.sqrt(vals[1]), rel=1e-9)
+    assert e.sd_minor_cm == pytest.approx(math.sqrt(vals[0]), rel=1e-9)
     assert e.centre_x_cm == pytest.approx(5.0, abs=1.0) and e.centre_z_cm == pytest.approx(-2.0, abs=1.0)
     assert math.tan(math.radians(e.angle_deg)) == pytest.approx(vecs[1, 1] / vecs[0, 1], rel=1e-6)
-    # about 95 % of the shots inside
+    assert -90 < e.angle_deg <= 90
     a = math.radians(e.angle_deg)
-    u = (100 * xz[:, 0] - e.centre_x_cm) * math.cos(a) + (100 * xz[:, 1] - e.centre_z_cm) * math.sin(a)
-    v = -(100 * xz[:, 0] - e.centre_x_cm) * math.sin(a) + (100 * xz[:, 1] - e.centre_z_cm) * math.cos(a)
-    inside = np.mean((u / e.semi_major_cm) ** 2 + (v / e.semi_minor_cm) ** 2 <= 1)
-    assert inside == pytest.approx(0.95, abs=0.015)
-    outline = e.outline(8)
+    u = (xz[:, 0] - e.centre_x_cm) * math.cos(a) + (xz[:, 1] - e.centre_z_cm) * math.sin(a)
+    v = -(xz[:, 0] - e.centre_x_cm) * math.sin(a) + (xz[:, 1] - e.centre_z_cm) * math.cos(a)
+    d2 = (u / e.sd_major_cm) ** 2 + (v / e.sd_minor_cm) ** 2
+    assert np.mean(d2 <= 1) == pytest.approx(1 - math.exp(-0.5), abs=0.02)     # 39 % inside 1 SD
+    assert np.mean(d2 <= 4) == pytest.approx(1 - math.exp(-2.0), abs=0.015)    # 86 % inside 2 SD
+    outline = e.outline(2.0, 8)
     assert outline[0] == pytest.approx(outline[-1])
-    assert dispersion_ellipse(pts[:2]) is None
+    assert dispersion_ellipse(xz[:2, 0], xz[:2, 1]) is None
+    pts = [ShotPoint("slap" if i % 2 else "wrist", "near", x / 100, z / 100, 30.0) for i, (x, z) in enumerate(xz[:9])]
+    got = shot_type_ellipses(pts, "near")
+    assert list(got) == ["wrist", "slap"] and got["wrist"].n == 5 and got["slap"].n == 4
+    assert shot_type_ellipses(pts[:4], "near") == {}        # two of each: no ellipse
 
 
 def test_display_url_form():

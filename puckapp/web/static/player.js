@@ -14,12 +14,14 @@ function drawFaces(faces) {
     const svg = svgEl("svg", { class: "panel face", role: "img" }, box);
     svg.setAttribute("aria-label", f.target + " target face");
     const pts = f.points.map((p) => ({ x: p.x_cm, z: p.z_cm }));
-    for (const e of f.ellipses) for (const [x, z] of e.outline) pts.push({ x: x, z: z });
+    for (const e of f.ellipses) for (const [x, z] of e.outline_2sd) pts.push({ x: x, z: z });
     const g = drawFace(svg, { diameterCm: f.diameter_cm, heightCm: f.height_cm, points: pts, aspect: 1.55 });
     svg.setAttribute("width", "100%");
     for (const e of f.ellipses) {
-      const d = e.outline.map(([x, z], i) => (i ? "L" : "M") + x.toFixed(2) + " " + (-z).toFixed(2)).join(" ") + " Z";
-      svgEl("path", { d: d, class: "ell-" + kindClass(e.shot_type) }, g);
+      for (const [key, cls] of [["outline_2sd", " sd2"], ["outline_1sd", " sd1"]]) {
+        const d = e[key].map(([x, z], i) => (i ? "L" : "M") + x.toFixed(2) + " " + (-z).toFixed(2)).join(" ") + " Z";
+        svgEl("path", { d: d, class: "ell-" + kindClass(e.shot_type) + cls }, g);
+      }
     }
     for (const p of f.points) {
       const c = puck(g, p.x_cm, p.z_cm, "pt-" + kindClass(p.shot_type), 4.2);
@@ -85,7 +87,7 @@ function render(v) {
   const lg = $("legend"); clear(lg);
   const kinds = [...new Set(v.faces.flatMap((f) => f.points.map((p) => p.shot_type)))];
   for (const k of kinds) { const s = el("span", null, null, lg); el("span", "sw " + kindClass(k), null, s); s.appendChild(document.createTextNode(k)); }
-  if (kinds.length) el("span", null, "dashed: 95 % dispersion ellipse per shot type (3 shots or more)", lg);
+  if (kinds.length) el("span", null, "dispersion ellipse per shot type, 1 SD solid and 2 SD dashed, as in the PDF report (3 shots or more)", lg);
   drawFaces(v.faces);
   drawCells(v.cells);
   drawTrend(v.trend);
