@@ -87,7 +87,7 @@ function render(v) {
   const lg = $("legend"); clear(lg);
   const kinds = [...new Set(v.faces.flatMap((f) => f.points.map((p) => p.shot_type)))];
   for (const k of kinds) { const s = el("span", null, null, lg); el("span", "sw " + kindClass(k), null, s); s.appendChild(document.createTextNode(k)); }
-  if (kinds.length) el("span", null, "dispersion ellipse per shot type, 1 SD solid and 2 SD dashed, as in the PDF report (3 shots or more)", lg);
+  if (kinds.length) el("span", null, "ellipses: 1 SD solid, 2 SD dashed, as in the PDF report", lg);
   drawFaces(v.faces);
   drawCells(v.cells);
   drawTrend(v.trend);
