@@ -118,7 +118,7 @@ def test_coach_and_flight_views_screenshots(browser, display, screenshot_dir):
     pg.wait_for_function("() => document.body.dataset.ready === '1'", timeout=30_000)
     assert pg.inner_text("h1") == "Alex Tremblay"
     assert pg.locator("#faces svg").count() == 1
-    assert pg.locator("#faces path.ell-wrist").count() == 1
+    assert pg.locator("#faces path.ell-wrist.sd1").count() == 1 and pg.locator("#faces path.ell-wrist.sd2").count() == 1
     assert pg.locator("#faces circle.pt-wrist").count() == 4
     cells = httpx.get(f"{display.base}/api/player/1?session=1").json()["cells"]
     row = pg.locator("#cells tbody tr").first.inner_text()
