@@ -11,6 +11,7 @@ SVG; names are set as text nodes, never as markup. Routes:
 from __future__ import annotations
 
 import asyncio
+import importlib
 import json
 import math
 from contextlib import asynccontextmanager
@@ -161,9 +162,13 @@ def create_app(data_dir: str | Path, *, session_id: int | None = None, token: st
     @asynccontextmanager
     async def lifespan(app: Starlette):
         await hub.start()
+        # The coach's view reads the report's functions, whose first import (ReportLab) takes a second
+        # or two: done now in the background, so the first tablet to ask does not wait for it.
+        warm = asyncio.create_task(asyncio.to_thread(importlib.import_module, "puckapp.report.build"))
         try:
             yield
         finally:
+            warm.cancel()
             await hub.stop()
             reader.close()
 
