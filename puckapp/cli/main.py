@@ -28,6 +28,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "puckapp.cli.watch_cmd",
     "puckapp.cli.calibrate_cmd",
     "puckapp.cli.doctor",
+    "puckapp.cli.display_cmd",
 )
 
 # Which module registers each top-level command, so that one command imports one module. A command
