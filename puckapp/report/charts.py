@@ -236,7 +236,7 @@ class Axes:
 
 def text_runs(x: float, y: float, text: str, size: float, font: str = FONT,
               color: colors.Color = INK) -> Group:
-    """A drawing string in its font runs, so that CJK characters use their CID font."""
+    """A drawing string in its font runs, so that CJK characters use the CJK font."""
     g = Group()
     for name, run in runs(clean(text), font):
         g.add(String(x, y, run, fontName=name, fontSize=size, fillColor=color))

@@ -2,8 +2,9 @@
 
 The report embeds DejaVu Sans (shipped as package data with its licence, puckapp/report/fonts/), so
 Latin-extended, Greek and Cyrillic names print and the PDF text layer carries the real characters.
-DejaVu has no CJK glyphs: those runs switch to one of ReportLab's built-in CID fonts (not embedded;
-every PDF reader ships them), chosen by script.
+DejaVu has no CJK glyphs: those runs switch to WenQuanYi Micro Hei (a TrueType-outline CJK font,
+Apache-2.0, shipped beside DejaVu), embedded as a subset like DejaVu, so a reader without Asian
+fonts draws Chinese, Japanese and Korean names too.
 """
 
 from __future__ import annotations
@@ -20,20 +21,25 @@ from xml.sax.saxutils import escape
 from reportlab import rl_config
 from reportlab.graphics.shapes import STATE_DEFAULTS
 from reportlab.pdfbase import pdfmetrics
-from reportlab.pdfbase.cidfonts import UnicodeCIDFont
 from reportlab.pdfbase.ttfonts import TTFont
 
 FONT = "DejaVuSans"
 FONT_BOLD = "DejaVuSans-Bold"
-CJK_FONTS = {"zh": "STSong-Light", "ja": "HeiseiKakuGo-W5", "ko": "HYSMyeongJo-Medium"}
+CJK_FONT = "WenQuanYiMicroHei"     # the embedded fallback for every CJK script (no bold face)
+CJK_FONT_FILE = "wqy-microhei.ttc"
+CJK_FONTS = {"zh": CJK_FONT, "ja": CJK_FONT, "ko": CJK_FONT}
 DASH = "\u2013"
 ELLIPSIS = "\u2026"
 MONTHS = ("Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec")
 
 
+_FALLBACK: set[int] = set()     # the code points of the CJK fallback font
+
+
 @lru_cache(maxsize=1)
 def register_fonts() -> frozenset[int]:
-    """Register the embedded TrueType fonts and the CID fallbacks once; returns DejaVu's code points."""
+    """Register the embedded TrueType fonts (DejaVu, and the CJK fallback) once; returns DejaVu's
+    code points."""
     folder = resources.files("puckapp.report") / "fonts"
     with resources.as_file(folder / "DejaVuSans.ttf") as regular, \
             resources.as_file(folder / "DejaVuSans-Bold.ttf") as bold:
@@ -41,8 +47,10 @@ def register_fonts() -> frozenset[int]:
         pdfmetrics.registerFont(face)
         pdfmetrics.registerFont(TTFont(FONT_BOLD, str(bold)))
     pdfmetrics.registerFontFamily(FONT, normal=FONT, bold=FONT_BOLD, italic=FONT, boldItalic=FONT_BOLD)
-    for name in CJK_FONTS.values():
-        pdfmetrics.registerFont(UnicodeCIDFont(name))
+    with resources.as_file(folder / CJK_FONT_FILE) as cjk:
+        fallback = TTFont(CJK_FONT, str(cjk), subfontIndex=0)
+        pdfmetrics.registerFont(fallback)
+    _FALLBACK.update(fallback.face.charToGlyph)
     # Drawings start from ReportLab's default state (Helvetica): start them in the embedded font.
     STATE_DEFAULTS["fontName"] = FONT
     # Binary (Flate only) streams: ASCII85 on top makes files larger and costs a quarter of the
@@ -59,13 +67,8 @@ def _is_cjk(ch: str) -> bool:
 
 
 def _cjk_font(text: str) -> str:
-    """The CID font for the CJK runs of text: Korean for Hangul, Japanese for kana, else Chinese."""
-    if any(0xAC00 <= ord(c) <= 0xD7AF or 0x1100 <= ord(c) <= 0x11FF or 0x3130 <= ord(c) <= 0x318F
-           for c in text):
-        return CJK_FONTS["ko"]
-    if any(0x3040 <= ord(c) <= 0x30FF or 0x31F0 <= ord(c) <= 0x31FF for c in text):
-        return CJK_FONTS["ja"]
-    return CJK_FONTS["zh"]
+    """The font for the CJK runs of text: one embedded face covers Hanzi, kana and Hangul."""
+    return CJK_FONT
 
 
 def clean(text: object) -> str:
@@ -81,12 +84,13 @@ def clean(text: object) -> str:
 
 
 def runs(text: str, font: str = FONT) -> list[tuple[str, str]]:
-    """Split text into (font name, run) pieces: CJK characters DejaVu lacks go to a CID font."""
+    """Split text into (font name, run) pieces: CJK characters DejaVu lacks go to the CJK font."""
     have = register_fonts()
     cjk = _cjk_font(text)
     out: list[tuple[str, str]] = []
     for ch in text:
-        name = cjk if (ord(ch) not in have and _is_cjk(ch)) else font
+        cp = ord(ch)
+        name = cjk if (cp not in have and (cp in _FALLBACK or _is_cjk(ch))) else font
         if out and out[-1][0] == name:
             out[-1] = (name, out[-1][1] + ch)
         else:
@@ -124,7 +128,7 @@ def ellipsize(text: str, size: float, max_width: float, font: str = FONT) -> str
 
 def draw_text(canvas, x: float, y: float, text: str, size: float, font: str = FONT,
               anchor: str = "start") -> None:
-    """Draw text on a canvas in its font runs (CJK through the CID fonts); anchor start/end."""
+    """Draw text on a canvas in its font runs (CJK through the embedded CJK font); anchor start/end."""
     pieces = runs(clean(text), font)
     if anchor == "end":
         x -= sum(pdfmetrics.stringWidth(r, name, size) for name, r in pieces)

@@ -9,7 +9,7 @@ from puckapp.analysis.accuracy import ShotPoint
 from puckapp.report import ReportData, write_report
 from puckapp.report.charts import fmt_tick, nice_step, tick_decimals, ticks
 from puckapp.report.text import (
-    CJK_FONTS, FONT, clean, date_span, ellipsize, fmt, markup, nice_date, plural, runs, speed_text,
+    CJK_FONT, CJK_FONTS, FONT, clean, date_span, ellipsize, fmt, markup, nice_date, plural, runs, speed_text,
     text_width,
 )
 
@@ -39,20 +39,20 @@ def test_names_in_every_script_come_back_from_the_text_layer(tmp_path, script):
     fonts = fonts_of(out)
     embedded = {f for f, e in fonts.items() if e}
     assert any(f.endswith("+DejaVuSans") for f in embedded)
-    # Everything that is not embedded is one of ReportLab's built-in CJK CID fonts, and only
+    # Every font is embedded (a subset): a CJK name uses the shipped TrueType fallback, and only
     # where a CJK name needs it.
-    others = {f.lstrip("/") for f, e in fonts.items() if not e}
-    assert others <= set(CJK_FONTS.values())
-    assert bool(others) == (script in ("chinese", "japanese", "korean"))
+    assert all(fonts.values()), fonts
+    cjk = {f for f in embedded if "+" + CJK_FONT in f}
+    assert bool(cjk) == (script in ("chinese", "japanese", "korean"))
 
 
-def test_cjk_runs_use_the_script_s_cid_font():
+def test_cjk_runs_use_the_embedded_fallback_font():
     assert [f for f, _ in runs("Li 王小明")] == [FONT, CJK_FONTS["zh"]]
-    assert {f for f, _ in runs("山田さくら")} == {CJK_FONTS["ja"]}
-    assert {f for f, _ in runs("김민준")} == {CJK_FONTS["ko"]}
+    assert {f for f, _ in runs("山田さくら")} == {CJK_FONT}
+    assert {f for f, _ in runs("김민준")} == {CJK_FONT}
     assert runs("Анна Ελένη Ł") == [(FONT, "Анна Ελένη Ł")]
     assert markup("<b>&") == "&lt;b&gt;&amp;"
-    assert 'font name="STSong-Light"' in markup("李 <x>")
+    assert f'font name="{CJK_FONT}"' in markup("李 <x>")
 
 
 def test_control_characters_never_reach_the_page():
@@ -126,3 +126,19 @@ def test_t_statistics_past_999_print_as_a_bound():
 
     assert fmt_t(1.2e14) == "> 999" and fmt_t(-5e5) == "< \u2212999"
     assert fmt_t(2.345) == "2.35" and fmt_t(-999.99) == "\u2212999.99" and fmt_t(float("nan")) == "\u2013"
+
+
+def test_pdffonts_reports_every_font_embedded_for_a_cjk_name(tmp_path):
+    """poppler's own reading (every font of every page, charts' forms included): 'emb yes'."""
+    import shutil
+    import subprocess
+
+    tool = shutil.which("pdffonts")
+    if tool is None:
+        pytest.skip("pdffonts (poppler-utils) is not installed; .ci/run installs it")
+    out = write_report(ReportData("李明", _points(), facility="冰场 스케이트"), tmp_path / "cjk.pdf")
+    lines = subprocess.run([tool, str(out)], capture_output=True, text=True, check=True).stdout.splitlines()
+    rows = [ln.split() for ln in lines[2:] if ln.strip()]
+    assert rows and any(CJK_FONT in r[0] for r in rows)
+    # columns: name type [encoding words] emb sub uni object ID: emb is the 5th from the end
+    assert all(r[-5] == "yes" for r in rows), lines
