@@ -69,6 +69,11 @@ class ShotPoint:
     sigma_x_m: float | None = None
     sigma_z_m: float | None = None
     sigma_corr: float | None = None
+    # Launch figures of thesis Table 2 beside the speed (nan when not stored), and the target plane.
+    spin_rps: float = math.nan
+    aoa_deg: float = math.nan
+    plane_y_m: float | None = None      # distance of the target plane along +Y, m
+    session_id: int | None = None
 
     @property
     def radial_m(self) -> float:

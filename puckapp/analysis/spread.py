@@ -96,6 +96,8 @@ class NormalisedErrors:
     sigma_z_cm: tuple[float, ...]
     corr: tuple[float, ...]
     shot_types: tuple[str, ...]
+    max_ratio: float = math.nan    # the largest single |D| / sigma of any shot on either axis
+    hands: tuple[str, ...] = ()    # each shot's shooting hand ("L", "R", "")
 
 
 def normalised_errors(points: Sequence[ShotPoint]) -> NormalisedErrors:
@@ -114,7 +116,9 @@ def normalised_errors(points: Sequence[ShotPoint]) -> NormalisedErrors:
         len(sel), float(np.sqrt(np.mean(ux ** 2))), float(np.sqrt(np.mean(uz ** 2))),
         100.0 * float(np.mean(d2 <= 1.0)), 100.0 * float(np.mean(d2 <= 4.0)),
         tuple(map(float, dx)), tuple(map(float, dz)), tuple(map(float, sx)), tuple(map(float, sz)),
-        tuple(map(float, rho)), tuple(p.shot_type for p in sel))
+        tuple(map(float, rho)), tuple(p.shot_type for p in sel),
+        max_ratio=float(np.max(np.maximum(np.abs(ux), np.abs(uz)))),
+        hands=tuple(p.handedness for p in sel))
 
 
 def ellipse_xy(cx: float, cz: float, sx: float, sz: float, corr: float, k: float = 1.0,
@@ -128,3 +132,68 @@ def ellipse_xy(cx: float, cz: float, sx: float, sz: float, corr: float, k: float
     unit = np.stack([np.cos(t), np.sin(t)])
     pts = vecs @ (np.sqrt(vals)[:, None] * unit) * k
     return [(cx + float(a), cz + float(b)) for a, b in zip(pts[0], pts[1])]
+
+
+@dataclass(frozen=True)
+class DispersionEllipse:
+    """The dispersion ellipse of a group of shots on the target face, from their sample covariance (cm).
+
+    sd_major_cm / sd_minor_cm: the square roots of the covariance's eigenvalues (the SD along the
+    ellipse's axes); angle_deg: the major axis from +x (right) toward +z (up), in (-90, 90]. The
+    k sigma ellipse has semi-axes k * sd; for normal scatter about 39 % of the shots fall inside
+    1 sigma and 86 % inside 2 sigma.
+    """
+
+    n: int
+    centre_x_cm: float
+    centre_z_cm: float
+    sd_major_cm: float
+    sd_minor_cm: float
+    angle_deg: float
+
+    def outline(self, k: float = 1.0, n: int = 64) -> list[tuple[float, float]]:
+        """Points (x, z) of the k sigma ellipse, cm."""
+        a = math.radians(self.angle_deg)
+        t = np.linspace(0.0, 2 * math.pi, n + 1)
+        u, v = k * self.sd_major_cm * np.cos(t), k * self.sd_minor_cm * np.sin(t)
+        x = self.centre_x_cm + u * math.cos(a) - v * math.sin(a)
+        z = self.centre_z_cm + u * math.sin(a) + v * math.cos(a)
+        return [(float(p), float(q)) for p, q in zip(x, z)]
+
+    def to_json(self) -> dict:
+        return {"n": self.n, "centre_x_cm": self.centre_x_cm, "centre_z_cm": self.centre_z_cm,
+                "sd_major_cm": self.sd_major_cm, "sd_minor_cm": self.sd_minor_cm,
+                "angle_deg": self.angle_deg}
+
+
+def dispersion_ellipse(x_cm: Sequence[float], z_cm: Sequence[float]) -> DispersionEllipse | None:
+    """The 1 sigma dispersion ellipse of positions (x, z) in cm from their sample covariance
+    (n - 1), by its eigen-decomposition; None below three shots (a covariance of two is a line)."""
+    x = np.asarray(x_cm, dtype=float)
+    z = np.asarray(z_cm, dtype=float)
+    if x.size < 3 or x.size != z.size:
+        return None
+    vals, vecs = np.linalg.eigh(np.cov(np.stack([x, z]), ddof=1))
+    vals = np.clip(vals, 0.0, None)
+    major = vecs[:, 1]
+    angle = math.degrees(math.atan2(major[1], major[0]))
+    if angle <= -90.0:
+        angle += 180.0
+    elif angle > 90.0:
+        angle -= 180.0
+    return DispersionEllipse(int(x.size), float(x.mean()), float(z.mean()), float(math.sqrt(vals[1])),
+                             float(math.sqrt(vals[0])), float(angle))
+
+
+def shot_type_ellipses(points: Sequence[ShotPoint], target: str | None = None
+                       ) -> dict[str, DispersionEllipse]:
+    """The dispersion ellipse of each shot type (at one target, or all targets: positions from each
+    shot's own target centre), wrist before slap; types with fewer than three shots are left out."""
+    sel = [p for p in points if target is None or p.target == target]
+    out: dict[str, DispersionEllipse] = {}
+    for st in order_names([p.shot_type for p in sel], SHOT_TYPE_ORDER):
+        g = [p for p in sel if p.shot_type == st]
+        e = dispersion_ellipse([100.0 * p.x_m for p in g], [100.0 * p.z_m for p in g])
+        if e is not None:
+            out[st] = e
+    return out

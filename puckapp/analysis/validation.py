@@ -236,3 +236,60 @@ def validate(points: Iterable[ShotPoint]) -> ValidationSummary:
         bland_altman=tuple(ba),
         handedness=tuple(handedness_ttest(pts, ax) for ax in AXES),
     )
+
+
+# ----------------------------------------------------------------------------- position accuracy
+
+# Thesis Table 3: mean absolute total error (cm) of the model against the measured position.
+THESIS_MAE_TOTAL_CM: dict[tuple[str, str], float] = {
+    ("wrist", "near"): 3.80, ("wrist", "far"): 8.86, ("slap", "near"): 4.58, ("slap", "far"): 7.63}
+NEAR_FAR_SPLIT_M = 8.0    # a target plane closer than this counts as the thesis's near target
+MIN_VALIDATION = 3        # measured shots a group needs before its own MAE stands for it
+
+
+@dataclass(frozen=True)
+class PositionAccuracy:
+    """How well one shot type x target's positions are known: the validated model error of the
+    report's sessions (the MAE of their measured shots) or, without those, the thesis's MAE."""
+
+    shot_type: str
+    target: str
+    error_cm: float
+    source: str          # "validated" (this report's sessions) | "thesis" (Table 3)
+    n_validation: int    # measured shots behind a validated value (0 for the thesis's)
+    distance: str        # "near" | "far": the thesis condition used for a thesis value
+
+
+def distance_class(p: ShotPoint) -> str:
+    """'near' or 'far' as in the thesis: the target's name when it says, else its plane's distance
+    (unknown counts as far, the larger error)."""
+    name = p.target.strip().lower()
+    if name in ("near", "far"):
+        return name
+    if p.plane_y_m is not None and math.isfinite(p.plane_y_m):
+        return "near" if p.plane_y_m < NEAR_FAR_SPLIT_M else "far"
+    return "far"
+
+
+def position_accuracy(points: Iterable[ShotPoint], validation_points: Iterable[ShotPoint]
+                      ) -> dict[tuple[str, str], PositionAccuracy]:
+    """Per shot type x target of points: the validated MAE of validation_points' measured shots of
+    that group (at least MIN_VALIDATION), else the thesis's Table 3 MAE for that type and distance."""
+    val = group_points(measured_points(validation_points))
+    out: dict[tuple[str, str], PositionAccuracy] = {}
+    for (st, tg), sel in group_points(points).items():
+        d = distance_class(sel[0])
+        v = val.get((st, tg), [])
+        if len(v) >= MIN_VALIDATION:
+            out[(st, tg)] = PositionAccuracy(st, tg, 100.0 * mae_cell(v, st, tg).mae_total_m, "validated",
+                                             len(v), d)
+        else:
+            thesis = THESIS_MAE_TOTAL_CM.get((st, d), max(THESIS_MAE_TOTAL_CM.values()))
+            out[(st, tg)] = PositionAccuracy(st, tg, thesis, "thesis", 0, d)
+    return out
+
+
+def on_the_edge(p: ShotPoint, error_cm: float) -> bool:
+    """True when the shot's on-target call would change within error_cm: it lands within that of
+    the target's edge."""
+    return abs(100.0 * p.radial_m - 50.0 * p.target_diameter_m) <= error_cm

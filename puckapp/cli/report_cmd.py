@@ -54,6 +54,11 @@ def run_report(args: argparse.Namespace) -> int:
                                   date_to=args.date_to, write_pdf=not args.no_pdf,
                                   page_size=args.page_size, staff=args.staff)
     if args.json:
+        from puckapp.report.figures import pool_json
+
+        extra = dict(res.figures)
+        if res.staff and res.pool is not None:
+            extra["pool"] = pool_json(res.pool, res.study_points)
         print(json.dumps({"player": args.player, "session": args.session, "n_shots": res.n_shots,
                           "pdf": str(res.path) if res.path else None,
                           "cells": [c.to_json() for c in res.cells],
@@ -61,7 +66,8 @@ def run_report(args: argparse.Namespace) -> int:
                           "n_excluded": res.n_excluded, "message": res.message or None,
                           "excluded": [{"file": e.file, "date": e.date, "shot_type": e.shot_type,
                                         "target": e.target, "status": e.status,
-                                        "reasons": list(e.reasons)} for e in res.excluded]}))
+                                        "reasons": list(e.reasons)} for e in res.excluded],
+                          **extra}))
         return 0
     if res.path:
         kind = "staff report" if res.staff else "report"

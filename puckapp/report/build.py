@@ -15,6 +15,7 @@ from pathlib import Path
 
 from puckapp.analysis.accuracy import AccuracyCell, ShotPoint, accuracy_table
 from puckapp.errors import PuckappError
+from puckapp.report.figures import player_figures
 from puckapp.report.model import ExcludedShot, ReportData, TargetSpec
 from puckapp.report.naming import (
     identity_text, report_filename, report_identity, scope_label,
@@ -49,6 +50,61 @@ class ReportResult:
     staff: bool = False
     message: str = ""                  # set when nothing could be analysed: why
     excluded: tuple[ExcludedShot, ...] = field(default=(), repr=False)
+    pool: Pool | None = None           # every player's shots of the report's sessions
+    study_points: tuple = field(default=(), repr=False)
+    figures: dict = field(default_factory=dict, repr=False)   # report.figures.player_figures
+
+
+# ----------------------------------------------------------------------------- the report's own scope
+
+@dataclass(frozen=True)
+class Pool:
+    """The shots the staff pages pool: every player's analysed shots of exactly the report's sessions."""
+
+    sessions: tuple[int, ...]          # session ids, oldest first
+    players: tuple[str, ...]           # player names, in name order
+    shots: int
+    text: str                          # the one line each pooling page prints
+
+
+def report_sessions(store, who, own_shots, session_id: int | None, date_from: str | None,
+                    date_to: str | None) -> list:
+    """The sessions a player's report covers, oldest first: the given session; else the sessions of
+    the date range (or of all time) that this player shot in. Never another group's session."""
+    from puckapp.store import get_session, list_sessions
+
+    if session_id is not None:
+        return [get_session(store, session_id)]
+    shot_in = {s.session_id for s in own_shots}
+    sessions = [s for s in list_sessions(store) if s.id in shot_in
+                and (not date_from or s.date >= date_from) and (not date_to or s.date <= date_to)]
+    return sorted(sessions, key=lambda s: (s.date, s.id))
+
+
+def _figures(store, who, sessions, own, points, study) -> dict:
+    """player_figures with the history the PDF would use (the player's sessions up to the last)."""
+    from puckapp.store import list_sessions
+
+    last = max(((s.date, s.id) for s in sessions if any(x.session_id == s.id for x in own)), default=None)
+    history = shot_points(store, player=who.id, shots=own,
+                          session_ids=[s.id for s in list_sessions(store) if last and (s.date, s.id) <= last])
+    return player_figures(points, history, study)
+
+
+def _id_list(ids) -> str:
+    ids = [str(i) for i in ids]
+    return ids[0] if len(ids) == 1 else ", ".join(ids[:-1]) + " and " + ids[-1]
+
+
+def pool_of(sessions, study_points) -> Pool:
+    """The pool of these sessions' analysed shots, and its one-line definition."""
+    from puckapp.store.players import name_sort_key
+
+    ids = tuple(s.id for s in sessions)
+    players = tuple(sorted({p.player for p in study_points}, key=name_sort_key))
+    text = (f"all players of {'session' if len(ids) == 1 else 'sessions'} {_id_list(ids)}: "
+            f"{plural(len(players), 'player')}, {plural(len(study_points), 'shot')}")
+    return Pool(ids, players, len(study_points), text)
 
 
 def _point(shot, player, session) -> ShotPoint | None:
@@ -58,6 +114,7 @@ def _point(shot, player, session) -> ShotPoint | None:
         return None
     tgt = session.target(shot.target)
     m = shot.measured or {}
+    launch = shot.launch or {}
     # The report's validation takes the impact as E, so a measurement counts only when it was taken
     # on the target plane itself (as every import does; `analyze --evaluate-at` may differ).
     plane = pred.get("plane_y_m")
@@ -65,14 +122,21 @@ def _point(shot, player, session) -> ShotPoint | None:
     has_m = "x_cm" in m and "error_x_cm" in m and same_plane
     return ShotPoint(
         shot_type=shot.shot_type, target=shot.target, x_m=pred["x_cm"] / 100.0, z_m=pred["z_cm"] / 100.0,
-        speed_mps=float((shot.launch or {}).get("speed_mps", float("nan"))),
+        speed_mps=float(launch.get("speed_mps", float("nan"))),
         target_diameter_m=tgt.diameter_m, target_height_m=tgt.height_m, player=player.name,
         handedness=player.hand, session_date=session.date,
         measured_x_m=m["x_cm"] / 100.0 if has_m else None,
         measured_z_m=m["z_cm"] / 100.0 if has_m else None,
         evaluation_y_m=m.get("y_m") if has_m else None,
         sigma_x_m=_cm_to_m(pred.get("sigma_x_cm")), sigma_z_m=_cm_to_m(pred.get("sigma_z_cm")),
-        sigma_corr=_finite_or_none(pred.get("corr")))
+        sigma_corr=_finite_or_none(pred.get("corr")),
+        spin_rps=_nan_or(launch.get("spin_rps")), aoa_deg=_nan_or(launch.get("aoa_deg")),
+        plane_y_m=_finite_or_none(plane), session_id=session.id)
+
+
+def _nan_or(v) -> float:
+    x = _finite_or_none(v)
+    return float("nan") if x is None else x
 
 
 def _finite_or_none(v) -> float | None:
@@ -196,15 +260,10 @@ def write_player_report(store, player, session_id: int | None = None, out: str |
     from puckapp.store import get_player, get_session, list_sessions, list_shots
 
     who = get_player(store, player)
-    if session_id is not None:
-        sessions = [get_session(store, session_id)]
-    else:
-        sessions = [s for s in list_sessions(store)
-                    if (not date_from or s.date >= date_from) and (not date_to or s.date <= date_to)]
-    sessions.sort(key=lambda s: (s.date, s.id))
-    by_id = {s.id: s for s in sessions}
-    stored = list_shots(store) if staff else list_shots(store, player=who.id)   # read once
+    stored = list_shots(store)   # read once: the player's own shots and the pool of their sessions
     own = [s for s in stored if s.player_id == who.id]
+    sessions = report_sessions(store, who, own, session_id, date_from, date_to)
+    by_id = {s.id: s for s in sessions}
     points = shot_points(store, player=who.id, session_ids=list(by_id), shots=own)
     mine = [s for s in own if s.session_id in by_id]
     excluded = tuple(_excluded(s, by_id[s.session_id]) for s in mine
@@ -212,19 +271,21 @@ def write_player_report(store, player, session_id: int | None = None, out: str |
     cells = accuracy_table(points)
     where = f"session {session_id}" if session_id is not None else "the selected sessions"
     message = zero_shot_message(who.name, excluded, where) if not points and excluded else ""
+    study = shot_points(store, session_ids=list(by_id), shots=stored)
+    pool = pool_of(sessions, study)
     if not write_pdf:
         return ReportResult(None, cells, len(points), len(excluded), staff=staff, message=message,
-                            excluded=excluded)
+                            excluded=excluded, pool=pool, study_points=tuple(study),
+                            figures=_figures(store, who, sessions, own, points, study))
     if not points and not excluded:
         raise PuckappError(f"player '{who.name}' has no analysed shots in {where} "
                            "(no shots recorded): nothing to report")
-    used = sorted({s.date for s in sessions if any(x.session_id == s.id for x in mine)})
-    sessions_used = [s for s in sessions if s.date in used]
-    last = used[-1] if used else None
-    all_sessions = list_sessions(store)
+    sessions_used = [s for s in sessions if any(x.session_id == s.id for x in mine)]
+    used = [s.date for s in sessions_used]
+    last = (sessions_used[-1].date, sessions_used[-1].id) if sessions_used else None
     history = shot_points(store, player=who.id, shots=own,
-                          session_ids=[s.id for s in all_sessions if last and s.date <= last])
-    study = shot_points(store, session_ids=list(by_id), shots=stored) if staff else []
+                          session_ids=[s.id for s in list_sessions(store)
+                                       if last and (s.date, s.id) <= last])
     targets: dict[str, TargetSpec] = {}
     for s in sessions_used:
         for t in s.targets:
@@ -233,17 +294,21 @@ def write_player_report(store, player, session_id: int | None = None, out: str |
                   if any(p.target == name for p in points)) if points else tuple(targets.values())
     facility = ", ".join(dict.fromkeys(clean(s.facility) for s in sessions_used if s.facility))
     air = tuple(a for a in (_air_line(s) for s in sessions_used) if a)
-    label = scope_label(session_id, [sessions[0].date] if session_id is not None else used)
+    label = scope_label(session_id, [sessions[0].date] if session_id is not None else sorted(set(used)))
     if session_id is not None:
         scope_words = f"session {session_id}, {nice_date(sessions[0].date)}"
     elif len(used) > 1:
-        scope_words = f"{nice_date(used[0])} \u2013 {nice_date(used[-1])} ({plural(len(used), 'session')})"
+        ids = " and ".join(", ".join(str(s.id) for s in sessions_used).rsplit(", ", 1))
+        scope_words = (f"{nice_date(used[0])} \u2013 {nice_date(used[-1])} "
+                       f"({plural(len(used), 'session')}: {ids})")
     else:
-        scope_words = nice_date(used[0]) if used else "all sessions"
+        scope_words = (f"session {sessions_used[0].id}, {nice_date(used[0])}" if used
+                       else "all sessions")
     kind = "staff" if staff else "player"
     data = ReportData(player=who.name, player_id=who.id, points=tuple(points), handedness=who.hand,
                       sessions=tuple(used), facility=facility, air_conditions=air, targets=shown,
                       study_points=tuple(study) if study else None, history=tuple(history),
+                      pool_text=pool.text if pool else "",
                       excluded=excluded,
                       model=model_text([s for s in mine if s.status == "ok"]),
                       scope=scope_words[0].upper() + scope_words[1:], staff=staff,
@@ -251,7 +316,9 @@ def write_player_report(store, player, session_id: int | None = None, out: str |
     path = _target_path(out, directory, who, label, staff)
     replaced = _check_overwrite(path, data.keywords, explicit=bool(out) and not Path(out).is_dir())
     _write_atomically(path, lambda tmp: write_report(data, tmp))
-    return ReportResult(path, cells, len(points), len(excluded), replaced, staff, message, excluded)
+    return ReportResult(path, cells, len(points), len(excluded), replaced, staff, message, excluded,
+                        pool=pool, study_points=tuple(study),
+                        figures=player_figures(points, history, study))
 
 
 def _write_atomically(path: Path, write) -> None:
@@ -346,7 +413,8 @@ def write_session_report(store, session_id: int, out: str | Path | None = None, 
                       air_conditions=tuple(a for a in (_air_line(session),) if a), targets=targets,
                       study_points=pooled, model=model_text([s for s in shots if s.status == "ok"]),
                       scope=line[0].upper() + line[1:], staff=True, page_size=page_size,
-                      title="Session Accuracy Report", keywords=identity)
+                      title="Session Accuracy Report", keywords=identity,
+                      pool_text=pool_of([session], pooled).text)
     _write_atomically(path, lambda tmp: write_session_pdf(data, rows, excluded, tmp, session_line=data.scope,
                                                           n_players=len(ids)))
     return SessionReportResult(path, rows, len(points), len(excluded), replaced)

@@ -371,12 +371,18 @@ def _segments(flags: list[int | None], pts: list[tuple[float, float]]
     return [(f, line) for f, line in out if len(line) >= 4]
 
 
+EDGE = colors.HexColor("#e67e00")     # the ring around a shot "on the edge"
+
+
 def shot_face(points: Sequence[ShotPoint], target: TargetSpec, layout: FaceLayout, *,
-              measured: bool = False, ylabel: bool = True) -> Drawing:
+              measured: bool = False, ylabel: bool = True, edge_cm: dict | None = None) -> Drawing:
     """One target face: shots as the shooter sees them (x right, z up, cm), at the layout's scale.
 
     measured=True draws thesis Fig. 6 instead: each shot's model estimate E joined by a dotted line
     to its measured position M (open circle), for the shots that have a measurement.
+    edge_cm: the position error (cm) per (shot type, target): a shot that close to the target's edge
+    gets an orange ring ("on the edge"). Each shot type's 1 sigma (solid) and 2 sigma (dotted)
+    dispersion ellipse is drawn in its colour.
     """
     register_fonts()
     pts = [p for p in points if p.target == target.name and (p.has_measurement or not measured)]
@@ -431,7 +437,20 @@ def shot_face(points: Sequence[ShotPoint], target: TargetSpec, layout: FaceLayou
     # The target's edge on top of the shots, so it stays visible under any number of them.
     d.add(Circle(ax.px(0), ax.py(0), r_cm * lay.scale, fillColor=None, strokeColor=TARGET_EDGE,
                  strokeWidth=1.2))
+    if not measured and edge_cm:
+        from puckapp.analysis.validation import on_the_edge
+
+        ring = [(ax.px(100 * p.x_m), ax.py(100 * p.z_m)) for p in pts
+                if (p.shot_type, p.target) in edge_cm and on_the_edge(p, edge_cm[(p.shot_type, p.target)])]
+        for x, y in ring:
+            d.add(Circle(x, y, msize * 0.9, fillColor=None, strokeColor=EDGE, strokeWidth=1.1))
     if not measured:
+        from puckapp.analysis.spread import shot_type_ellipses
+
+        for st, e in shot_type_ellipses(pts, target.name).items():
+            col, _ = type_style(st, order)
+            for k, dash in ((1.0, None), (2.0, [1.2, 1.8])):
+                _clipped_line(d, ax, e.outline(k, 120), col, dash)
         for st, (cx, cz, cr) in _circles(pts).items():
             col, _ = type_style(st, order)
             _grouping_circle(d, ax, (cx, cz, cr), (nx0, nx1, nz0, nz1), col)
@@ -497,6 +516,15 @@ def _grouping_circle(d: Drawing, ax: Axes, circle: tuple[float, float, float],
                        strokeDashArray=None if flag == 1 else [3, 2.2]))
 
 
+def _clipped_line(d: Drawing, ax: Axes, outline: Sequence[tuple[float, float]], col: colors.Color,
+                  dash: list[float] | None) -> None:
+    """A closed outline (cm) drawn where it lies inside the chart."""
+    pts = [(ax.px(x), ax.py(z)) for x, z in outline]
+    flags = [1 if (ax.x0 <= x <= ax.x1 and ax.y0 <= z <= ax.y1) else None for x, z in outline]
+    for _, line in _segments(flags, pts):
+        d.add(PolyLine(line, strokeColor=col, strokeWidth=1.1, strokeDashArray=dash))
+
+
 def _label(d: Drawing, x: float, y: float, text: str, anchor: str, fs: float = 6.5) -> None:
     """Small grey text on a white backing, so that it stays legible over shots and circles."""
     w = text_width(text, fs)
@@ -527,13 +555,16 @@ def _quadrant_labels(d: Drawing, ax: Axes, pts: Sequence[ShotPoint],
 
 
 def face_legend(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], width: float, *,
-                measured: bool = False) -> Drawing:
+                measured: bool = False, edge_cm: dict | None = None) -> Drawing:
     """The legend of a page's faces: exactly what they draw, in the colours they draw it."""
     pts = [p for p in points if any(p.target == t.name for t in targets)
            and (p.has_measurement or not measured)]
     order = shot_types_of(pts)
     items: list[tuple[Swatch, str]] = []
     circles = {st for t in targets for st in _circles([p for p in pts if p.target == t.name])}
+    from puckapp.analysis.spread import shot_type_ellipses
+
+    ellipses = {st for t in targets for st in shot_type_ellipses(pts, t.name)}
     dense = not measured and any(sum(p.target == t.name for p in pts) > DENSITY_FROM for t in targets)
     for st in order:
         col, kind = type_style(st, order)
@@ -548,6 +579,18 @@ def face_legend(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], widt
                     dd.add(Line(x - 8, y, x - 1, y, strokeColor=c, strokeWidth=0.9)),
                     dd.add(Line(x + 1, y, x + 8, y, strokeColor=c, strokeWidth=0.9,
                                 strokeDashArray=[3, 2.2]))], f"{name} grouping circle"))
+            if st in ellipses:
+                items.append((lambda dd, x, y, c=col: [
+                    dd.add(Line(x - 8, y, x - 1, y, strokeColor=c, strokeWidth=1.1)),
+                    dd.add(Line(x + 1, y, x + 8, y, strokeColor=c, strokeWidth=1.1,
+                                strokeDashArray=[1.2, 1.8]))], f"{name} 1\u03c3 / 2\u03c3 ellipse"))
+    if not measured and edge_cm:
+        from puckapp.analysis.validation import on_the_edge
+
+        if any((p.shot_type, p.target) in edge_cm and on_the_edge(p, edge_cm[(p.shot_type, p.target)])
+               for p in pts):
+            items.append((lambda dd, x, y: dd.add(Circle(x, y, 4.5, fillColor=None, strokeColor=EDGE,
+                                                         strokeWidth=1.1)), "On the edge"))
     if measured:
         items.append((lambda dd, x, y: dd.add(Circle(x, y, 2.6, fillColor=colors.white,
                                                      strokeColor=INK, strokeWidth=0.8)),

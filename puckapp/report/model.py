@@ -66,6 +66,7 @@ class ReportData:
     page_size: str = "A4"             # "A4" | "letter"
     title: str = "Shooting Accuracy Report"
     keywords: str = ""                # the report's identity (see report.naming)
+    pool_text: str = ""               # how study_points was defined, one line ("all players of ...")
 
     def __post_init__(self) -> None:
         # Accept lists (and one conditions string) from callers but store tuples: the value stays

@@ -321,7 +321,8 @@ def headline_section(data: ReportData, width: float) -> list:
     targets = data.resolved_targets()
     dias = {t.diameter_m for t in targets}
     target_text = (f"{fmt(100 * next(iter(dias)), 0)} cm target" if len(dias) == 1 else "target")
-    lines = headline_lines(list(data.points), list(data.resolved_history()), target_text=target_text)
+    lines = headline_lines(list(data.points), list(data.resolved_history()), target_text=target_text,
+                           accuracy=position_errors(data))
     rows = [[P(markup(k), "hl_key"), P(markup(v), "hl")] for k, v in lines]
     t = Table(rows, colWidths=[104.0, width - 104.0])
     t.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6),
@@ -340,7 +341,8 @@ def headline_section(data: ReportData, width: float) -> list:
 # ----------------------------------------------------------------------------- faces
 
 def faces_block(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], width: float,
-                max_height: float, *, measured: bool = False, per_row: int = 2) -> list:
+                max_height: float, *, measured: bool = False, per_row: int = 2,
+                edge_cm: dict | None = None) -> list:
     """Target faces in rows of per_row at one shared scale, a title over each, one legend below."""
     per_row = max(1, min(per_row, len(targets)))
     cell_w = width / per_row
@@ -353,7 +355,7 @@ def faces_block(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], widt
         title = f"{markup(t.name.capitalize(), True)} target \u00b7 {plural(len(sel), 'shot')}" + \
             (f" ({split})" if len(kinds) > 1 else "")
         cells.append([P(title, "face"), shot_face(points, t, lay, measured=measured,
-                                                  ylabel=i % per_row == 0)])
+                                                  ylabel=i % per_row == 0, edge_cm=edge_cm)])
     rows = []
     for i in range(0, len(cells), per_row):
         chunk = cells[i:i + per_row]
@@ -361,21 +363,32 @@ def faces_block(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], widt
         rows.append([c[1] for c in chunk] + [""] * (per_row - len(chunk)))
     t = Table(rows, colWidths=[cell_w] * per_row)
     t.setStyle(_layout(1.0, ("VALIGN", (0, 0), (-1, -1), "TOP")))
-    return [t, face_legend(points, targets, width, measured=measured)]
+    return [t, face_legend(points, targets, width, measured=measured, edge_cm=edge_cm)]
+
+
+def position_errors(data: ReportData) -> dict:
+    """The position error (cm) per (shot type, target) of the report's shots: the validated MAE of
+    the report's sessions, else the thesis's (analysis.validation.position_accuracy)."""
+    from puckapp.analysis.validation import position_accuracy
+
+    return position_accuracy(data.points, data.study_points or data.points)
 
 
 def faces_section(data: ReportData, width: float, max_height: float) -> list:
     targets = list(data.resolved_targets())
+    edge_cm = {k: a.error_cm for k, a in position_errors(data).items()}
     out: list = [P("Where the shots went", "h2"),
                  P("Each face shows the target as the shooter sees it, in cm from its centre, "
                    "every face at the same scale. Large hollow markers: the average point of "
-                   "impact of each shot type.", "small")]
+                   "impact of each shot type; solid and dotted ellipses: where about 39 % (1σ) and "
+                   "86 % (2σ) of that type's shots land, from their covariance. An orange ring: a "
+                   "shot within the position error of the target's edge (on the edge).", "small")]
     for i in range(0, len(targets), 4):
         page = targets[i:i + 4]
         if i:
             out += [PageBreak(), P("Where the shots went (continued)", "h2")]
         h = max_height if len(page) <= 2 else max_height * 0.9
-        out += faces_block(data.points, page, width, h)
+        out += faces_block(data.points, page, width, h, edge_cm=edge_cm)
     return out
 
 
@@ -439,7 +452,8 @@ def study_section(data: ReportData, width: float) -> list:
         P("Average values for all study participants", "h2"),
         metrics_table(sp, targets, width, cells=study_average_table(sp)),
         Spacer(1, 2),
-        P(f"The pooled shots of all {plural(len(players), 'participant')} ({plural(len(sp), 'shot')}), "
+        P(f"Pool: {markup(data.pool_text)}." if data.pool_text else
+          f"Pool: the shots of all {plural(len(players), 'participant')} ({plural(len(sp), 'shot')}), "
           "this player included.", "small"),
     ]
 
@@ -461,7 +475,7 @@ def _cap(s: str) -> str:
 
 
 def validation_section(v: ValidationSummary, width: float, frame_h: float,
-                       study_handedness: Sequence[HandednessTest] = ()) -> list:
+                       study_handedness: Sequence[HandednessTest] = (), pool_text: str = "") -> list:
     many_targets = len({b.label for b in v.bland_altman if b.label != "all"}) > 1
     out: list = [
         P("Model validation", "h2"),
@@ -510,7 +524,8 @@ def validation_section(v: ValidationSummary, width: float, frame_h: float,
                                 w * 1.1]), Spacer(1, 4)]
 
     handedness = list(study_handedness or v.handedness)
-    whose = "all study participants" if study_handedness else "this player's shots"
+    whose = ((markup(pool_text) if pool_text else "all study participants") if study_handedness
+             else "this player's shots")
     method = handedness[0].method if handedness else "Welch's t-test"
     out += [P(f"Handedness: model error D of left- against right-handed shooters ({whose})", "h3")]
     if not any(h.n_left and h.n_right for h in handedness):
@@ -743,20 +758,22 @@ def error_sigma_section(data: ReportData, width: float) -> list:
         return []
     rms = max(ne.rms_x, ne.rms_z)
     calibrated = data.model.startswith("calibrated")
+    worst = (f" The RMS of D/σ is {fmt(rms, 1)} on the worse axis; the largest single shot's D is "
+             f"{fmt(ne.max_ratio, 1)} times its σ.")
     if rms > 1.4 and calibrated:
-        verdict = (f"D is still up to {fmt(rms, 1)} times what the launch's noise alone explains, with a "
-                   "calibrated model profile: what is left is the model's shape (its coefficient curves), "
+        verdict = ("With a calibrated model profile, D is still well above what the launch's noise "
+                   f"alone explains.{worst} What is left is the model's shape (its coefficient curves), "
                    "the noise of M itself and the odd shot the capture saw badly.")
     elif rms > 1.4:
-        verdict = (f"The model's own error dominates: D is up to {fmt(rms, 1)} times what the capture's "
-                   "noise explains. A calibration to this facility's shots (puckapp calibrate, then the "
-                   "session's model profile) removes the part that is a bias.")
+        verdict = (f"The model's own error dominates over the capture's noise.{worst} A calibration to "
+                   "this facility's shots (puckapp calibrate, then the session's model profile) removes "
+                   "the part that is a bias.")
     elif rms >= 0.7:
         verdict = ("The model error is at the level of the capture's noise: the model explains these "
-                   "shots about as well as the cameras allow.")
+                   f"shots about as well as the cameras allow.{worst}")
     else:
         verdict = "The model error is below the stated uncertainty: σ is on the safe side here."
-    text = (f"For {plural(ne.n, 'measured shot')}: D/σ has an RMS of {fmt(ne.rms_x, 2)} left–right "
+    text = (f"For {plural(ne.n, 'measured shot')}: RMS of D/σ {fmt(ne.rms_x, 2)} left–right "
             f"and {fmt(ne.rms_z, 2)} up–down; {fmt(ne.within_1sigma_pct, 0)} % of the shots lie within "
             f"their 1σ ellipse and {fmt(ne.within_2sigma_pct, 0)} % within 2σ (about 1, 39 % and "
             f"86 % if the model had no error of its own). {verdict}")
@@ -795,5 +812,5 @@ def validation_story(data: ReportData, width: float, frame_h: float, what: str =
     hand = study_v.handedness if study_v is not None and study_v.n else ()
     if hand and not any(h.n_left and h.n_right for h in hand):
         hand = ()
-    return [CondPageBreak(frame_h * 0.45), *validation_section(v, width, frame_h, hand),
+    return [CondPageBreak(frame_h * 0.45), *validation_section(v, width, frame_h, hand, data.pool_text),
             *measured_section(data, width, frame_h), *error_sigma_section(data, width)]
