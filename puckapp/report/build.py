@@ -93,6 +93,8 @@ def _figures(store, who, sessions, own, points, study) -> dict:
 
 def _id_list(ids) -> str:
     ids = [str(i) for i in ids]
+    if not ids:
+        return "none"
     return ids[0] if len(ids) == 1 else ", ".join(ids[:-1]) + " and " + ids[-1]
 
 
