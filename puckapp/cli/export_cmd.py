@@ -23,6 +23,8 @@ def register(sub) -> None:
     p.add_argument("--format", required=True, choices=["csv", "parquet", "json"],
                    help="parquet needs pyarrow (pip install 'puckapp[parquet]')")
     p.add_argument("--out", required=True, metavar="FILE", help="the file to write (replaced)")
+    p.add_argument("--excel", action="store_true",
+                   help="CSV for Excel: UTF-8 with a byte-order mark (accented names read right)")
     add_data_argument(p)
     p.add_argument("--json", action="store_true", help="print a JSON summary line")
     p.set_defaults(func=run_export)
@@ -36,9 +38,11 @@ def run_export(args: argparse.Namespace) -> int:
         raise PuckappError("--all exports every shot: give it alone, not with --session or --player")
     if not args.all and args.session is None and args.player is None:
         raise PuckappError("choose what to export: --session ID, --player NAME or --all")
+    if args.excel and args.format != "csv":
+        raise PuckappError(f"--excel is for CSV: give --format csv, not {args.format}")
     with open_store_from_args(args, create=False) as store:
         df = shots_frame(store, session_id=args.session, player=args.player)
-    path = write_export(df, args.out, args.format)
+    path = write_export(df, args.out, args.format, excel=args.excel)
     counts = df["status"].value_counts().to_dict()
     summary = {"out": str(path), "format": args.format, "rows": int(len(df)),
                "status": {k: int(v) for k, v in sorted(counts.items())}}

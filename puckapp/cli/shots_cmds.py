@@ -111,7 +111,8 @@ def run_import(args: argparse.Namespace) -> int:
         elif o.status == "error":
             pass
         else:
-            print(printable(f"{o.file}: shot {o.shot_id} {o.status}: {o.message}"))
+            msg = str(o.message).removeprefix(f"{o.status}: ")   # the status is said once
+            print(printable(f"{o.file}: shot {o.shot_id} {o.status}: {msg}"))
         if o.status == "error":
             sys.stderr.write(f"puckapp: error: {printable(o.message)}\n")
     if not args.json:

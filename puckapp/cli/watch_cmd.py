@@ -34,7 +34,7 @@ def outcome_line(o) -> str:
         return f"{name}: error: {o.message}" + ("" if o.final else " (retried when the file changes)")
     if o.status == "duplicate":
         return f"{name}: duplicate: {o.message}"
-    return f"{name}: {o.status} shot {o.shot_id}{where}: {o.message}"
+    return f"{name}: {o.status} shot {o.shot_id}{where}: {str(o.message).removeprefix(f'{o.status}: ')}"
 
 
 @store_errors

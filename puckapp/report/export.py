@@ -84,7 +84,8 @@ def shot_row(shot, player, session) -> dict[str, Any]:
     target = next((t for t in session.targets if t.id == shot.target_id), None)
     px, pz = _num(pred.get("x_cm")), _num(pred.get("z_cm"))
     dia = target.diameter_m if target else math.nan
-    on = None if math.isnan(px) or math.isnan(pz) or math.isnan(dia) else \
+    # on_target is a call only for analysed shots: an excluded shot's stored impact is never counted.
+    on = None if shot.status != "ok" or math.isnan(px) or math.isnan(pz) or math.isnan(dia) else \
         bool(math.hypot(px, pz) <= 50.0 * dia)
     ex, ez = _num(meas.get("error_x_cm")), _num(meas.get("error_z_cm"))
     analysis = (shot.extra or {}).get("analysis") or {}
@@ -171,7 +172,7 @@ def read_export(path: str | Path, fmt: str | None = None) -> pd.DataFrame:
         # pandas 3 parses floats exactly by default; pandas 2 needs "round_trip" for that.
         exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
         df = pd.read_csv(p, dtype={c: ("object" if t == "boolean" else t) for c, t in COLUMNS},
-                         keep_default_na=False, na_values=[""], **exact)
+                         keep_default_na=False, na_values=[""], encoding="utf-8-sig", **exact)
         for c, t in COLUMNS:
             if t == "boolean":
                 df[c] = df[c].map({"True": True, "False": False, True: True, False: False}).astype("boolean")
@@ -191,8 +192,9 @@ def _plain(v: Any) -> Any:
     raise TypeError(f"cannot export {type(v).__name__}")
 
 
-def write_export(df: pd.DataFrame, out: str | Path, fmt: str) -> Path:
-    """Write df to out as csv, parquet or json, atomically; PuckappError naming out on failure."""
+def write_export(df: pd.DataFrame, out: str | Path, fmt: str, *, excel: bool = False) -> Path:
+    """Write df to out as csv, parquet or json, atomically; PuckappError naming out on failure.
+    excel: CSV as UTF-8 with a byte-order mark, so Excel reads accented and CJK names right."""
     path = Path(out)
     if fmt not in FORMATS:
         raise PuckappError(f"unknown export format {fmt!r} (use {', '.join(FORMATS)})")
@@ -214,7 +216,7 @@ def write_export(df: pd.DataFrame, out: str | Path, fmt: str) -> Path:
     tmp = path.with_name(f".puckapp-export-{os.getpid()}-{uuid.uuid4().hex[:8]}.part")
     try:
         if fmt == "csv":
-            df.to_csv(tmp, index=False, encoding="utf-8")
+            df.to_csv(tmp, index=False, encoding="utf-8-sig" if excel else "utf-8")
         elif fmt == "parquet":
             df.to_parquet(tmp, index=False, engine="pyarrow")
         else:

@@ -164,3 +164,33 @@ def test_a_shot_excluded_by_staff_is_counted_so_in_report_and_export(data, capsy
     assert any(r.startswith("excluded by staff") for e in summary["excluded"] for r in e["reasons"])
     from .conftest import pdf_text
     assert "excluded by staff" in pdf_text(Path(summary["pdf"]))
+
+
+def test_excluded_rows_never_count_on_target_and_excel_csv_has_a_bom(data, capsys, tmp_path):
+    d, _, _ = data
+    out = tmp_path / "x.csv"
+    code, _, err = run(capsys, "export", "--all", "--format", "csv", "--excel", "--out", out, "--data", d)
+    assert code == 0, err
+    raw = out.read_bytes()
+    assert raw.startswith(b"\xef\xbb\xbf") and "Анна Иванова".encode() in raw
+    df = read_export(out)
+    assert list(df.columns) == list(COLUMN_NAMES)                  # the BOM is not in the first name
+    assert df.loc[df.status != "ok", "on_target"].isna().all()
+    assert df.loc[df.status == "ok", "on_target"].notna().all()
+    plain = tmp_path / "p.csv"
+    assert run(capsys, "export", "--all", "--format", "csv", "--out", plain, "--data", d)[0] == 0
+    assert not plain.read_bytes().startswith(b"\xef\xbb\xbf")
+    code, _, err = run(capsys, "export", "--all", "--format", "json", "--excel", "--out", tmp_path / "j",
+                       "--data", d)
+    assert code == 2 and "--excel" in err and len(err.strip().splitlines()) == 1
+
+
+def test_import_says_excluded_once(tmp_path, capsys):
+    manifest = json.loads((DEMO / "manifest.json").read_text())
+    store, (s1, _) = make_store(tmp_path, players=[("Alex Tremblay", "L")])
+    store.close()
+    shot = next(s for s in manifest["sessions"][0]["shots"] if s["file"].endswith("alex_wrist_near_04.c3d"))
+    code, out, err = run(capsys, "import", DEMO / shot["file"], "--session", s1, "--player", "Alex Tremblay",
+                         "--shot-type", "wrist", "--target", "near", "--data", tmp_path / "data")
+    assert code == 0, err
+    assert "excluded:" in out and "excluded: excluded:" not in out
