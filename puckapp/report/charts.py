@@ -512,7 +512,7 @@ def _grouping_circle(d: Drawing, ax: Axes, circle: tuple[float, float, float],
         else:
             flags.append(1 if (nx0 <= x <= nx1 and z <= nz1) else 2)
     for flag, line in _segments(flags, pts):
-        d.add(PolyLine(line, strokeColor=col, strokeWidth=0.9,
+        d.add(PolyLine(line, strokeColor=col, strokeWidth=0.7, strokeOpacity=0.55,
                        strokeDashArray=None if flag == 1 else [3, 2.2]))
 
 
@@ -771,3 +771,37 @@ def error_ellipse_legend(ne, width: float) -> Drawing:
                                                  strokeColor=INK, strokeWidth=0.6)),
                   "its 1\u03c3 ellipse (the capture's noise)"))
     return legend(items, width)
+
+
+# ----------------------------------------------------------------------------- speed and accuracy
+
+def speed_chart(points: Sequence[ShotPoint], width: float, height: float) -> Drawing:
+    """Distance from the centre against launch speed, each shot type in its colour and shape, with
+    each type's least-squares line."""
+    register_fonts()
+    d = Drawing(width, height)
+    sel = [p for p in points if math.isfinite(p.speed_mps)]
+    if not sel:
+        return d
+    v = [p.speed_mps for p in sel]
+    r = [100.0 * p.radial_m for p in sel]
+    pad = max(1.0, 0.06 * (max(v) - min(v)))
+    left, right, bottom, top = 36.0, 8.0, 30.0, 6.0
+    ax = Axes(left, bottom, width - left - right, height - bottom - top, min(v) - pad, max(v) + pad,
+              0.0, max(r) * 1.08 + 1.0)
+    ax.draw_frame(d, "launch speed, m/s", "distance from centre, cm", x_target=5, y_target=4)
+    order = shot_types_of(sel)
+    for st in order:
+        col, kind = type_style(st, order)
+        g = [p for p in sel if p.shot_type == st]
+        for p in g:
+            d.add(marker(kind, ax.px(p.speed_mps), ax.py(100.0 * p.radial_m), 4.5, col,
+                         stroke=colors.white, stroke_width=0.3, opacity=0.75))
+        gv = np.array([p.speed_mps for p in g])
+        if len(g) >= 3 and np.ptp(gv) > 0:
+            slope, icpt = np.polyfit(gv, [100.0 * p.radial_m for p in g], 1)
+            a, b = float(gv.min()), float(gv.max())
+            d.add(Line(ax.px(a), ax.py(max(ax.y0, min(ax.y1, icpt + slope * a))), ax.px(b),
+                       ax.py(max(ax.y0, min(ax.y1, icpt + slope * b))), strokeColor=col, strokeWidth=1.0,
+                       strokeDashArray=[3, 2]))
+    return d

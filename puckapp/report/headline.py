@@ -167,18 +167,18 @@ def accuracy_words(points: Sequence[ShotPoint], accuracy: dict) -> str:
     parts = []
     if validated:
         n = sum(a.n_validation for a in validated)
-        parts.append(f"the model's mean error against the cameras' measurement on the target plane, "
-                     f"over {plural(n, 'measured shot')} of these sessions")
+        parts.append(f"the model's mean error against the cameras on {plural(n, 'measured shot')} of "
+                     "these sessions")
     thesis = [a for a in vals if a.source == "thesis"]
     if thesis:
         kinds = ", ".join(dict.fromkeys(f"{a.shot_type} {a.distance}" for a in thesis))
-        parts.append(f"the thesis's mean model error for {kinds} shots (Table 3), as "
-                     f"{'those shots were' if validated else 'no shot here was'} not measured on the target plane")
-    text = f"each shot's position is known to about {size}: " + "; ".join(parts) + "."
+        parts.append(f"{'for ' + kinds + ', not measured here, ' if validated else ''}the thesis's "
+                     f"mean model error (Table 3{'' if validated else ', for ' + kinds})")
+    text = f"each shot's position is known to about {size} (" + "; ".join(parts) + ")."
     sig = median_sigma_cm(points)
     if sig is not None:
-        text += (f" The per-shot \u03c3 (median \u00b1{_cm_small(sig[0])} cm left\u2013right, "
-                 f"\u00b1{_cm_small(sig[1])} cm up\u2013down) counts only the cameras' marker noise.")
+        text += (f" The per-shot \u03c3 of \u00b1{_cm_small(max(sig))} cm (median) counts only the "
+                 "cameras' marker noise.")
     return text
 
 
@@ -259,7 +259,7 @@ def headline_lines(points: Sequence[ShotPoint], history: Sequence[ShotPoint], *,
         acc = acc[0].upper() + acc[1:]
         if edge:
             acc += (f" {plural(edge, 'shot')} {'lands' if edge == 1 else 'land'} within that of the "
-                    "target's edge and could go either way: marked \u201con the edge\u201d.")
+                    "target's edge: \u201con the edge\u201d, the call could go either way.")
         out.append(("Accuracy", acc))
     ch = previous_change(points, history)
     if ch is None:

@@ -388,8 +388,112 @@ def faces_section(data: ReportData, width: float, max_height: float) -> list:
         if i:
             out += [PageBreak(), P("Where the shots went (continued)", "h2")]
         h = max_height if len(page) <= 2 else max_height * 0.9
-        out += faces_block(data.points, page, width, h, edge_cm=edge_cm)
+        out.append(KeepTogether(faces_block(data.points, page, width, h, edge_cm=edge_cm)))
     return out
+
+
+# ----------------------------------------------------------------------------- coach's figures
+
+def _pm(ms: tuple[float, float], nd: int) -> str:
+    m, sd = ms
+    if not math.isfinite(m):
+        return DASH
+    return fmt(m, nd) if not math.isfinite(sd) else f"{fmt(m, nd)} \u00b1 {fmt(sd, nd)}"
+
+
+def coach_sections(data: ReportData, width: float) -> list:
+    """Thesis Table 2's launch figures per shot type; speed against accuracy; first against last."""
+    from puckapp.analysis.coach import first_last, launch_table, speed_accuracy
+    from puckapp.report.charts import speed_chart
+
+    pts = list(data.points)
+    rows = [["Shot type", "n", "Speed (m/s)", "Speed (km/h)", "Spin (rev/s)",
+             "Advance ratio", "Angle of attack (\u00b0)"]]
+    for r in launch_table(pts):
+        kmh_ms = (kmh(r.speed_mps[0]), kmh(r.speed_mps[1]) if math.isfinite(r.speed_mps[1]) else math.nan)
+        rows.append([_cap(r.shot_type) + ("" if r.shot_type == "all" else " shots") if r.shot_type != "all"
+                     else "All shots", str(r.n), _pm(r.speed_mps, 1), _pm(kmh_ms, 0), _pm(r.spin_rps, 1),
+                     _pm(r.advance_ratio, 2), _pm(r.aoa_deg, 1)])
+    w = width / 7
+    out: list = [KeepTogether([
+        P("Launch: speed, spin and angle of attack (thesis Table 2)", "h2"),
+        simple_table(rows, [w * 1.1, w * 0.5, w * 1.1, w * 1.0, w * 1.0, w * 1.1, w * 1.2]),
+        P("Mean \u00b1 SD at release. Advance ratio: the puck's rim speed over its flight speed "
+          "(2\u03c0 r \u00d7 spin / speed).", "small")])]
+    if len(pts) < 3:
+        return out
+    sa = speed_accuracy(pts)
+    if math.isfinite(sa.r):
+        chance = sa.p >= 0.05
+        link = ("no clear link: within chance" if chance else
+                ("faster shots landed farther from the centre" if sa.r > 0
+                 else "faster shots landed closer to the centre"))
+        speed_text = (f"Across {plural(sa.n, 'shot')}, r = {fmt(sa.r, 2)} between launch speed and the "
+                      f"distance from the centre (p = {fmt(sa.p, 2)}): {link}"
+                      + ("." if chance else f", {fmt(abs(sa.slope_cm_per_mps), 1)} cm per m/s."))
+    else:
+        speed_text = "The speeds do not vary enough to compare."
+    fl = first_last(pts)
+    side: list = [P("<b>Speed and accuracy.</b> " + speed_text, "small"), Spacer(1, 4)]
+    if fl is not None:
+        chance = not (fl.p_on_target < 0.05 or fl.p_distance < 0.05)
+        side += [P("<b>First against last shots</b> of each session (its first and its last half, in the "
+                   "order taken):", "small"),
+                 simple_table([["", "n", "On target", "Distance (cm)"],
+                               ["First half", str(fl.first.n), f"{fmt(fl.first.on_target_pct, 0)} %",
+                                fmt(fl.first.mean_radial_cm, 1)],
+                               ["Last half", str(fl.last.n), f"{fmt(fl.last.on_target_pct, 0)} %",
+                                fmt(fl.last.mean_radial_cm, 1)]],
+                              [width * 0.13, width * 0.07, width * 0.11, width * 0.13]),
+                 P(("Within chance" if chance else "More than chance") +
+                   f" (Fisher's exact p = {fmt(fl.p_on_target, 2)}, Welch's t-test p = "
+                   f"{fmt(fl.p_distance, 2)}): " + ("no sign of tiring or warming up." if chance else
+                                                    "the shots changed within the session."), "small")]
+    cw = width * 0.48
+    body = Table([[speed_chart(pts, cw, 150), side]], colWidths=[cw + 8, width - cw - 8])
+    body.setStyle(_layout(0.0, ("VALIGN", (0, 0), (-1, -1), "TOP")))
+    out.append(KeepTogether([P("Speed against accuracy, first against last shots", "h2"), body]))
+    return out
+
+
+def type_progress_section(data: ReportData, width: float) -> list:
+    """On target, distance and spread per session and shot type (the player's sessions to the last)."""
+    from puckapp.analysis.coach import progress_by_type
+
+    rows_p = progress_by_type([p for p in data.resolved_history() if p.session_date])
+    if len({r.date for r in rows_p}) < 2:
+        return []
+    rows = [["Session", "Shot type", "n", "On target", "Distance from centre (cm)", "Spread (cm)"]]
+    for r in rows_p:
+        rows.append([nice_date(r.date), _cap(r.shot_type), str(r.n), f"{fmt(r.on_target_pct, 0)} %",
+                     fmt(r.mean_radial_cm, 1), fmt(r.spread_cm, 1)])
+    w = width / 6
+    return [KeepTogether([P("Progress by shot type", "h2"),
+                          simple_table(rows, [w * 1.1, w * 0.9, w * 0.5, w * 0.9, w * 1.5, w * 1.1]),
+                          P("Spread: the typical scatter around the session's own average, "
+                            "\u221a((SD left\u2013right\u00b2 + SD up\u2013down\u00b2) / 2).", "small")])]
+
+
+def per_shot_section(data: ReportData, width: float) -> list:
+    """Every analysed shot: number, date, type, target, speed, position, distance, on target."""
+    from puckapp.analysis.validation import on_the_edge
+
+    errs = {k: a.error_cm for k, a in position_errors(data).items()}
+    rows = [["#", "Date", "Type", "Target", "Speed (km/h)", "Left\u2013right (cm)", "Vertical (cm)",
+             "Distance (cm)", "On target"]]
+    for i, p in enumerate(data.points, 1):
+        call = "yes" if p.on_target else "no"
+        if (p.shot_type, p.target) in errs and on_the_edge(p, errs[(p.shot_type, p.target)]):
+            call = f"on the edge ({call})"
+        rows.append([str(i), nice_date(p.session_date) if p.session_date else DASH, p.shot_type, p.target,
+                     fmt(kmh(p.speed_mps), 0) if math.isfinite(p.speed_mps) else DASH,
+                     fmt(100 * p.x_m, 1), fmt(100 * p.z_m, 1), fmt(100 * p.radial_m, 1), call])
+    w = width / 9
+    return [CondPageBreak(120), P("Every shot", "h2"),
+            P("In the order taken. On the edge: within the position error of the target's edge "
+              "(the headline's Accuracy line), so the call in brackets could go either way.", "small"),
+            simple_table(rows, [w * 0.45, w * 1.05, w * 0.8, w * 0.8, w * 1.0, w * 1.1, w * 1.0, w * 1.0,
+                                w * 1.8], font_size=7.8)]
 
 
 # ----------------------------------------------------------------------------- trend
@@ -679,12 +783,17 @@ def write_report(data: ReportData, out_path: str | Path, *, compress: bool = Tru
         story += excluded_section(data, width)[1:] if data.excluded else []
     else:
         story += headline_section(data, width)
-        story += faces_section(data, width, min(250.0, frame_h * 0.36))
+        story += faces_section(data, width, min(230.0, frame_h * 0.31))
         story += [KeepTogether([P("Where the misses went", "h2"),
                                 quadrant_table(data.points, data.resolved_targets(), width)])]
         story += [KeepTogether([P("By shot type and target", "h2"),
                                 metrics_table(data.points, data.resolved_targets(), width)])]
+        story += coach_sections(data, width)
         story += [KeepTogether(trend_section(data, width))]
+        story += type_progress_section(data, width)
+        if data.study_points and len({p.player for p in data.study_points}) > 1:
+            story += [KeepTogether(study_section(data, width))]
+        story += per_shot_section(data, width)
         story += [KeepTogether(definitions_section())]
         if data.staff:
             story += _staff_story(data, width, frame_h)
@@ -794,8 +903,6 @@ def _staff_story(data: ReportData, width: float, frame_h: float) -> list:
     if data.model:
         out.append(P(f"<b>Model:</b> {_model_markup(data.model)}", "small"))
     out += excluded_section(data, width)
-    if data.study_points and len({p.player for p in data.study_points}) > 1:
-        out += study_section(data, width)
     out += uncertainty_section(data, width)
     return out + validation_story(data, width, frame_h)
 
