@@ -474,14 +474,26 @@ def type_progress_section(data: ReportData, width: float) -> list:
                             "\u221a((SD left\u2013right\u00b2 + SD up\u2013down\u00b2) / 2).", "small")])]
 
 
-def per_shot_section(data: ReportData, width: float) -> list:
-    """Every analysed shot: number, date, type, target, speed, position, distance, on target."""
+PER_SHOT_PLAYER_MAX = 60    # the player report lists its latest session's shots up to this many
+
+
+def per_shot_section(data: ReportData, width: float, *, every: bool = False) -> list:
+    """The shots one by one: number, date, type, target, speed, position, distance, on target.
+    The player report lists its latest session's (up to PER_SHOT_PLAYER_MAX); every=True lists all."""
     from puckapp.analysis.validation import on_the_edge
 
     errs = {k: a.error_cm for k, a in position_errors(data).items()}
+    latest = max((p.session_date for p in data.points), default="")
+    shots = list(enumerate(data.points, 1))
+    if not every:
+        shots = [(i, p) for i, p in shots if p.session_date == latest]
+        if len(shots) > PER_SHOT_PLAYER_MAX:
+            return [P("Every shot", "h2"),
+                    P(f"The latest session has {plural(len(shots), 'shot')}: the table of every shot is "
+                      "in the staff report (--staff).", "small")]
     rows = [["#", "Date", "Type", "Target", "Speed (km/h)", "Left\u2013right (cm)", "Vertical (cm)",
              "Distance (cm)", "On target"]]
-    for i, p in enumerate(data.points, 1):
+    for i, p in shots:
         call = "yes" if p.on_target else "no"
         if (p.shot_type, p.target) in errs and on_the_edge(p, errs[(p.shot_type, p.target)]):
             call = f"on the edge ({call})"
@@ -489,7 +501,9 @@ def per_shot_section(data: ReportData, width: float) -> list:
                      fmt(kmh(p.speed_mps), 0) if math.isfinite(p.speed_mps) else DASH,
                      fmt(100 * p.x_m, 1), fmt(100 * p.z_m, 1), fmt(100 * p.radial_m, 1), call])
     w = width / 9
-    return [CondPageBreak(120), P("Every shot", "h2"),
+    title = "Every shot" if every or len({p.session_date for p in data.points}) <= 1 else \
+        f"Every shot of the latest session ({nice_date(latest)})"
+    return [CondPageBreak(120), P(title, "h2"),
             P("In the order taken. On the edge: within the position error of the target's edge "
               "(the headline's Accuracy line), so the call in brackets could go either way.", "small"),
             simple_table(rows, [w * 0.45, w * 1.05, w * 0.8, w * 0.8, w * 1.0, w * 1.1, w * 1.0, w * 1.0,
@@ -793,7 +807,8 @@ def write_report(data: ReportData, out_path: str | Path, *, compress: bool = Tru
         story += type_progress_section(data, width)
         if data.study_points and len({p.player for p in data.study_points}) > 1:
             story += [KeepTogether(study_section(data, width))]
-        story += per_shot_section(data, width)
+        if not data.staff:
+            story += per_shot_section(data, width)
         story += [KeepTogether(definitions_section())]
         if data.staff:
             story += _staff_story(data, width, frame_h)
@@ -903,6 +918,7 @@ def _staff_story(data: ReportData, width: float, frame_h: float) -> list:
     if data.model:
         out.append(P(f"<b>Model:</b> {_model_markup(data.model)}", "small"))
     out += excluded_section(data, width)
+    out += per_shot_section(data, width, every=True)
     out += uncertainty_section(data, width)
     return out + validation_story(data, width, frame_h)
 

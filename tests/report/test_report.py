@@ -16,19 +16,22 @@ from puckapp.report.text import fmt
 from .conftest import assert_valid_pdf, page_count, page_texts, pdf_text, player_data, synth
 
 
-def test_player_report_single_session_is_two_pages_with_headline_and_table(tmp_path):
+def test_player_report_single_session_has_headline_tables_and_every_shot(tmp_path):
     pts = synth(1, players=2, measured=False, dates=("2019-01-18",))
     data = player_data(pts)
     out = write_report(data, tmp_path / "p01.pdf", compress=False)
     assert out == tmp_path / "p01.pdf"
     assert_valid_pdf(out)
-    assert page_count(out) == 2
+    pages = page_count(out)
+    assert pages == 3                       # two of figures, then the rest of the per-shot table
     text = pdf_text(out)
+    assert "Work on" in page_texts(out)[0] and "Accuracy" in page_texts(out)[0]
     for label in ("Shooting Accuracy Report", "Player report", "On target", "Typical miss",
                   "Grouping", "Spread", "Since last time", "Where the shots went",
                   "By shot type and target", "SD left\u2013right (cm)", "RMS radial distance (cm)",
                   "Where the misses went", "Missed the net", "18 Jan 2019", "McConnell Arena",
-                  "Progress across sessions", "What the numbers mean", "Page 1 of 2"):
+                  "Progress across sessions", "What the numbers mean", "Page 1 of 3",
+                  "thesis Table 2", "Every shot", "First against last shots"):
         assert label in text, label
     assert "Model validation" not in text and "Bland" not in text
     for cell in accuracy_table(data.points):
@@ -101,7 +104,8 @@ def test_staff_report_has_validation_welch_and_figures(tmp_path):
         assert fmt(h.t, 2) in text and fmt(h.df, 1) in text
     # the player pages come first, the same as in the player report
     player = write_report(player_data(pts, study_points=tuple(pts)), tmp_path / "p.pdf")
-    assert page_count(out) > page_count(player) == 2
+    assert page_count(out) > page_count(player) >= 2
+    assert "Every shot" in pdf_text(out)
 
 
 def test_only_one_target_measured_has_no_duplicate_all_rows(tmp_path):
@@ -127,8 +131,10 @@ def test_letter_paper_and_trend(tmp_path):
     out = write_report(ReportData("P01", tuple(pts), page_size="letter"), tmp_path / "letter.pdf",
                        compress=False)
     assert b"/MediaBox [ 0 0 612 792 ]" in out.read_bytes()
-    assert page_count(out) == 2
+    pages = page_count(out)
     text = pdf_text(out)
+    assert f"Page {pages} of {pages}" in text
+    assert "Work on" in page_texts(out)[0] and "Accuracy" in page_texts(out)[0]
     assert "Progress across sessions" in text and "24 Jan 2024" in text and "95 % intervals" in text
 
 

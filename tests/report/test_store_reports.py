@@ -80,8 +80,9 @@ def test_500_shots_report_with_density_shading(tmp_path, capsys):
     res = write_player_report(store, "Alex Tremblay", s2, directory=tmp_path / "rep")
     staff = write_player_report(store, "Alex Tremblay", s2, directory=tmp_path / "rep", staff=True)
     store.close()
-    assert res.n_shots == 500 and page_count(res.path) == 2
+    assert res.n_shots == 500 and page_count(res.path) <= 3
     text = pdf_text(res.path)
+    assert "every shot is in the staff report" in text      # 500 rows are not for handing over
     assert "500 analysed shots" in text and "Near target \u00b7 375 shots" in text
     assert "Shading: more shots" in text
     assert "Bland\u2013Altman plots" in pdf_text(staff.path) and page_count(staff.path) > 2
