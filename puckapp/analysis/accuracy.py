@@ -74,6 +74,7 @@ class ShotPoint:
     aoa_deg: float = math.nan
     plane_y_m: float | None = None      # distance of the target plane along +Y, m
     session_id: int | None = None
+    model: str = ""                     # the flight model behind the impact, one line (report.build)
 
     @property
     def radial_m(self) -> float:

@@ -110,6 +110,7 @@ class BlandAltman:
     r: float
     measured_m: tuple[float, ...]    # M values, for plotting
     difference_m: tuple[float, ...]  # D values, for plotting
+    hands: tuple[str, ...] = ()      # each point's shooting hand ("L", "R", ""), for marking
 
 
 @dataclass(frozen=True)
@@ -192,7 +193,8 @@ def bland_altman(points: Sequence[ShotPoint], axis: str, label: str = "all") -> 
         intercept = float(res.intercept)
     return BlandAltman(label, axis, n, bias, sd, bias - LOA_Z * sd, bias + LOA_Z * sd,
                        slope, stderr, p, intercept, r,
-                       tuple(float(v) for v in m), tuple(float(v) for v in d))
+                       tuple(float(v) for v in m), tuple(float(v) for v in d),
+                       tuple(p.handedness for p in pts))
 
 
 def handedness_ttest(points: Sequence[ShotPoint], axis: str, *, equal_var: bool = False) -> HandednessTest:

@@ -133,7 +133,20 @@ def _point(shot, player, session) -> ShotPoint | None:
         sigma_x_m=_cm_to_m(pred.get("sigma_x_cm")), sigma_z_m=_cm_to_m(pred.get("sigma_z_cm")),
         sigma_corr=_finite_or_none(pred.get("corr")),
         spin_rps=_nan_or(launch.get("spin_rps")), aoa_deg=_nan_or(launch.get("aoa_deg")),
-        plane_y_m=_finite_or_none(plane), session_id=session.id)
+        plane_y_m=_finite_or_none(plane), session_id=session.id, model=_model_of(shot))
+
+
+def _model_of(shot) -> str:
+    """model_text of one shot, computed once per distinct set of model options."""
+    import json
+
+    key = json.dumps(shot.model_options or {}, sort_keys=True, default=str)
+    if key not in _MODEL_TEXT:
+        _MODEL_TEXT[key] = model_text([shot])
+    return _MODEL_TEXT[key]
+
+
+_MODEL_TEXT: dict[str, str] = {}
 
 
 def _nan_or(v) -> float:
@@ -239,7 +252,7 @@ def _excluded(shot, session) -> ExcludedShot:
                         shot_type=shot.shot_type, target=shot.target, date=session.date,
                         status="no result" if ok else shot.status,
                         reasons=("no impact position stored",) if ok else
-                        tuple(clean(r) for r in shot.reasons))
+                        tuple(clean(r) for r in shot.reasons), shot_id=shot.id)
 
 
 def zero_shot_message(name: str, excluded: tuple[ExcludedShot, ...], where: str) -> str:
@@ -393,7 +406,7 @@ def write_session_report(store, session_id: int, out: str | Path | None = None, 
     not_ok = [s for s in shots if s.status != "ok" or "x_cm" not in (s.prediction or {})]
     rows = tuple(player_row(players[i].name, players[i].hand, [p for p in points if p.player == players[i].name],
                             sum(s.player_id == i for s in not_ok)) for i in ids)
-    excluded = tuple((s.player, s.original_name, s.shot_type, s.target, s.status,
+    excluded = tuple((s.player, f"{s.original_name} (shot {s.id})", s.shot_type, s.target, s.status,
                       "; ".join(_excluded(s, session).reasons) or "–") for s in not_ok)
     if not write_pdf:
         return SessionReportResult(None, rows, len(points), len(excluded))

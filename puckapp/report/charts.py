@@ -375,14 +375,16 @@ EDGE = colors.HexColor("#e67e00")     # the ring around a shot "on the edge"
 
 
 def shot_face(points: Sequence[ShotPoint], target: TargetSpec, layout: FaceLayout, *,
-              measured: bool = False, ylabel: bool = True, edge_cm: dict | None = None) -> Drawing:
+              measured: bool = False, ylabel: bool = True, edge_cm: dict | None = None,
+              link_scale: float = 1.0) -> Drawing:
     """One target face: shots as the shooter sees them (x right, z up, cm), at the layout's scale.
 
     measured=True draws thesis Fig. 6 instead: each shot's model estimate E joined by a dotted line
     to its measured position M (open circle), for the shots that have a measurement.
     edge_cm: the position error (cm) per (shot type, target): a shot that close to the target's edge
     gets an orange ring ("on the edge"). Each shot type's 1 sigma (solid) and 2 sigma (dotted)
-    dispersion ellipse is drawn in its colour.
+    dispersion ellipse is drawn in its colour. link_scale (measured only): E is drawn at
+    M + link_scale (E - M), so that links of a centimetre show at whole-net scale.
     """
     register_fonts()
     pts = [p for p in points if p.target == target.name and (p.has_measurement or not measured)]
@@ -415,10 +417,18 @@ def shot_face(points: Sequence[ShotPoint], target: TargetSpec, layout: FaceLayou
     many = len(pts) > DENSITY_FROM
     msize = 3.2 if dense else 5.5
     opacity = 0.45 if dense else 0.75
+    def at(p: ShotPoint) -> tuple[float, float]:
+        """Where a shot's E is drawn (magnified from M on the measured face)."""
+        if not measured:
+            return 100 * p.x_m, 100 * p.z_m
+        return (100 * (p.measured_x_m + link_scale * (p.x_m - p.measured_x_m)),
+                100 * (p.measured_z_m + link_scale * (p.z_m - p.measured_z_m)))
+
     if measured:   # E joined to M by a dotted line, M an open circle
-        e = [(ax.px(100 * p.x_m), ax.py(100 * p.z_m)) for p in pts]
+        e = [(ax.px(at(p)[0]), ax.py(at(p)[1])) for p in pts]
         m = [(ax.px(100 * p.measured_x_m), ax.py(100 * p.measured_z_m)) for p in pts]
-        d.add(segments_path([(a[0], a[1], b[0], b[1]) for a, b in zip(e, m)], INK, 0.6, [1.2, 1.6]))
+        d.add(segments_path([(a[0], a[1], b[0], b[1]) for a, b in zip(e, m)], INK,
+                            0.6 if link_scale == 1 else 0.9, [1.2, 1.6]))
         if many:
             d.add(markers_path("circle", m, 5.2, colors.white, stroke=INK, stroke_width=0.8))
         else:
@@ -426,7 +436,7 @@ def shot_face(points: Sequence[ShotPoint], target: TargetSpec, layout: FaceLayou
                 d.add(dot(mx, my, 2.6, fillColor=colors.white, strokeColor=INK, strokeWidth=0.8))
     for st in order:
         col, kind = type_style(st, order)
-        xy = [(ax.px(100 * p.x_m), ax.py(100 * p.z_m)) for p in pts if p.shot_type == st]
+        xy = [(ax.px(at(p)[0]), ax.py(at(p)[1])) for p in pts if p.shot_type == st]
         if many:
             d.add(markers_path(kind, xy, msize, col, stroke=None if dense else colors.white,
                                stroke_width=0.3, opacity=opacity))
@@ -715,13 +725,26 @@ def bland_altman_chart(ba: BlandAltman, title: str, width: float, height: float)
                        strokeColor=colors.HexColor("#2e8b57"), strokeWidth=1.0,
                        strokeDashArray=[1.5, 2]))
     grey = colors.HexColor("#555555")
-    if len(m) > DENSITY_FROM:
-        d.add(markers_path("circle", [(ax.px(x), ax.py(y)) for x, y in zip(m, dd)], 4.4, grey,
-                           opacity=0.6))
-    else:
-        for x, y in zip(m, dd):
-            d.add(dot(ax.px(x), ax.py(y), 2.2, fillColor=grey, fillOpacity=0.75, strokeColor=None))
+    hands = list(ba.hands) if len(ba.hands) == len(m) else [""] * len(m)
+    both = {"L", "R"} <= set(hands)
+    for hand in ("", "L", "R"):
+        sel = [(x, y) for x, y, h in zip(m, dd, hands) if (h if both else "") == hand]
+        if not sel:
+            continue
+        col, kind = HAND_STYLE.get(hand, (grey, "circle")) if both else (grey, "circle")
+        d.add(markers_path(kind, [(ax.px(x), ax.py(y)) for x, y in sel], 4.4, col, opacity=0.7))
+        if both and hand:
+            mean = sum(y for _, y in sel) / len(sel)
+            if ax.y0 <= mean <= ax.y1:
+                d.add(Line(ax.left, ax.py(mean), ax.left + 0.25 * ax.width, ax.py(mean), strokeColor=col,
+                           strokeWidth=1.0))
+                d.add(String(ax.left + 0.25 * ax.width + 2, ax.py(mean) - 2.5,
+                             f"{hand} {fmt(mean, 2)}", fontName=FONT, fontSize=6.5, fillColor=col))
     return d
+
+
+# Left- and right-handed shooters in the validation charts: colour and shape.
+HAND_STYLE = {"L": (colors.HexColor("#7d3c98"), "circle"), "R": (colors.HexColor("#138d75"), "square")}
 
 
 # ----------------------------------------------------------------------------- model error vs sigma

@@ -34,6 +34,7 @@ class ExcludedShot:
     date: str
     status: str                    # "excluded" | "error"
     reasons: tuple[str, ...] = ()
+    shot_id: int | None = None     # the stored shot (tells apart captures with the same file name)
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,7 @@ from puckapp.report.headline import SMALL_N, headline_lines
 from puckapp.report.model import ReportData, TargetSpec
 from puckapp.report.text import (
     DASH, FONT, FONT_BOLD, date_span, draw_text, ellipsize, fmt, fmt_p, fmt_t, hand_text, kmh, markup,
-    nice_date, plural, register_fonts, runs,
+    nice_date, plural, register_fonts, runs, wrap_path,
 )
 
 HEAD_BG = colors.HexColor("#dfe7f1")
@@ -227,8 +227,8 @@ def simple_table(rows: list[list[str]], col_widths: Sequence[float], header_rows
     """A numeric table whose header cells (and, with wrap, body cells) wrap instead of overflowing."""
     head = [[P(markup(c, True), "th") for c in r] for r in rows[:header_rows]]
     body = rows[header_rows:]
-    if wrap:
-        body = [[P(markup(c), "cell") for c in r] for r in body]
+    if wrap:   # a Paragraph cell (say, a wrapped file name) is taken as it is
+        body = [[c if isinstance(c, Paragraph) else P(markup(c), "cell") for c in r] for r in body]
     else:   # text that needs a CJK font (say, a target's name) goes through a Paragraph
         body = [[c if all(f == FONT for f, _ in runs(c)) else P(markup(c), "cellc") for c in r]
                 for r in body]
@@ -342,11 +342,14 @@ def headline_section(data: ReportData, width: float) -> list:
 
 def faces_block(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], width: float,
                 max_height: float, *, measured: bool = False, per_row: int = 2,
-                edge_cm: dict | None = None) -> list:
+                edge_cm: dict | None = None, link_scale: float | None = None) -> list:
     """Target faces in rows of per_row at one shared scale, a title over each, one legend below."""
     per_row = max(1, min(per_row, len(targets)))
     cell_w = width / per_row
     lay = face_layout(points, targets, cell_w, max_height, measured=measured)
+    k = 1.0
+    if measured and link_scale is None:
+        k = link_magnification([p for p in points if p.has_measurement], lay.scale)
     cells = []
     for i, t in enumerate(targets):
         sel = [p for p in points if p.target == t.name and (p.has_measurement or not measured)]
@@ -355,7 +358,8 @@ def faces_block(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], widt
         title = f"{markup(t.name.capitalize(), True)} target \u00b7 {plural(len(sel), 'shot')}" + \
             (f" ({split})" if len(kinds) > 1 else "")
         cells.append([P(title, "face"), shot_face(points, t, lay, measured=measured,
-                                                  ylabel=i % per_row == 0, edge_cm=edge_cm)])
+                                                  ylabel=i % per_row == 0, edge_cm=edge_cm,
+                                                  link_scale=k)])
     rows = []
     for i in range(0, len(cells), per_row):
         chunk = cells[i:i + per_row]
@@ -363,7 +367,30 @@ def faces_block(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], widt
         rows.append([c[1] for c in chunk] + [""] * (per_row - len(chunk)))
     t = Table(rows, colWidths=[cell_w] * per_row)
     t.setStyle(_layout(1.0, ("VALIGN", (0, 0), (-1, -1), "TOP")))
-    return [t, face_legend(points, targets, width, measured=measured, edge_cm=edge_cm)]
+    out: list = [t, face_legend(points, targets, width, measured=measured, edge_cm=edge_cm)]
+    if k != 1.0:
+        out.insert(0, P(f"<b>E\u2013M links drawn {fmt(k, 0)} \u00d7 their length</b> (each E is placed "
+                        f"at M + {fmt(k, 0)} (E \u2212 M)): at whole-net scale the model error of about "
+                        f"{fmt(_median_link_cm(points), 1)} cm would not show. The Bland\u2013Altman plots "
+                        "give the errors at true size.", "small"))
+    return out
+
+
+LINK_SCALES = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0)
+LINK_MIN_PT = 9.0          # a median E-M link drawn shorter than this is magnified
+
+
+def _median_link_cm(points: Sequence[ShotPoint]) -> float:
+    d = [100 * math.hypot(p.x_m - p.measured_x_m, p.z_m - p.measured_z_m) for p in points if p.has_measurement]
+    return float(sorted(d)[len(d) // 2]) if d else math.nan
+
+
+def link_magnification(points: Sequence[ShotPoint], pt_per_cm: float) -> float:
+    """The smallest factor of LINK_SCALES that draws the median E-M link at least LINK_MIN_PT long."""
+    med = _median_link_cm(points)
+    if not math.isfinite(med) or med <= 0:
+        return 1.0
+    return next((k for k in LINK_SCALES if med * k * pt_per_cm >= LINK_MIN_PT), LINK_SCALES[-1])
 
 
 def position_errors(data: ReportData) -> dict:
@@ -552,11 +579,12 @@ def excluded_section(data: ReportData, width: float) -> list:
     out: list = [P("Shots not in the numbers", "h2")]
     if not data.excluded:
         return out + [P("Every recorded shot of this report was analysed.", "small")]
-    rows = [["File", "Date", "Type", "Target", "Status", "Reason"]]
-    for e in data.excluded:
-        rows.append([e.file, nice_date(e.date), e.shot_type, e.target, e.status,
-                     "; ".join(e.reasons) or DASH])
+    rows = [["File (shot id)", "Date", "Type", "Target", "Status", "Reason"]]
     w = width
+    for e in data.excluded:
+        name = e.file + (f" (shot {e.shot_id})" if e.shot_id is not None else "")
+        rows.append([P(wrap_path(name, 8.6, w * 0.21 - 12), "cell"), nice_date(e.date), e.shot_type,
+                     e.target, e.status, "; ".join(e.reasons) or DASH])
     out.append(simple_table(rows, [w * 0.21, w * 0.14, w * 0.08, w * 0.09, w * 0.11, w * 0.37],
                             wrap=True))
     return out
@@ -607,9 +635,13 @@ def validation_section(v: ValidationSummary, width: float, frame_h: float,
              "Eval. distance (m)"]]
     mae = list(v.mae) + ([v.mae_all] if len(v.mae) > 1 else [])
     for c in mae:
+        dist = fmt(c.mean_evaluation_y_m, 1)
+        if c.shot_type == "all":   # the distances of the rows above, not their mean
+            dist = ", ".join(sorted({fmt(r.mean_evaluation_y_m, 1) for r in v.mae
+                                     if math.isfinite(r.mean_evaluation_y_m)}, key=float)) or DASH
         rows.append([_cap(c.shot_type) if c.shot_type != "all" else "All shots",
                      c.target.capitalize() if c.target != "all" else "", str(c.n),
-                     cm(c.mae_x_m), cm(c.mae_z_m), cm(c.mae_total_m), fmt(c.mean_evaluation_y_m, 1)])
+                     cm(c.mae_x_m), cm(c.mae_z_m), cm(c.mae_total_m), dist])
     w = width / 7
     out += [simple_table(rows, [w * 1.1, w * 0.9, w * 0.6, w, w, w * 1.2, w * 1.2]), Spacer(1, 4)]
 
@@ -666,16 +698,20 @@ def validation_section(v: ValidationSummary, width: float, frame_h: float,
 
     plots = [b for b in ordered if b.label != "all" or not many_targets]
     plots = [b for b in plots if b.n >= 3] if many_targets else [b for b in ordered if b.n >= 3]
-    out += [CondPageBreak(min(frame_h, 2 * 300.0) * 0.5), P("Bland\u2013Altman plots", "h2")]
-    if not plots:
-        out.append(P("The plots need at least three measured shots per target.", "small"))
-        return out
-    out += [P("Model error D against measured position M. Solid line: bias (mean D); dashed: "
-              "95 % limits of agreement (bias \u00b1 1.96 SD); dotted green: proportional-bias "
-              "regression.", "small"), Spacer(1, 3)]
     cw = width / 2
     nrows = math.ceil(len(plots) / 2)
     ch = min(300.0, (frame_h - 70) / max(min(nrows, 2), 1) - 6)
+    # The heading goes to the next page unless its intro and the first row of plots fit under it.
+    out += [CondPageBreak(ch + 75.0), P("Bland\u2013Altman plots", "h2")]
+    if not plots:
+        out.append(P("The plots need at least three measured shots per target.", "small"))
+        return out
+    hands = {h for b in plots for h in b.hands}
+    mark = (" Purple circles: left-handed shooters, green squares: right-handed; the short solid "
+            "lines at the left give each hand's mean D." if {"L", "R"} <= hands else "")
+    out += [P("Model error D against measured position M. Solid line: bias (mean D); dashed: "
+              "95 % limits of agreement (bias \u00b1 1.96 SD); dotted green: proportional-bias "
+              f"regression.{mark}", "small"), Spacer(1, 3)]
     cells = [bland_altman_chart(b, f"{_cap(b.label)} shots {DASH} {b.axis.upper()} direction",
                                 cw - 6, ch) for b in plots]
     grid = [cells[i:i + 2] + [""] * (2 - len(cells[i:i + 2])) for i in range(0, len(cells), 2)]
@@ -683,6 +719,28 @@ def validation_section(v: ValidationSummary, width: float, frame_h: float,
     t.setStyle(_layout(3.0))
     out.append(t)
     return out
+
+
+def per_model_section(points: Sequence[ShotPoint], width: float) -> list:
+    """A mixed model's validation split per model: MAE and bias of each model's measured shots."""
+    from puckapp.analysis.validation import bland_altman, mae_table
+
+    measured = [p for p in points if p.has_measurement]
+    models = list(dict.fromkeys(p.model for p in measured))
+    if len(models) < 2:
+        return []
+    rows = [["Model", "Shot type", "Target", "n", "MAE total (cm)", "Bias X (cm)", "Bias Z (cm)"]]
+    for i, m in enumerate(models, 1):
+        sel = [p for p in measured if p.model == m]
+        for c in mae_table(sel):
+            g = [p for p in sel if p.shot_type == c.shot_type and p.target == c.target]
+            rows.append([f"Model {i}", _cap(c.shot_type), c.target.capitalize(), str(c.n), cm(c.mae_total_m),
+                         cm(bland_altman(g, "x").bias_m), cm(bland_altman(g, "z").bias_m)])
+    w = width / 7
+    keys = [P(f"<b>Model {i}:</b> {_model_markup(m)}", "small") for i, m in enumerate(models, 1)]
+    return [KeepTogether([P("Validation per model (the shots were computed with different models)", "h3"),
+                          *keys, simple_table(rows, [w * 0.9, w, w, w * 0.6, w * 1.2, w * 1.1, w * 1.1]),
+                          Spacer(1, 4)])]
 
 
 def _keep_subsections(flowables: list) -> list:
@@ -714,7 +772,7 @@ def measured_section(data: ReportData, width: float, frame_h: float) -> list:
             P("Each shot's model estimate E (filled symbol) joined by a dotted line to the "
               "position M the cameras measured on the same plane (open circle), as in the "
               f"thesis's Fig. 6.{same}", "small"), Spacer(1, 3)]
-    face_h = (frame_h - 110) / min(len(targets), 2)
+    face_h = (frame_h - 150) / min(len(targets), 2)
     return [KeepTogether(head + faces_block(data.points, targets, width, face_h, measured=True,
                                             per_row=1))]
 
@@ -897,10 +955,19 @@ def error_sigma_section(data: ReportData, width: float) -> list:
                    f"shots about as well as the cameras allow.{worst}")
     else:
         verdict = "The model error is below the stated uncertainty: σ is on the safe side here."
+    split = ""
+    if {"L", "R"} <= set(ne.hands):   # the two hands' errors sit apart: say each one's
+        parts = []
+        for hand, word in (("L", "left"), ("R", "right")):
+            dx = [v for v, h in zip(ne.d_x_cm, ne.hands) if h == hand]
+            dz = [v for v, h in zip(ne.d_z_cm, ne.hands) if h == hand]
+            parts.append(f"{word}-handed shooters ({len(dx)}) mean D {fmt(sum(dx) / len(dx), 2)} cm "
+                         f"left–right, {fmt(sum(dz) / len(dz), 2)} cm up–down")
+        split = " By hand: " + "; ".join(parts) + " (the Bland–Altman plots mark them)."
     text = (f"For {plural(ne.n, 'measured shot')}: RMS of D/σ {fmt(ne.rms_x, 2)} left–right "
             f"and {fmt(ne.rms_z, 2)} up–down; {fmt(ne.within_1sigma_pct, 0)} % of the shots lie within "
             f"their 1σ ellipse and {fmt(ne.within_2sigma_pct, 0)} % within 2σ (about 1, 39 % and "
-            f"86 % if the model had no error of its own). {verdict}")
+            f"86 % if the model had no error of its own). {verdict}{split}")
     side = min(width * 0.55, 250.0)
     chart = error_ellipse_chart(ne, side, side)
     body = Table([[chart, [P(text, "small"), Spacer(1, 4), error_ellipse_legend(ne, width - side - 12)]]],
@@ -936,4 +1003,5 @@ def validation_story(data: ReportData, width: float, frame_h: float, what: str =
     if hand and not any(h.n_left and h.n_right for h in hand):
         hand = ()
     return [CondPageBreak(frame_h * 0.45), *validation_section(v, width, frame_h, hand, data.pool_text),
+            *per_model_section(data.points, width),
             *measured_section(data, width, frame_h), *error_sigma_section(data, width)]

@@ -19,7 +19,7 @@ from puckapp.report.pdf import (
     BAND, MARGIN_BOTTOM, MARGIN_TOP, MARGIN_X, P, _kv_table, _layout, _model_markup, _targets_text, build_pdf,
     faces_section, metrics_table, quadrant_table, simple_table, uncertainty_section, validation_story,
 )
-from puckapp.report.text import DASH, fmt, hand_text, markup, plural, register_fonts
+from puckapp.report.text import DASH, fmt, hand_text, markup, plural, register_fonts, wrap_path
 
 
 @dataclass(frozen=True)
@@ -82,8 +82,9 @@ def excluded_rows_section(rows: Sequence[tuple[str, str, str, str, str, str]], w
     out: list = [P("Shots not in the numbers", "h2")]
     if not rows:
         return out + [P("Every recorded shot of this session was analysed.", "small")]
-    table = [["Player", "File", "Type", "Target", "Status", "Reason"], *[list(r) for r in rows]]
     w = width
+    table = [["Player", "File (shot id)", "Type", "Target", "Status", "Reason"],
+             *[[r[0], P(wrap_path(r[1], 8.6, w * 0.17 - 12), "cell"), *r[2:]] for r in rows]]
     out.append(simple_table(table, [w * 0.17, w * 0.17, w * 0.08, w * 0.09, w * 0.11, w * 0.38], wrap=True))
     return out
 

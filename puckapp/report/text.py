@@ -216,3 +216,19 @@ def date_span(dates: Iterable[str]) -> str:
 
 def hand_text(h: str) -> str:
     return {"L": "Left", "R": "Right"}.get((h or "").upper(), h or DASH)
+
+
+def wrap_path(text: str, size: float, max_width: float, font: str = FONT) -> str:
+    """Paragraph markup of a file name or path that breaks only after a separator (/ \\ _ - . and
+    space) when it must, never inside a word: the pieces are packed greedily into lines of max_width
+    points, joined by <br/>."""
+    import re
+
+    pieces = [p for p in re.split(r"(?<=[/\\_\-. ])", clean(text)) if p]
+    lines: list[str] = []
+    for piece in pieces:
+        if lines and text_width(lines[-1] + piece, size, font) <= max_width:
+            lines[-1] += piece
+        else:
+            lines.append(piece)
+    return "<br/>".join(markup(line.strip()) for line in lines)

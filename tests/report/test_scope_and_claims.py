@@ -204,3 +204,49 @@ def test_a_shot_at_the_edge_is_called_on_the_edge_within_the_position_error():
     lines = dict(headline_lines(pts, pts, accuracy=acc))
     assert "1 shot lands within that of the target's edge" in lines["Accuracy"]
     assert "Table 3" in lines["Accuracy"] and "marker noise" not in lines["Spread"]
+
+
+def test_a_mixed_model_is_validated_per_model_and_all_shots_list_their_distances(tmp_path):
+    import dataclasses
+
+    from puckapp.analysis.validation import mae_cell
+
+    from .conftest import player_data, synth
+
+    pts = [dataclasses.replace(p, model="default model" if i % 2 else "calibrated model profile 'rink'")
+           for i, p in enumerate(synth(6, players=2))]
+    data = player_data(pts, staff=True, study_points=tuple(pts))
+    text = pdf_text(write_report(data, tmp_path / "mixed.pdf"))
+    assert "Validation per model" in text
+    mine = [p for p in data.points]
+    for i, name in enumerate(("calibrated model profile 'rink'", "default model"), 1):
+        assert f"Model {i}: {name}" in text
+        sel = [p for p in mine if p.model == name and p.shot_type == "wrist" and p.target == "near"]
+        assert fmt(100 * mae_cell(sel, "wrist", "near").mae_total_m, 2) in text
+    assert "All shots 40" in text and "6.0, 10.0" in text            # not their mean 8.0
+
+
+def test_file_names_wrap_at_separators_only():
+    from reportlab.pdfbase.pdfmetrics import stringWidth
+
+    from puckapp.report.text import FONT, register_fonts, wrap_path
+
+    register_fonts()
+    out = wrap_path("s2_alex_wrist_near_04.csv (shot 84)", 8.6, 60)
+    lines = out.split("<br/>")
+    assert len(lines) > 1 and "".join(lines).replace(" ", "") == "s2_alex_wrist_near_04.csv(shot84)"
+    assert all(stringWidth(x, FONT, 8.6) <= 60 for x in lines[:-1])
+    name, pos = "s2_alex_wrist_near_04.csv (shot 84)", 0
+    for x in lines[:-1]:                      # every break falls right after a separator or space
+        pos = name.index(x, pos) + len(x)
+        assert name[pos - 1] in "_-./ " or name[pos] == " ", x
+
+
+def test_on_letter_paper_the_bland_altman_heading_sits_with_its_plots(tmp_path):
+    from .conftest import page_texts, player_data, synth
+
+    pts = synth(8, players=4)
+    data = player_data(pts, staff=True, study_points=tuple(pts), page_size="letter")
+    pages = page_texts(write_report(data, tmp_path / "letter.pdf"))
+    page = next(p for p in pages if "Bland\u2013Altman plots" in p)
+    assert "direction (n =" in page.split("Bland\u2013Altman plots", 1)[1]
