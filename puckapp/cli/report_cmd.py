@@ -14,17 +14,21 @@ from puckapp.errors import PuckappError
 def register(sub) -> None:
     q = sub.add_parser(
         "report", help="write a player's PDF accuracy report (player or --staff), or a session's --summary",
-        description="Write the Shot Accuracy Report of a player for one session, a date range, or "
-                    "all sessions. The player report (1-2 pages) has a headline in plain words, "
-                    "the target faces, the per-condition table and the trend; --staff adds the "
-                    "staff pages (shots left out and why, study averages, model validation, "
+        description="Write the Shot Accuracy Report of a player for one session, the sessions of a "
+                    "date range that the player shot in, or (default) all of the player's sessions; "
+                    "study averages and the handedness test pool every player of exactly those "
+                    "sessions. Page 1 of the player report says what to work on, gives the headline "
+                    "in plain words (with the position accuracy and a tested 'since last time') and "
+                    "the target faces with each shot type's 1 and 2 sigma ellipse; then the tables, "
+                    "Table 2's launch figures, speed against accuracy, progress and the shots one by "
+                    "one. --staff adds the staff pages (shots left out and why, model validation, "
                     "Bland-Altman, Fig. 6). Default file: reports/<name>_p<id>_<sessions>"
                     "[_staff].pdf. --session ID --summary instead writes the session summary, a "
                     "staff report of every player on the session (a table of players, the pooled "
                     "faces and tables, exclusions, validation): reports/Session_s<id>_<date>_summary.pdf. "
                     "An existing file is replaced only by the same report.")
     q.add_argument("--player", metavar="NAME", help="the player (required unless --summary)")
-    q.add_argument("--session", type=int, metavar="ID")
+    q.add_argument("--session", type=int, metavar="ID", help="the one session to report")
     q.add_argument("--from", dest="date_from", metavar="YYYY-MM-DD", help="first session date")
     q.add_argument("--to", dest="date_to", metavar="YYYY-MM-DD", help="last session date")
     q.add_argument("--staff", action="store_true",
@@ -65,7 +69,7 @@ def run_report(args: argparse.Namespace) -> int:
                           "staff": res.staff, "replaced": res.replaced,
                           "n_excluded": res.n_excluded, "message": res.message or None,
                           "excluded": [{"file": e.file, "date": e.date, "shot_type": e.shot_type,
-                                        "target": e.target, "status": e.status,
+                                        "target": e.target, "status": e.status, "shot_id": e.shot_id,
                                         "reasons": list(e.reasons)} for e in res.excluded],
                           **extra}))
         return 0
