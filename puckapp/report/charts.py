@@ -460,7 +460,7 @@ def shot_face(points: Sequence[ShotPoint], target: TargetSpec, layout: FaceLayou
         for st, e in shot_type_ellipses(pts, target.name).items():
             col, _ = type_style(st, order)
             for k, dash in ((1.0, None), (2.0, [1.2, 1.8])):
-                _clipped_line(d, ax, e.outline(k, 120), col, dash)
+                _clipped_line(d, ax, e.outline(k, 64), col, dash)
         for st, (cx, cz, cr) in _circles(pts).items():
             col, _ = type_style(st, order)
             _grouping_circle(d, ax, (cx, cz, cr), (nx0, nx1, nz0, nz1), col)
@@ -817,9 +817,8 @@ def speed_chart(points: Sequence[ShotPoint], width: float, height: float) -> Dra
     for st in order:
         col, kind = type_style(st, order)
         g = [p for p in sel if p.shot_type == st]
-        for p in g:
-            d.add(marker(kind, ax.px(p.speed_mps), ax.py(100.0 * p.radial_m), 4.5, col,
-                         stroke=colors.white, stroke_width=0.3, opacity=0.75))
+        d.add(markers_path(kind, [(ax.px(p.speed_mps), ax.py(100.0 * p.radial_m)) for p in g], 4.5, col,
+                           stroke=colors.white, stroke_width=0.3, opacity=0.75))
         gv = np.array([p.speed_mps for p in g])
         if len(g) >= 3 and np.ptp(gv) > 0:
             slope, icpt = np.polyfit(gv, [100.0 * p.radial_m for p in g], 1)

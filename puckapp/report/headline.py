@@ -42,8 +42,9 @@ class Summary:
     n_missed_net: int
 
 
-def summarise(points: Sequence[ShotPoint]) -> Summary:
-    """The headline figures of points (all targets together, each relative to its own centre)."""
+def summarise(points: Sequence[ShotPoint], *, grouping: bool = True) -> Summary:
+    """The headline figures of points (all targets together, each relative to its own centre);
+    grouping=False skips the smallest enclosing circle (nan) where nothing reads it."""
     n = len(points)
     if n == 0:
         nan = math.nan
@@ -58,7 +59,7 @@ def summarise(points: Sequence[ShotPoint]) -> Summary:
         mean_x_cm=float(x.mean()), mean_z_cm=float(z.mean()),
         mean_radial_cm=float(np.hypot(x, z).mean()), sd_x_cm=sd(x), sd_z_cm=sd(z),
         rms_radial_cm=float(np.sqrt(np.mean(x * x + z * z))),
-        grouping_cm=100.0 * grouping_size_m(points),
+        grouping_cm=100.0 * grouping_size_m(points) if grouping else math.nan,
         miss_x_cm=float(x[miss].mean()) if miss.any() else math.nan,
         miss_z_cm=float(z[miss].mean()) if miss.any() else math.nan,
         miss_radial_cm=float(np.hypot(x[miss], z[miss]).mean()) if miss.any() else math.nan,
@@ -145,7 +146,8 @@ def previous_change(scope_points: Sequence[ShotPoint], history: Sequence[ShotPoi
     prev = earlier[-1]
     before = [p for p in history if p.session_date == prev]
     after = [p for p in scope_points if p.session_date == latest]
-    return Change(prev, summarise(before), latest, summarise(after), change_test(before, after))
+    return Change(prev, summarise(before, grouping=False), latest, summarise(after, grouping=False),
+                  change_test(before, after))
 
 
 def _cm_small(v: float) -> str:
@@ -194,14 +196,14 @@ def work_on(points: Sequence[ShotPoint]) -> str:
     """One line on what to work on, by the rules of docs/report.md ("What to work on")."""
     from puckapp.analysis.accuracy import SHOT_TYPE_ORDER, order_names
 
-    s = summarise(points)
+    s = summarise(points, grouping=False)
     if s.n < 3:
         return "Take more shots: advice needs at least 3."
     if s.on_target_pct >= KEEP_IT_UP_PCT:
         return (f"Keep it up: {fmt(s.on_target_pct, 0)} % on target. Make it harder: the far target "
                 "or a smaller one.")
     types = order_names([p.shot_type for p in points], SHOT_TYPE_ORDER)
-    by_type = {t: summarise([p for p in points if p.shot_type == t]) for t in types}
+    by_type = {t: summarise([p for p in points if p.shot_type == t], grouping=False) for t in types}
     ok = [t for t in types if by_type[t].n >= TYPE_MIN_N]
     if len(ok) >= 2:
         worst = min(ok, key=lambda t: by_type[t].on_target_pct)
