@@ -81,6 +81,23 @@ def report_sessions(store, who, own_shots, session_id: int | None, date_from: st
     return sorted(sessions, key=lambda s: (s.date, s.id))
 
 
+def _pool_shots(store, who, staff: bool) -> list:
+    """Every stored shot (the player's and the pool's). A damaged row is left out with a warning
+    when it is this player's, or any in a staff report; another player's is left out quietly from
+    a player report, which only pools it."""
+    import warnings
+
+    from puckapp.store import list_shots
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        shots = list_shots(store)
+    for w in caught:
+        if staff or f", player {who.name})" in str(w.message) or not issubclass(w.category, UserWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return shots
+
+
 def _figures(store, who, sessions, own, points, study) -> dict:
     """player_figures with the history the PDF would use (the player's sessions up to the last)."""
     from puckapp.store import list_sessions
@@ -275,7 +292,7 @@ def write_player_report(store, player, session_id: int | None = None, out: str |
     from puckapp.store import get_player, get_session, list_sessions, list_shots
 
     who = get_player(store, player)
-    stored = list_shots(store)   # read once: the player's own shots and the pool of their sessions
+    stored = _pool_shots(store, who, staff)   # read once: the player's own shots and the pool
     own = [s for s in stored if s.player_id == who.id]
     sessions = report_sessions(store, who, own, session_id, date_from, date_to)
     by_id = {s.id: s for s in sessions}

@@ -78,7 +78,11 @@ def test_a_corrupted_row_leaves_the_other_players_reports_working(store_copy, ca
         victim = next(s for s in list_shots(store) if s.player == "Alex Tremblay")
     _damage_json(store_copy, victim.id)
     rc, out, err = _reports(capsys, store_copy, "Sam Okafor")
-    assert rc == 0 and err == "" and out == before_sam  # untouched, no warning: not Sam's shot
+    # Untouched, no warning: not Sam's shot. Only the session's validated position accuracy pools
+    # every player's measured shots of Sam's sessions, so Alex's lost shot leaves that pool.
+    def own(text):
+        return {k: v for k, v in json.loads(text).items() if k != "position_accuracy"}
+    assert rc == 0 and err == "" and own(out) == own(before_sam)
     rc, out, err = _reports(capsys, store_copy, "Alex Tremblay")
     assert rc == 0 and json.loads(out)["n_shots"] == json.loads(before_alex)["n_shots"] - 1
     assert err.count("\n") == 1 and f"warning: shot {victim.id} ({victim.original_name}, player Alex Tremblay) " \
