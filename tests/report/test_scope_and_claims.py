@@ -99,6 +99,15 @@ def test_loading_unrelated_data_changes_no_number_of_an_existing_report(demo_and
     after = _cli("report", "--player", "Alex Tremblay", "--staff", "--no-pdf", "--json", "--data", data)
     assert after == before
     assert after["pool"]["sessions"] == [1, 2]
+    # The page-1 figures of --json: the demo's Alex is the reviewer's 26 -> 18 % at n = 39 each.
+    since = after["since_last"]
+    assert (since["n_previous"], since["n_current"]) == (39, 39)
+    assert (round(since["on_target_pct_previous"]), round(since["on_target_pct_current"])) == (26, 18)
+    assert since["within_chance"] is True and since["p_on_target"] == pytest.approx(
+        stats.fisher_exact([[10, 29], [7, 32]])[1])
+    assert after["work_on"] and len(after["work_on"]) < 160
+    for e in after["ellipse"].values():
+        assert e["sd_major_cm"] >= e["sd_minor_cm"] > 0 and -90 < e["angle_deg"] <= 90
 
 
 def _pts(k_on: int, n: int, date: str, seed: int) -> list[ShotPoint]:
