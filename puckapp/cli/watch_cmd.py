@@ -36,7 +36,7 @@ def outcome_line(o) -> str:
         return f"{name}: duplicate: {o.message}"
     if o.status == "waiting":
         return f"{name}: waiting: {o.message}"
-    return f"{name}: {o.status} shot {o.shot_id}{where}: {o.message}"
+    return f"{name}: {o.status} shot {o.shot_id}{where}: {str(o.message).removeprefix(f'{o.status}: ')}"
 
 
 @store_errors
