@@ -107,9 +107,9 @@ def test_names_that_normalise_alike_get_two_files(tmp_path, capsys):
                 add_player(store, name, hand)
             with store.transaction() as conn:
                 cur = conn.execute("INSERT INTO players (name, hand, notes, created_at, name_key) "
-                                   "VALUES (?, ?, '', '2026-01-01T00:00:00+00:00', ?)",
+                                   "VALUES (?, ?, '', '2026-01-01T00:00:00+00:00', ?) RETURNING id",
                                    (name, hand, f"{name_key(name)}\x00{i}"))
-                ids.append(int(cur.lastrowid))
+                ids.append(int(cur.scalar()))
         else:
             ids.append(add_player(store, name, hand).id)
     for pid in ids:
