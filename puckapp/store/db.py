@@ -59,7 +59,11 @@ def utc_now() -> str:
 
 
 def _jsonable(obj: Any) -> Any:
-    """json.dumps default: numpy scalars/arrays, dataclasses, paths, sets and tuples."""
+    """json.dumps default: stored records, numpy scalars/arrays, dataclasses, paths, sets and tuples."""
+    from puckapp.store.records import is_record
+
+    if is_record(obj):
+        return obj.to_json()
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         return dataclasses.asdict(obj)
     if hasattr(obj, "tolist"):  # numpy arrays and scalars

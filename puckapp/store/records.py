@@ -288,10 +288,15 @@ def launch_record(d: Mapping[str, Any] | None) -> LaunchRecord:
     return d if isinstance(d, LaunchRecord) else LaunchRecord.from_json(d or {})
 
 
+def is_record(value: Any) -> bool:
+    """True for a stored record (LaunchRecord, Prediction, Measurement, Uncertainty)."""
+    return isinstance(value, _Record)
+
+
 def stored(value: Any) -> Any:
     """A record as the JSON it is stored as (its to_json); anything else unchanged."""
     return value.to_json() if isinstance(value, _Record) else value
 
 
 __all__ = ["RECORD_VERSION", "Uncertainty", "Prediction", "Measurement", "LaunchRecord", "prediction_or_none",
-           "measurement_or_none", "launch_record", "stored"]
+           "measurement_or_none", "launch_record", "is_record", "stored"]

@@ -107,3 +107,11 @@ def test_stored_shots_of_old_layouts_read_as_records(tmp_path):
         assert shot.launch.launch_state() is not None and shot.measured.error_x_cm == 0.25
         assert shot.to_dict()["prediction"]["x_cm"] == pytest.approx(-5.0)
         assert shot.to_dict()["prediction"]["version"] == RECORD_VERSION
+
+
+def test_records_inside_stored_json_are_written_as_their_current_layout():
+    from puckapp.store.db import to_json
+
+    text = to_json({"before": {"prediction": Prediction.from_json(V0_PREDICTION)}})
+    assert json.loads(text)["before"]["prediction"]["x_cm"] == pytest.approx(-5.0)
+    assert "_raw" not in text and json.loads(text)["before"]["prediction"]["version"] == RECORD_VERSION
