@@ -109,13 +109,14 @@ def add_model_options(p: argparse.ArgumentParser, *, scale: bool = True) -> None
 def model_params(args: argparse.Namespace):
     """ModelParams from the parsed model and air options."""
     from puckapp.physics import ModelParams, default_table, load_table_csv
+    from puckapp.physics.params import scale_values
 
     rho = air_rho(args)
     sc = getattr(args, "scale", {}) or {}
     coeff_file = getattr(args, "coefficients", None)
     table = load_table_csv(coeff_file) if coeff_file else default_table()
     kwargs = dict(aero=not args.no_aero, magnus=args.magnus, coefficients=table,
-                  cl_scale=sc.get("CL", 1.0), cd_scale=sc.get("CD", 1.0), cm_scale=sc.get("CM", 1.0),
+                  **scale_values(sc),
                   wind=tuple(getattr(args, "wind", (0.0, 0.0, 0.0))))
     if rho is not None:
         kwargs["rho"] = rho

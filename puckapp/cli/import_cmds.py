@@ -74,8 +74,9 @@ def _options(args, store=None):
         return None
     if args.coefficients:
         load_table_csv(args.coefficients)  # validate now, with a clear error
-    return ModelOptions(aero=not args.no_aero, magnus=args.magnus, cl_scale=args.scale.get("CL", 1.0),
-                        cd_scale=args.scale.get("CD", 1.0), cm_scale=args.scale.get("CM", 1.0),
+    from puckapp.physics.params import scale_values
+
+    return ModelOptions(aero=not args.no_aero, magnus=args.magnus, **scale_values(args.scale),
                         coefficients_csv=args.coefficients)
 
 

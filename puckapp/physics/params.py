@@ -173,6 +173,12 @@ def check_values(values: Mapping[str, Any], names: tuple[str, ...], what: str = 
     return {n: spec(n).check(values[n], f"{what} {n}") for n in names}
 
 
+def scale_values(by_symbol: Mapping[str, float] | None) -> dict[str, float]:
+    """The coefficient factors from `--scale CL=1.1,CM=0.9` ({"CL": 1.1, ...}): every *_scale, default 1."""
+    given = {str(k).upper(): v for k, v in (by_symbol or {}).items()}
+    return {k: float(given.get(spec(k).symbol.replace("_", ""), spec(k).default)) for k in SCALE_KEYS}
+
+
 def cosim_parameters() -> dict[str, ParamSpec]:
     """The co-simulation's (and the FMU's) parameters: launch, air, puck, model switches and factors,
     solver; magnus_k last so that an FMU's older value references stay."""
@@ -182,5 +188,5 @@ def cosim_parameters() -> dict[str, ParamSpec]:
 
 
 __all__ = ["ParamSpec", "PARAMETERS", "LAUNCH_PARAMETERS", "PROFILE_KEYS", "SCALE_KEYS", "FITTABLE",
-           "FIT_NAMES", "spec", "by_fit_name", "defaults", "profile_defaults", "check_values",
+           "FIT_NAMES", "spec", "by_fit_name", "defaults", "profile_defaults", "check_values", "scale_values",
            "cosim_parameters", "MODEL", "PUCK", "AIR", "LAUNCH", "SOLVER"]

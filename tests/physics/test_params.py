@@ -80,3 +80,8 @@ def test_check_accepts_bounds_that_are_closed_and_returns_the_type():
     with pytest.raises(PuckappError, match="profile parameters lack magnus_k"):
         P.check_values({"cl_scale": 1, "cd_scale": 1, "cm_scale": 1, "magnus": False}, P.PROFILE_KEYS,
                        "profile parameter")
+
+
+def test_scale_options_map_onto_the_scale_parameters():
+    assert P.scale_values({"CL": 1.1, "cm": 0.9}) == {"cl_scale": 1.1, "cd_scale": 1.0, "cm_scale": 0.9}
+    assert P.scale_values(None) == {"cl_scale": 1.0, "cd_scale": 1.0, "cm_scale": 1.0}
