@@ -37,13 +37,13 @@ COMMANDS: dict[str, str] = {
     "simulate": "puckapp.cli.simulate", "analyze": "puckapp.cli.analyze",
     "sensitivity": "puckapp.cli.sensitivity", "bench": "puckapp.cli.bench",
     "player": "puckapp.cli.store_cmds", "session": "puckapp.cli.store_cmds",
-    "import": "puckapp.cli.shots_cmds", "rerun": "puckapp.cli.shots_cmds",
+    "import": "puckapp.cli.import_cmds", "rerun": "puckapp.cli.import_cmds",
     "report": "puckapp.cli.report_cmd", "export": "puckapp.cli.export_cmd", "demo": "puckapp.cli.demo",
     "fmu": "puckapp.cli.fmu_cmd", "tui": "puckapp.cli.tui_cmd", "shot": "puckapp.cli.shot_cmds",
     "audit": "puckapp.cli.shot_cmds", "watch": "puckapp.cli.watch_cmd",
     "calibrate": "puckapp.cli.calibrate_cmd", "profile": "puckapp.cli.calibrate_cmd",
     "validate": "puckapp.cli.calibrate_cmd", "study": "puckapp.cli.calibrate_cmd",
-    "doctor": "puckapp.cli.doctor",
+    "doctor": "puckapp.cli.doctor", "display": "puckapp.cli.display_cmd",
 }
 
 
