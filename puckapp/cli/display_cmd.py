@@ -59,7 +59,10 @@ def _display(args: argparse.Namespace) -> int:
     from puckapp.web.security import new_token
     from puckapp.web.urls import display_url, is_local
 
-    data_dir = resolve_data_dir(args.data)
+    from puckapp.store.engine import display_url as store_url, store_target
+
+    url = store_target(getattr(args, "store", None), args.data)   # a PostgreSQL store (--store, $PUCKAPP_STORE)
+    data_dir = url if url is not None else resolve_data_dir(args.data)
     with open_read_only(data_dir) as store:       # check it opens, and that the session exists
         if args.session is not None:
             get_session(store, args.session)

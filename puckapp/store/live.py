@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from puckapp.errors import PuckappError
+from puckapp.store.engine import is_url
 from puckapp.store.db import (
     DB_FILENAME, DEFAULT_BUSY_TIMEOUT_S, Store, _check_path, _open_read_only, _stat, open_store, resolve_data_dir,
 )
@@ -23,7 +24,12 @@ def open_read_only(data_dir: str | os.PathLike[str] | None, *,
                    busy_timeout_s: float = DEFAULT_BUSY_TIMEOUT_S) -> Store:
     """The store of data_dir opened for reading only (query_only; nothing is created, migrated on disk
     or written). A missing database gives an empty in-memory store (Store.ephemeral): open again
-    once one exists. PuckappError for an unreadable, corrupt or too-new database."""
+    once one exists. PuckappError for an unreadable, corrupt or too-new database. A PostgreSQL URI
+    opens that store with every transaction read-only (the server refuses any write)."""
+    if is_url(data_dir):
+        store = open_store(str(data_dir), create=False)
+        store.conn.execute("SET default_transaction_read_only = on")
+        return store
     path = resolve_data_dir(data_dir) if data_dir is None else Path(data_dir).expanduser()
     db_path = path / DB_FILENAME
     _check_path(db_path)
@@ -35,19 +41,24 @@ def open_read_only(data_dir: str | os.PathLike[str] | None, *,
 
 
 def database_exists(data_dir: str | os.PathLike[str]) -> bool:
-    """True when the data directory holds a database file (an ephemeral store can then be re-opened)."""
+    """True when the data directory holds a database file (an ephemeral store can then be re-opened);
+    a PostgreSQL store always exists."""
+    if is_url(data_dir):
+        return True
     return _stat(Path(data_dir).expanduser() / DB_FILENAME) is not None
 
 
 def database_identity(store: Store) -> tuple | None:
     """What tells a reader that its store's database file is another one now (inode), or, for a store
     read into memory because its schema was older, that the file has changed (size, mtime); None
-    without a file. A live view re-opens when this changes."""
+    without a file (and for PostgreSQL, which has no file). A live view re-opens when this changes."""
+    if store.engine != "sqlite":
+        return None
     try:
         st = os.stat(store.db_path)
     except OSError:
         return None
-    copied = not store.ephemeral and store.conn.execute("PRAGMA database_list").fetchone()[2] == ""
+    copied = not store.ephemeral and (store.conn.execute("PRAGMA database_list").fetchone() or {}).get("file") == ""
     return (st.st_ino, st.st_size, st.st_mtime_ns) if copied else (st.st_ino,)
 
 
@@ -69,11 +80,12 @@ class ShotRevision:
 
 def shot_revisions(store: Store, session_id: int | None = None) -> dict[int, ShotRevision]:
     """Shot id -> its revision, of one session (None: every session); a few short columns only."""
-    sql = ("SELECT id, session_id, player_id, status, coalesce(updated_at, created_at), manual_exclusion "
-           "FROM shots")
+    sql = ("SELECT id, session_id, player_id, status, coalesce(updated_at, created_at) AS revised, "
+           "manual_exclusion FROM shots")
     params: tuple = ()
     if session_id is not None:
         sql += " WHERE session_id = ?"
         params = (int(session_id),)
-    return {int(r[0]): ShotRevision(int(r[0]), int(r[1]), int(r[2]), str(r[3]), str(r[4]), r[5])
+    return {int(r["id"]): ShotRevision(int(r["id"]), int(r["session_id"]), int(r["player_id"]), str(r["status"]),
+                                       str(r["revised"]), r["manual_exclusion"])
             for r in store.conn.execute(sql, params)}

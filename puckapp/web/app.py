@@ -24,6 +24,7 @@ from starlette.responses import FileResponse, JSONResponse, Response, StreamingR
 from starlette.routing import Mount, Route
 from starlette.staticfiles import StaticFiles
 
+from puckapp.store.engine import is_url
 from puckapp.errors import PuckappError
 from puckapp.web import data
 from puckapp.web.live import Hub, Reader
@@ -76,7 +77,7 @@ def create_app(data_dir: str | Path, *, session_id: int | None = None, token: st
     """The display app over the store in data_dir (opened read-only). session_id: what `/` and the API
     show when a request names no session (None: the session of the newest shot). token: required by
     every request when set. local: the bind is loopback (the Host header must say so)."""
-    reader = Reader(Path(data_dir))
+    reader = Reader(data_dir if is_url(data_dir) else Path(data_dir))   # a data dir or a PostgreSQL URI
     hub = Hub(reader) if poll_s is None else Hub(reader, poll_s)
 
     async def call(fn, *args):
