@@ -112,6 +112,14 @@ def test_calibrating_from_the_sessions_screen_shows_progress_and_the_result(snap
     monkeypatch.setattr("puckapp.store.profiles.utc_now", lambda: "2026-12-20T10:00:00+00:00")
     seen: list[float] = []
     shown: dict[str, str] = {}
+    from puckapp.tui.screens.calibrate import CalibrateScreen
+
+    report = CalibrateScreen._progress
+
+    def spy(self, fraction, what):  # every update the worker sends (the fit can outrun a poll)
+        seen.append(round(100 * fraction))
+        report(self, fraction, what)
+    monkeypatch.setattr(CalibrateScreen, "_progress", spy)
 
     async def run_before(pilot):
         app = pilot.app
