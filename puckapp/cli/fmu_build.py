@@ -196,8 +196,14 @@ _COMPILED: dict[str, tuple[bytes, str]] = {}  # sources' hash -> (binary, compil
 
 
 def _compile_wrapper(native: Path, dest: Path) -> str:
-    """Compile fmu/native/pyfmu_wrapper.c into dest; returns the compiler's version line."""
-    cc = _compiler()
+    """Compile fmu/native/pyfmu_wrapper.c into dest; returns the compiler's version line.
+
+    With the ziglang package (a dependency) the binary targets glibc 2.17, so it loads on RHEL 7/8 and
+    Ubuntu 18.04+ (a build with this machine's gcc would need its glibc, 2.34 for dlopen here)."""
+    from puckapp.cli.fmu_native import GLIBC, _zig
+
+    zig = _zig()
+    cc = " ".join([*zig, "-target", f"x86_64-linux-gnu.{GLIBC}"]) if zig else _compiler()
     if cc is None:
         raise PuckappError("no C compiler (cc, gcc or clang; or set CC)")
     key = hashlib.sha256(b"".join(f.name.encode() + f.read_bytes() for f in sorted(native.iterdir())
@@ -216,12 +222,18 @@ def _compile(cc: str, native: Path, dest: Path) -> str:
         for f in native.iterdir():
             if f.suffix in (".c", ".h"):
                 shutil.copy2(f, Path(tmp) / f.name)
-        cmd = [cc, "-std=c11", "-shared", "-fPIC", "-O2", "-g0", "-s", "-fvisibility=hidden",
+        prog = cc.split(" ") if " -m ziglang " in cc else [cc]
+        cmd = [*prog, "-std=c11", "-shared", "-fPIC", "-O2", "-g0", "-s", "-fvisibility=hidden",
                "-o", str(dest), src.name, "-ldl", "-lpthread", "-lm"]
-        r = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True)
+        env = dict(os.environ)
+        env.setdefault("ZIG_GLOBAL_CACHE_DIR", str(Path(tempfile.gettempdir()) / "puckapp-zig-cache"))
+        r = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True, env=env)
         if r.returncode != 0:
             raise PuckappError(f"compiling the FMU binary failed ({' '.join(cmd)}): "
                                f"{(r.stderr or r.stdout).strip()[:2000]}")
+    if len(prog) > 1:
+        v = subprocess.run([*prog[:3], "version"], capture_output=True, text=True)
+        return f"zig cc {v.stdout.strip()} ({prog[-1]}: loads on glibc 2.17 or newer)"
     v = subprocess.run([cc, "--version"], capture_output=True, text=True)
     return (v.stdout.splitlines() or ["?"])[0]
 
@@ -292,8 +304,11 @@ def build(spec: SlaveSpec, out: Path | str, *, start_values: dict | None = None,
                 if wrapper == "puckapp":
                     raise
                 notes.append(f"binary: pythonfmu 0.7's, because {exc} (see fmu/README.md for its limits)")
-    for plat_name, path in stock.items():
-        binaries[plat_name] = path.read_bytes()
+    # linux64 only: pythonfmu's win64/darwin64 binaries were never run with this slave, and
+    # puckapp's wrapper is not built for Windows (fmu/README.md, "The Python kind"); the native
+    # FMU (the default kind) is the one for Windows hosts.
+    if "linux64" in stock:
+        binaries["linux64"] = stock["linux64"].read_bytes()
     if compiled is not None:
         binaries[plat] = compiled
     used = "puckapp" if compiled is not None else "pythonfmu"
@@ -332,7 +347,8 @@ def build(spec: SlaveSpec, out: Path | str, *, start_values: dict | None = None,
         files[f"resources/{package}/{rel}"] = data
     files[f"resources/{package}/__init__.py"] = (
         f'"""{spec.model} FMU runtime package, build {tag}: the slave and the code it runs, isolated."""\n'
-        f"FMU_GUID = {guid!r}\nMODEL = {spec.model!r}\nSTART_VALUES = {start!r}\n").encode()
+        f"FMU_GUID = {guid!r}\nMODEL = {spec.model!r}\nSTART_VALUES = {start!r}\n"
+        f"PUCKAPP_VERSION = {__version__!r}\n").encode()
     _check_isolated({k: v for k, v in files.items() if k.endswith(".py")}, names)
     needs = "numpy and scipy" if spec.embed_puckapp else "nothing beyond Python's standard library"
     files[f"resources/{entry}.py"] = _entry_module(spec.model, package, tag, needs).encode()
@@ -461,7 +477,10 @@ def _model_description(resources: Path, entry: str, package: str, spec: SlaveSpe
         root = inst.to_xml(options)
         stop = _flight_time(make) if spec.embed_puckapp else None
         deps = _initial_dependencies(make, inst)
-        ranges = {n: (p.lo, p.hi) for n, p in cls.PARAMETERS.items()}
+        # min/max say exactly what is accepted: an open bound is declared as the nearest double inside
+        ranges = {n: (None if p.lo is None else math.nextafter(p.lo, math.inf) if p.open else p.lo,
+                      None if p.hi is None else math.nextafter(p.hi, -math.inf) if p.open and not p.hi_closed
+                      else p.hi) for n, p in cls.PARAMETERS.items()}
     root.set("guid", guid)
     import pythonfmu
 
@@ -527,7 +546,7 @@ def _flight_time(make) -> float:
         raise PuckappError("the start values do not initialise: " + "; ".join(m.msg for m in inst.log_queue))
     t, h = 0.0, 0.01
     while t < 10.0 and not inst._landed:
-        if not inst.do_step(t, h):
+        if inst.do_step(t, h) is not True:
             raise PuckappError("the start-value shot does not fly: " + "; ".join(m.msg for m in inst.log_queue))
         t += h
     impact = inst._impact if inst._landed else 10.0
