@@ -43,7 +43,7 @@ COMMANDS: dict[str, str] = {
     "audit": "puckapp.cli.shot_cmds", "watch": "puckapp.cli.watch_cmd",
     "calibrate": "puckapp.cli.calibrate_cmd", "profile": "puckapp.cli.calibrate_cmd",
     "validate": "puckapp.cli.calibrate_cmd", "study": "puckapp.cli.calibrate_cmd",
-    "doctor": "puckapp.cli.doctor",
+    "doctor": "puckapp.cli.doctor", "display": "puckapp.cli.display_cmd",
 }
 
 
