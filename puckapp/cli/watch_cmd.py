@@ -2,8 +2,11 @@
 
 One line per outcome on stdout (one JSON object per line with --json: file, status
 ok/excluded/error/duplicate, shot_id, reasons, plus message, session, player, shot_type, target,
-final, replaced); what it is doing goes to stderr. Runs until SIGINT or SIGTERM and exits 0 on
-either, after the file being imported (if any) is stored completely.
+final, replaced, first_seen); what it is doing goes to stderr. Each file goes to the assignment in
+force when it was FIRST SEEN (recorded in the store, so a watcher restarted with another --player
+keeps it for a file already begun: `first_seen` says when and to whom). Runs until SIGINT or
+SIGTERM and exits 0 on either, after the file being imported (if any) is stored completely; exits 1
+when the watched session (or its target) is deleted or edited away, saying so.
 """
 
 from __future__ import annotations
@@ -80,11 +83,14 @@ def _watch(args: argparse.Namespace) -> int:
             def waiting(names: list[str], why: str) -> None:
                 _say(f"{len(names)} file(s) wait: {why}")
 
-            watch_loop(store, folder, assignment, stop, emit, settle_s=settle, poll_s=args.poll,
-                       skip=backlog if args.skip_existing else (), on_waiting=waiting)
+            why = watch_loop(store, folder, assignment, stop, emit, settle_s=settle, poll_s=args.poll,
+                             skip=backlog if args.skip_existing else (), on_waiting=waiting)
         finally:
             for s, h in old.items():
                 signal.signal(s, h)
+    if why:
+        _say(why)
+        return 1
     _say("stopped")
     return 0
 
@@ -96,7 +102,10 @@ def register(subparsers: Any) -> None:
                     "not changed for the settle time. Files already in DIR that are not imported yet "
                     "(by content) are imported first, unless --skip-existing. A file that fails (e.g. "
                     "still being written) is reported once and retried when it changes. Runs until "
-                    "Ctrl+C or SIGTERM; exits 0 on either, after the file being imported is stored.")
+                    "Ctrl+C or SIGTERM; exits 0 on either, after the file being imported is stored. "
+                    "Each file goes to the assignment in force when it was first seen, even if a "
+                    "watcher restarted with another --player finishes it; exits 1 if the session "
+                    "is deleted meanwhile.")
     p.add_argument("folder", metavar="DIR", help="the folder the capture software exports to")
     p.add_argument("--session", type=int, required=True, metavar="ID")
     p.add_argument("--player", required=True, metavar="NAME")

@@ -11,7 +11,8 @@ from puckapp.store.db import Store, from_json, to_json, utc_now
 
 # The keys the TUI and the commands use (any other key is refused, so a typo cannot hide a setting).
 KEYS: tuple[str, ...] = ("last_session", "last_player", "last_shot_type", "last_target",
-                         "import_folder", "watch_folder", "reports_folder", "watch_settle_s")
+                         "import_folder", "watch_folder", "reports_folder", "watch_settle_s",
+                         "watch_first_seen", "shooting_order")
 
 
 def _check(key: str) -> str:

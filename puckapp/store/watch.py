@@ -11,8 +11,14 @@
   mid-write longer than the settle time) the new shot replaces the partial one, in one transaction.
 - Backlog: capture files already in the folder whose content (sha256) is not in the store. The
   caller lists them and imports them or passes them as `skip`.
-- The assignment is read from an AssignmentBox when a file becomes ready, so a change made while
-  watching applies from the next file; the outcome carries the assignment actually used.
+- The assignment is taken from an AssignmentBox when a file is FIRST SEEN (even while it is still
+  being written) and recorded with the file (`FirstSeen`, kept in the store's settings per folder, so
+  a restarted watcher keeps it too): a later switch never changes where that file goes. A file first
+  seen while the assignment was incomplete takes the one in force when it is ready. A file that
+  shrinks (rewritten from the start) is seen anew. The outcome carries the assignment used and
+  `first_seen`.
+- Watch never changes session by itself: when the session (or target) it is watching for is
+  deleted or edited away, `watch_loop` stops and returns why; files wait.
 
 No textual import here: the TUI runs `watch_loop` in a worker thread.
 """
@@ -26,7 +32,8 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
@@ -73,6 +80,33 @@ class Assignment:
                 "target": self.target}
 
 
+@dataclass(frozen=True)
+class FirstSeen:
+    """When a watched file was first seen, how big it was then, and the assignment in force then."""
+
+    at: str  # ISO 8601 UTC
+    size: int
+    assignment: Assignment | None
+
+    def to_json(self) -> dict[str, Any]:
+        return {"at": self.at, "size": self.size,
+                **(self.assignment.to_dict() if self.assignment else {})}
+
+    @classmethod
+    def from_json(cls, d: Any) -> "FirstSeen | None":
+        try:
+            a = None
+            if d.get("session") is not None:
+                a = Assignment(int(d["session"]), str(d["player"]), str(d["shot_type"]), str(d["target"]))
+            return cls(str(d["at"]), int(d["size"]), a)
+        except (AttributeError, KeyError, TypeError, ValueError):
+            return None
+
+
+def utc_stamp() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
 class AssignmentBox:
     """The assignment in force, shared between the UI thread (set) and the watch thread (get).
 
@@ -105,12 +139,14 @@ class WatchOutcome:
     final: bool = True  # False: an error while the file may still be written; retried on change
     replaced: int | None = None  # the partial shot this one replaced
     result: dict | None = field(default=None, compare=False)
+    first_seen: FirstSeen | None = None
 
     def to_json(self) -> dict[str, Any]:
         a = self.assignment.to_dict() if self.assignment else {}
         return {"file": self.file, "status": self.status, "shot_id": self.shot_id,
                 "reasons": list(self.reasons), "message": self.message, **a, "final": self.final,
-                "replaced": self.replaced}
+                "replaced": self.replaced,
+                "first_seen": self.first_seen.to_json() if self.first_seen else None}
 
 
 Signature = tuple[int, int]  # (size, mtime_ns)
@@ -126,6 +162,7 @@ class _Entry:
     handled_at: float = 0.0
     last_error: str | None = None
     quiet_duplicate: bool = False  # present when watching started: an imported file is not news
+    first: FirstSeen | None = None  # when it was first seen and the assignment it keeps
 
 
 class FolderWatcher:
@@ -133,7 +170,9 @@ class FolderWatcher:
 
     def __init__(self, folder: str | os.PathLike[str], *, settle_s: float = DEFAULT_SETTLE_S,
                  skip: Iterable[str | os.PathLike[str]] = (), clock: Callable[[], float] = time.monotonic,
-                 suffixes: tuple[str, ...] | None = None) -> None:
+                 suffixes: tuple[str, ...] | None = None,
+                 assign: Callable[[], Assignment | None] | None = None,
+                 known: dict[str, FirstSeen] | None = None) -> None:
         self.folder = Path(folder)
         if not self.folder.is_dir():
             raise PuckappError(f"cannot watch {self.folder}: not a folder")
@@ -141,11 +180,14 @@ class FolderWatcher:
         self.clock = clock
         self.suffixes = tuple(s.lower() for s in (suffixes or _suffixes()))
         self.entries: dict[str, _Entry] = {}
+        self.assign = assign or (lambda: None)
+        self.known = dict(known or {})  # first sightings recorded earlier (by another run)
+        self.new_first: list[str] = []  # names first seen since the last `take_new_first()`
         now = clock()
         current = self.scan()
         skipped = {Path(p).name for p in skip}
         for name, sig in current.items():
-            e = _Entry(sig, now, quiet_duplicate=True)
+            e = _Entry(sig, now, quiet_duplicate=True, first=self._first(name, sig))
             if name in skipped:
                 e.state, e.handled_sig = "skipped", sig
             self.entries[name] = e
@@ -170,6 +212,32 @@ class FolderWatcher:
             raise PuckappError(f"cannot read folder {self.folder}: {exc.strerror or exc}") from None
         return out
 
+    def _first(self, name: str, sig: Signature) -> FirstSeen:
+        """The file's first sighting: the one recorded before if the file only grew since, else now."""
+        old = self.known.get(name)
+        if old is not None and sig[0] >= old.size:
+            return old
+        first = FirstSeen(utc_stamp(), sig[0], self.assign())
+        self.known[name] = first
+        self.new_first.append(name)
+        return first
+
+    def take_new_first(self) -> list[str]:
+        """Names first seen (or whose sighting changed) since the last call."""
+        out, self.new_first = self.new_first, []
+        return out
+
+    def adopt(self, path: Path, assignment: Assignment) -> FirstSeen | None:
+        """A file first seen with no assignment takes `assignment` (the one in force when it is ready)."""
+        e = self.entries.get(Path(path).name)
+        if e is None or e.first is None:
+            return None
+        if e.first.assignment is None:
+            e.first = replace(e.first, assignment=assignment)
+            self.known[Path(path).name] = e.first
+            self.new_first.append(Path(path).name)
+        return e.first
+
     def poll(self) -> list[Path]:
         """Files ready now (size and mtime unchanged for the settle time), oldest first."""
         now = self.clock()
@@ -177,11 +245,16 @@ class FolderWatcher:
         for name in list(self.entries):
             if name not in current:
                 del self.entries[name]  # removed (or renamed away): forget it
+                if self.known.pop(name, None) is not None:
+                    self.new_first.append(name)
         for name, sig in current.items():
             e = self.entries.get(name)
             if e is None:
-                self.entries[name] = _Entry(sig, now)
+                self.entries[name] = _Entry(sig, now, first=self._first(name, sig))
             elif e.sig != sig:
+                if e.first is None or sig[0] < e.first.size:  # rewritten from the start: a new file
+                    self.known.pop(name, None)
+                    e.first = self._first(name, sig)
                 e.sig, e.since = sig, now
                 if e.state != "pending":
                     e.state = "pending"  # changed since it was handled: look again
@@ -331,48 +404,138 @@ def import_watched(store: Store, path: Path, assignment: Assignment, *, entry: _
         shutil.rmtree(tmpdir, ignore_errors=True)
 
 
+FIRST_SEEN_KEY = "watch_first_seen"
+FIRST_SEEN_FOLDERS = 20  # folders remembered (the most recently watched)
+
+
+def _folder_key(folder: str | os.PathLike[str]) -> str:
+    return str(Path(folder).expanduser().resolve())
+
+
+def load_first_seen(store: Store, folder: str | os.PathLike[str]) -> dict[str, FirstSeen]:
+    """The first sightings recorded for the files of `folder` (by any watcher on this store)."""
+    from puckapp.store.settings import get_setting
+
+    try:
+        data = get_setting(store, FIRST_SEEN_KEY, {}) or {}
+    except PuckappError:
+        return {}
+    rows = data.get(_folder_key(folder), {}) if isinstance(data, dict) else {}
+    out = {}
+    for name, d in (rows.items() if isinstance(rows, dict) else ()):
+        fs = FirstSeen.from_json(d)
+        if fs is not None:
+            out[str(name)] = fs
+    return out
+
+
+def save_first_seen(store: Store, folder: str | os.PathLike[str], known: dict[str, FirstSeen]) -> None:
+    """Record the first sightings of `folder`'s files (best effort: watching goes on if it fails)."""
+    from puckapp.store.settings import get_setting, set_settings
+
+    try:
+        data = get_setting(store, FIRST_SEEN_KEY, {}) or {}
+        if not isinstance(data, dict):
+            data = {}
+        key = _folder_key(folder)
+        data.pop(key, None)
+        data[key] = {n: fs.to_json() for n, fs in sorted(known.items())}
+        while len(data) > FIRST_SEEN_FOLDERS:
+            data.pop(next(iter(data)))
+        set_settings(store, {FIRST_SEEN_KEY: data})
+    except Exception:  # noqa: BLE001 - a read-only or busy store must not end the watch
+        pass
+
+
+def session_problem(store: Store, a: Assignment) -> str | None:
+    """Why watching for `a` must stop: its session, or its target in the session, is gone."""
+    from puckapp.store.sessions import get_session
+
+    try:
+        session = get_session(store, a.session_id)
+    except PuckappError:
+        return f"session {a.session_id} was deleted"
+    try:
+        session.target(a.target)
+    except PuckappError:
+        return f"session {a.session_id} has no target {a.target!r} any more"
+    return None
+
+
 def watch_loop(store: Store, folder: str | os.PathLike[str], assignment: AssignmentBox | Assignment,
                stop: threading.Event, on_outcome: Callable[[WatchOutcome], None], *,
                settle_s: float = DEFAULT_SETTLE_S, poll_s: float = DEFAULT_POLL_S,
                skip: Iterable[str | os.PathLike[str]] = (), model_options=None,
                on_analysing: Callable[[Path, Assignment], None] | None = None,
                on_waiting: Callable[[list[str], str], None] | None = None,
-               clock: Callable[[], float] = time.monotonic) -> None:
+               on_seen: Callable[[dict[str, FirstSeen]], None] | None = None,
+               clock: Callable[[], float] = time.monotonic) -> str | None:
     """Import every capture of `folder` not yet in the store (but `skip`), and each new or changed
     one as it becomes ready, until `stop` is set. Files already imported are passed over quietly.
 
+    Each file goes to the assignment in force when it was first seen (see the module docstring).
     Between two files the stop flag is checked, so stopping never interrupts an import (each
     import is all or nothing anyway). `on_outcome` gets each reportable outcome; `on_waiting` the
-    names of ready files held back, and why, while the assignment is incomplete or invalid (they
-    are imported as soon as it is complete again).
+    names of ready files held back, and why, while their assignment is incomplete or invalid (they
+    are imported as soon as it is complete again); `on_seen` the first sightings whenever new files
+    are seen. Returns None when stopped by `stop`, else why it stopped by itself (the watched
+    session or target is gone: watch never moves to another session on its own).
     """
     box = assignment if isinstance(assignment, AssignmentBox) else AssignmentBox(assignment)
-    watcher = FolderWatcher(folder, settle_s=settle_s, skip=skip, clock=clock)
+    known = load_first_seen(store, folder)
+    watcher = FolderWatcher(folder, settle_s=settle_s, skip=skip, clock=clock, assign=box.get, known=known)
+    current_names = set(watcher.scan())
+    for name in [n for n in watcher.known if n not in current_names]:
+        del watcher.known[name]  # files gone from the folder
     waiting_told: tuple[tuple[str, ...], str] = ((), "")
     poll = min(poll_s, watcher.settle_s / 2)
+    last: Assignment | None = box.get()
+
+    def record() -> None:
+        if watcher.take_new_first():
+            save_first_seen(store, folder, watcher.known)
+            if on_seen is not None:
+                on_seen(dict(watcher.known))
+
+    record_all = True
     while not stop.is_set():
+        now_a = box.get()
+        last = now_a or last
+        if last is not None:
+            gone = session_problem(store, last)
+            if gone is not None:
+                record()
+                return f"{gone}: watching stopped (files wait; choose a session and start again)"
         ready = watcher.poll()
+        if record_all:
+            watcher.new_first.append("")  # the first round records every sighting
+            record_all = False
+        record()
         held: list[str] = []
         why = ""
         for path in ready:
             if stop.is_set():
-                return
-            current = box.get()
+                return None
+            entry = watcher.entry(path)
+            if entry is None:
+                continue
+            first = entry.first
+            current = first.assignment if first is not None and first.assignment is not None else box.get()
             problem = ("the assignment is incomplete" if current is None
                        else assignment_problem(store, current))
             if problem is not None or current is None:
                 held.append(path.name)
                 why = problem or ""
                 continue
-            entry = watcher.entry(path)
-            if entry is None:
-                continue
+            first = watcher.adopt(path, current)
+            record()
             sig = entry.sig
             quiet = entry.quiet_duplicate and entry.handled_sig is None
             if on_analysing is not None:
                 on_analysing(path, current)
             outcome = import_watched(store, path, current, entry=entry, model_options=model_options,
                                      clock=clock)
+            outcome = replace(outcome, first_seen=first)
             report = watcher.handled(path, sig, outcome)
             if outcome.status == "duplicate" and quiet:
                 report = False  # already imported before watching started: nothing new
@@ -383,3 +546,4 @@ def watch_loop(store: Store, folder: str | os.PathLike[str], assignment: Assignm
             if held:
                 on_waiting(held, why)
         stop.wait(poll)
+    return None

@@ -202,8 +202,8 @@ def test_watch_loop_uses_the_assignment_in_force_when_each_file_arrives(store, t
         shutil.copy(done[3], folder / done[3].name)
         wait_for(lambda: waits)
         assert waits[-1] == ([done[3].name], "the assignment is incomplete") and len(outcomes) == 2
-        box.set(Assignment(1, "Sam Okafor", "slap", "nope"))  # invalid: waits too, saying why
-        wait_for(lambda: "no target 'nope'" in waits[-1][1])
+        box.set(Assignment(1, "Nobody Here", "slap", "far"))  # invalid (no such player): waits too, saying why
+        wait_for(lambda: "Nobody Here" in waits[-1][1])
         box.set(ALEX)
         wait_for(lambda: len(outcomes) == 3)
     finally:
