@@ -50,10 +50,12 @@ class PuckApp(App):
         Binding("q", "key_quit", "Quit", show=False),
     ]
 
-    # Watch mode, for the indicator in every screen's header: "off", "on" or "paused", and the
-    # assignment new files go to ("Alex Tremblay, wrist, near").
+    # Watch mode, for the indicator in every screen's header: "off", "on", "paused", "waiting" or
+    # "stopped" (by itself, e.g. its session was deleted), and where the next file goes
+    # ("Alex Tremblay · wrist · near · session 1").
     watch_state: reactive[str] = reactive("off")
     watch_label: reactive[str] = reactive("")
+    watch_session: reactive[int | None] = reactive(None)  # the watched session (the Shots screen follows it)
 
     def __init__(self, core: Core, *, today: str | None = None, start_dir: Path | None = None,
                  report_dir: Path | None = None, watch_poll_s: float = 0.25,
@@ -116,7 +118,7 @@ class PuckApp(App):
 
     async def action_quit(self) -> None:
         """Quit; while watching a folder, ask first (files landing after that are not imported)."""
-        if self.watch_state == "off":
+        if self.watch_state in ("off", "stopped"):
             self.exit()
             return
 

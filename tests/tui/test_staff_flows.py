@@ -54,8 +54,11 @@ async def test_digits_typed_into_fields_stay_text(seeded, tmp_path):
         form.query_one("#s-facility", Input).value = ""
         form.query_one("#t-dy", Input).value = ""
         await pilot.press("escape")
+        await pilot.pause()
+        if screen_name(app) == "ConfirmModal":  # the form kept a change (discard it)
+            await pilot.press("y")
         await until(pilot, lambda: screen_name(app) == "SessionsScreen")
-        # a main screen: a path typed into an input, and a digit on a focused select, stay put
+        # a main screen: a path typed into an input stays put; a closed drop-down leaves the keys to the screen
         await pilot.press("4")
         await idle(app, pilot)
         folder = app.screen.query_one("#watch-folder", Input)
@@ -65,11 +68,16 @@ async def test_digits_typed_into_fields_stay_text(seeded, tmp_path):
         await pilot.pause()
         assert folder.value == "/data/2026/5" and screen_name(app) == "WatchScreen"
         app.screen.query_one("#a-session", Select).focus()
-        await pilot.press("1", "q", "p")
+        await pilot.press("enter")  # an open drop-down takes typed keys (it searches)
+        await pilot.pause()
+        assert app.screen.query_one("#a-session", Select).expanded
+        await pilot.press("1", "p")
         await pilot.pause()
         assert screen_name(app) == "WatchScreen" and app.is_running and app.screen.state == "off"
-        app.screen.query_one("#watch-toggle").focus()
-        await pilot.press("1")  # away from the fields the digits switch screens again
+        await pilot.press("escape")
+        await pilot.pause()
+        assert app.focused is app.screen.query_one("#a-session", Select)
+        await pilot.press("1")  # closed, focused drop-down: the digit switches screens
         await idle(app, pilot)
         assert screen_name(app) == "PlayersScreen"
 

@@ -53,7 +53,7 @@ async def test_a_player_change_while_watching_goes_to_the_new_player(seeded, tmp
     app = make_app(seeded, tmp_path, start_dir=folder)
     async with app.run_test(size=(100, 30)) as pilot:
         screen = await start_watching(app, pilot)
-        assert "watching: Alex Tremblay, wrist, near" in badge(app)
+        assert "next file → Alex Tremblay · wrist · near · session 1" in badge(app)
         table = screen.query_one("#watch-outcomes")
         first = copy_in(folder, "s1_alex_wrist_near_01.*")
         await until(pilot, lambda: table.row_count == 1, timeout=30)
@@ -61,7 +61,7 @@ async def test_a_player_change_while_watching_goes_to_the_new_player(seeded, tmp
         screen.query_one("ShotAssignment").select(player="Sam Okafor")
         await until(pilot, lambda: "From the next file" in _text(screen.query_one("#watch-status", Static)))
         assert "Sam Okafor" in _text(screen.query_one("#watch-status", Static))
-        await until(pilot, lambda: "watching: Sam Okafor, wrist, near" in badge(app))
+        await until(pilot, lambda: "next file → Sam Okafor · wrist · near · session 1" in badge(app))
         second = copy_in(folder, "s1_alex_wrist_near_02.*")
         await until(pilot, lambda: table.row_count == 2, timeout=30)
         shots = {s.original_name: s.player for s in list_shots(seeded.store)}
@@ -139,10 +139,10 @@ async def test_the_watch_indicator_is_on_every_screen_and_quitting_asks(seeded, 
         for key in "123564":
             await pilot.press(key)
             await idle(app, pilot)
-            assert "watching: Alex Tremblay, wrist, near" in badge(app), key
+            assert "next file → Alex Tremblay · wrist · near · session 1" in badge(app), key
         await pilot.press("2", "n")  # a form has it too
         await until(pilot, lambda: app.screen.__class__.__name__ == "SessionForm")
-        assert "watching: Alex Tremblay" in badge(app)
+        assert "next file → Alex Tremblay" in badge(app)
         await pilot.press("escape")
         await until(pilot, lambda: app.screen.__class__.__name__ == "SessionsScreen")
         await pilot.press("q")

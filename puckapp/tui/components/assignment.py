@@ -15,7 +15,10 @@ from textual.message import Message
 from textual.widgets import Label, Select
 
 from puckapp.store import Player, Session
+from puckapp.tui.core import end_truncate
 from puckapp.tui.text import markup_safe
+
+OPTION_CELLS = 40  # a long name is cut with an ellipsis in a drop-down, never wrapped
 
 
 @dataclass(frozen=True)
@@ -33,6 +36,13 @@ class Assignment:
     def label(self) -> str:
         return ", ".join(str(v) if v is not None else f"no {n}" for n, v in
                          (("player", self.player), ("shot type", self.shot_type), ("target", self.target)))
+
+    def next_label(self) -> str:
+        """"Alex Tremblay · wrist · near · session 1" (what goes in "next file → ...")."""
+        parts = [str(v) if v is not None else f"no {n}" for n, v in
+                 (("player", self.player), ("shot type", self.shot_type), ("target", self.target))]
+        return " · ".join(parts) + (f" · session {self.session_id}" if self.session_id is not None else
+                                    " · no session")
 
     def complete(self):
         """The store.watch.Assignment, or None while something is missing."""
@@ -60,6 +70,9 @@ class ShotAssignment(Vertical):
     ShotAssignment { height: auto; }
     ShotAssignment Horizontal { height: auto; }
     ShotAssignment Vertical { height: auto; width: 1fr; }
+    ShotAssignment.-inline Label { width: 8; }
+    ShotAssignment.-inline Horizontal Horizontal { width: 1fr; }
+    ShotAssignment Select { width: 1fr; }
     """
 
     class Changed(Message):
@@ -67,13 +80,18 @@ class ShotAssignment(Vertical):
             super().__init__()
             self.assignment = assignment
 
-    def __init__(self, *, id: str | None = None, remember: bool = True) -> None:
-        super().__init__(id=id)
+    def __init__(self, *, id: str | None = None, remember: bool = True, inline: bool = False) -> None:
+        super().__init__(id=id, classes="-inline" if inline else "")
+        self.inline = inline  # labels beside the drop-downs (Watch screen, 80x24)
         self.sessions: dict[int, Session] = {}
+        self.players: list[str] = []
         self.remember = remember  # False: a dialog (reassigning a shot) that must not change the defaults
         self._started = not remember
 
     def compose(self) -> ComposeResult:
+        if self.inline:
+            yield from self._compose_inline()
+            return
         with Horizontal():
             with Vertical():
                 yield Label("Session")
@@ -89,6 +107,22 @@ class ShotAssignment(Vertical):
                 yield Label("Target")
                 yield Select([], prompt="choose a target", id="a-target", compact=True)
 
+    def _compose_inline(self) -> ComposeResult:
+        with Horizontal():
+            yield Label("Player")
+            yield Select([], prompt="choose a player", id="a-player", compact=True)
+        with Horizontal():
+            yield Label("Session")
+            yield Select([], prompt="choose a session", id="a-session", compact=True)
+        with Horizontal():
+            with Horizontal():
+                yield Label("Type")
+                yield Select([("wrist", "wrist"), ("slap", "slap")], prompt="wrist or slap", id="a-type",
+                             compact=True)
+            with Horizontal():
+                yield Label("Target")
+                yield Select([], prompt="choose a target", id="a-target", compact=True)
+
     def _remembered(self) -> dict:
         return getattr(self.app, "settings", {}) or {}
 
@@ -101,7 +135,9 @@ class ShotAssignment(Vertical):
         t_sel = self.query_one("#a-type", Select)
         keep_s, keep_p = s_sel.value, p_sel.value
         keep_t = self.query_one("#a-target", Select).value
+        had_session = keep_s is not Select.NULL  # chosen here before: never replaced by another
         if not self._started:
+            had_session = False
             mem = self._remembered()
             keep_s, keep_p = mem.get("last_session", keep_s), mem.get("last_player", keep_p)
             keep_t = mem.get("last_target", keep_t)
@@ -110,15 +146,21 @@ class ShotAssignment(Vertical):
                     t_sel.value = mem["last_shot_type"]
             self._started = True
         with self.prevent(Select.Changed):
-            s_sel.set_options([(markup_safe(f"{s.id}: {s.date} {s.facility}".strip()), s.id) for s in sessions])
-            p_sel.set_options([(markup_safe(f"{p.name} ({p.hand})"), p.name) for p in players])
+            s_sel.set_options([(markup_safe(end_truncate(f"{s.id}: {s.date} {s.facility}".strip(), OPTION_CELLS)),
+                                s.id) for s in sessions])
+            p_sel.set_options([(markup_safe(end_truncate(p.name, OPTION_CELLS - 4) + f" ({p.hand})"), p.name)
+                               for p in players])
             if keep_s in self.sessions:
                 s_sel.value = keep_s
-            elif sessions:
+            elif sessions and not had_session:
                 s_sel.value = sessions[0].id  # the newest session (list_sessions: newest first)
+            elif s_sel.value is not Select.NULL and s_sel.value not in self.sessions:
+                s_sel.clear()
+            # a session chosen here and since deleted stays unchosen: nothing moves to another by itself
             if keep_p in {p.name for p in players}:
                 p_sel.value = keep_p
         self._fill_targets(keep_t)
+        self.players = [p.name for p in players]
         self.post_message(self.Changed(self.value()))
 
     def _fill_targets(self, keep=None) -> None:
@@ -128,7 +170,7 @@ class ShotAssignment(Vertical):
         session = self.sessions.get(sid) if isinstance(sid, int) else None
         names = [t.name for t in session.targets] if session else []
         with self.prevent(Select.Changed):
-            t_sel.set_options([(markup_safe(n), n) for n in names])
+            t_sel.set_options([(markup_safe(end_truncate(n, OPTION_CELLS)), n) for n in names])
             if keep in names:
                 t_sel.value = keep
             elif len(names) == 1:

@@ -17,16 +17,20 @@ class TextField(Input):
         super().__init__(value, placeholder=placeholder, **kwargs)
 
 
-EDITING: tuple[type[Widget], ...] = (Input, Select, OptionList, TextArea)
+EDITING: tuple[type[Widget], ...] = (Input, TextArea)
 
 
 def is_editing(widget: Widget | None) -> bool:
-    """True if `widget` (the focused one) takes typed keys: a text input, a select or its list."""
+    """True if `widget` (the focused one) takes typed keys: a text field, or a drop-down that is
+    open (its list searches as you type). A closed drop-down, a table or a button leaves the
+    screen's keys working."""
     if widget is None:
         return False
     if isinstance(widget, EDITING):
         return True
-    return any(isinstance(a, Select) for a in widget.ancestors)
+    if isinstance(widget, Select):
+        return bool(widget.expanded)
+    return isinstance(widget, OptionList) and any(isinstance(a, Select) for a in widget.ancestors)
 
 
 _PRINTABLE_NAMES = {"question_mark", "full_stop", "comma", "minus", "plus", "slash", "space"}

@@ -1,10 +1,11 @@
-"""The header of every screen: the row of screen names (clickable, keys 1-6) or a sub-screen's title,
-and the watch-mode indicator ("watching: player, shot type, target") while a folder is watched."""
+"""The header of every screen: the row of screen names (clickable, keys 1-6; always shown in full)
+or a sub-screen's title, and below it, while a folder is watched, the watch indicator ("● watching ·
+next file → player · shot type · target · session N"), cut with an ellipsis when long."""
 
 from __future__ import annotations
 
 from textual.app import ComposeResult
-from textual.containers import Horizontal
+from textual.containers import Vertical
 from textual.widgets import Static
 from puckapp.tui.text import markup_safe
 
@@ -18,11 +19,15 @@ class WatchBadge(Static):
     """Shows what watch mode is doing, from the app's watch_state / watch_label; hidden when off."""
 
     DEFAULT_CSS = """
-    WatchBadge { width: auto; height: 1; padding: 0 1; display: none; text-style: bold; }
+    WatchBadge { width: 1fr; height: 1; padding: 0 1; display: none; text-style: bold;
+                 text-wrap: nowrap; text-overflow: ellipsis; }
     WatchBadge.-on { display: block; background: $success; color: $text; }
     WatchBadge.-paused { display: block; background: $warning; color: $text; }
     WatchBadge.-waiting { display: block; background: $warning; color: $text; }
     """
+
+    def __init__(self) -> None:
+        super().__init__(markup=True)
 
     def on_mount(self) -> None:
         self.watch(self.app, "watch_state", self._changed, init=False)
@@ -34,18 +39,20 @@ class WatchBadge(Static):
         label = markup_safe(getattr(self.app, "watch_label", ""))
         self.set_class(state == "on", "-on")
         self.set_class(state == "paused", "-paused")
-        self.set_class(state == "waiting", "-waiting")
-        text = {"on": f"● watching: {label}", "paused": f"❚❚ watch paused: {label}",
-                "waiting": f"● watching, files wait: {label}"}.get(state, "")
+        self.set_class(state in ("waiting", "stopped"), "-waiting")
+        text = {"on": f"● watching · next file → {label}", "paused": f"❚❚ watch paused · next file → {label}",
+                "waiting": f"● watching, files wait · next file → {label}",
+                "stopped": f"■ watch stopped: {label}"}.get(state, "")
         self.update(text)
 
 
-class NavBar(Horizontal):
-    """`1 Players  2 Sessions ...` with the current screen highlighted, and the watch indicator."""
+class NavBar(Vertical):
+    """`1 Players  2 Sessions ...` with the current screen highlighted, and the watch indicator below."""
 
     DEFAULT_CSS = """
     NavBar { height: auto; background: $panel; }
-    NavBar #nav-links { width: 1fr; height: 1; color: $text-muted; padding: 0 1; }
+    NavBar #nav-links { width: 1fr; height: 1; color: $text-muted; padding: 0 1;
+                        text-wrap: nowrap; text-overflow: clip; }
     """
 
     def __init__(self, current: str) -> None:
@@ -60,17 +67,17 @@ class NavBar(Horizontal):
                 parts.append(f"[b reverse]{text}[/]")
             else:
                 parts.append(f"[@click=app.switch_mode('{mode}')]{text}[/]")
-        parts.append("  [dim]? help  ctrl+p commands  q quit[/]")
+        parts.append("  [dim]? help  ctrl+p commands  q quit[/]")  # clipped first when narrow
         yield Static(" ".join(parts), id="nav-links", markup=True)
         yield WatchBadge()
 
 
-class TitleBar(Horizontal):
-    """A sub-screen's title (a form, the shot view) with the watch indicator beside it."""
+class TitleBar(Vertical):
+    """A sub-screen's title (a form, the shot view) with the watch indicator below it."""
 
     DEFAULT_CSS = """
     TitleBar { height: auto; background: $boost; }
-    TitleBar .screen-title { width: 1fr; background: $boost; }
+    TitleBar .screen-title { width: 1fr; background: $boost; text-wrap: nowrap; text-overflow: ellipsis; }
     """
 
     def __init__(self, title: str, *, id: str | None = None) -> None:
