@@ -44,6 +44,19 @@ def filter_names(names: Sequence[str], typed: str) -> list[str]:
     return starts + inside
 
 
+class FilterField(TextField):
+    """The filter of a ListPick: while it is empty, a digit 1-9 picks the numbered choice at once."""
+
+    async def _on_key(self, event) -> None:
+        ch = event.character
+        if not self.value and ch and ch in "123456789" and isinstance(self.screen, ListPick):
+            event.stop()
+            event.prevent_default()
+            self.screen.pick_number(int(ch))
+            return
+        await super()._on_key(event)
+
+
 class ListPick(ModalScreen[str | None]):
     """A filter field over a list: typing narrows the list, ↑/↓ move, Enter picks the highlighted one."""
 
@@ -63,7 +76,7 @@ class ListPick(ModalScreen[str | None]):
     def compose(self) -> ComposeResult:
         with Vertical(classes="dialog quick"):
             yield Label(self.title_text, classes="dialog-title", markup=False)
-            yield TextField("", placeholder=self.placeholder, id="pick-filter")
+            yield FilterField("", placeholder=self.placeholder, id="pick-filter")
             yield OptionList(id="pick-list", compact=True)
             yield Static(self.hint, classes="hint", markup=False)
 
@@ -104,15 +117,10 @@ class ListPick(ModalScreen[str | None]):
     def on_option_list_option_selected(self, event: OptionList.OptionSelected) -> None:
         self.dismiss(self._shown[int(event.option.id or 0)])
 
-    def on_key(self, event) -> None:
+    def pick_number(self, n: int) -> None:
         """A digit picks the numbered choice while nothing is typed (one key plus a choice)."""
-        if event.character and event.character.isdigit() and event.character != "0":
-            if not self.query_one("#pick-filter", Input).value:
-                i = int(event.character) - 1
-                if i < len(self._shown):
-                    event.stop()
-                    event.prevent_default()
-                    self.dismiss(self._shown[i])
+        if 0 < n <= len(self._shown):
+            self.dismiss(self._shown[n - 1])
 
     def action_dismiss_none(self) -> None:
         self.dismiss(None)

@@ -33,6 +33,11 @@ def _listed(shots: Shots) -> list[Shot]:
     return [shots] if isinstance(shots, Shot) else list(shots)
 
 
+def upper_first(text: str) -> str:
+    """The first letter upper-case, the rest untouched (file names keep their case)."""
+    return text[:1].upper() + text[1:]
+
+
 def shots_label(shots: list[Shot], limit: int = 8) -> str:
     """"shot 12 (02.csv)" for one, "3 shots (12, 13, 15)" for several (ids cut after `limit`)."""
     if len(shots) == 1:
@@ -138,7 +143,7 @@ def ask_exclude(screen, shots: Shots, done: Done) -> None:
     errors = [s for s in shots if s.status == "error"]
     todo = [s for s in shots if s.status != "error"]
     if errors:
-        app.notify(f"{shots_label(errors).capitalize()} could not be analysed: delete "
+        app.notify(f"{upper_first(shots_label(errors))} could not be analysed: delete "
                    f"{'it' if len(errors) == 1 else 'them'} instead" + (
                        f"; the other {len(todo)} can be excluded" if todo else ""),
                    severity="warning", markup=False)
@@ -151,7 +156,7 @@ def ask_exclude(screen, shots: Shots, done: Done) -> None:
 
     def excluded(res) -> None:
         if res:
-            app.notify(f"{shots_label(res).capitalize()} excluded by staff: {res[0].manual_exclusion}", markup=False)
+            app.notify(f"{upper_first(shots_label(res))} excluded by staff: {res[0].manual_exclusion}", markup=False)
             done()
     reasons = {s.manual_exclusion or "" for s in todo}
     app.push_screen(ChoiceModal(

@@ -74,14 +74,24 @@ class ShotsTable(FitTable):
                Col("file", "file", 12, flex=3, cut="middle", want=48), Col("reason", "reason", 8, flex=4))
     sort_key = "id"
     sort_reverse = False
+    BINDINGS = [Binding("home", "first_row", "First shot", show=False),
+                Binding("end", "last_row", "Newest shot", show=False)]
+
+    def action_first_row(self) -> None:
+        if self.row_count:
+            self.move_cursor(row=0)
+
+    def action_last_row(self) -> None:
+        if self.row_count:
+            self.move_cursor(row=self.row_count - 1)
 
     def columns_for(self, width: int) -> tuple[Col, ...]:
         if width >= WIDE:
             drop = {"shot"}
         elif width >= 100:
             drop = {"shot", "speed", "spin", "aoa"}
-        else:  # 80 columns: the radial distance alone (x and z are in the shot view), readable names
-            drop = {"type", "target", "speed", "spin", "aoa", "x", "z"}
+        else:  # 80 columns: x, z and radial, readable names; the reason is in the line below the table
+            drop = {"type", "target", "speed", "spin", "aoa", "reason"}
         return tuple(c for c in self.cols if c.key not in drop)
 
     def label_for(self, col: Col) -> str:
@@ -106,6 +116,8 @@ class ShotsScreen(MainScreen):
         self.shots: list[Shot] = []
         self.session_id: int | None = None
         self._want_session: int | None = None
+        self._followed: int | None = None  # the watched session last followed (then staff may pick another)
+        self._newest_on_load = True  # the cursor goes to the newest shot when a session is (re)loaded
         self.marked: set[int] = set()  # shot ids the actions apply to (else the highlighted shot)
 
     def compose(self) -> ComposeResult:
@@ -134,10 +146,30 @@ class ShotsScreen(MainScreen):
     def action_reload(self) -> None:
         self.reload()
 
+    def on_mount(self) -> None:
+        self.watch(self.app, "watch_session", self._watched_changed, init=False)
+
+    def on_screen_resume(self) -> None:
+        self._newest_on_load = True  # coming back to the screen: the newest shot (Home goes to the top)
+        self.reload()
+
+    def _watched_changed(self, session_id: int | None) -> None:
+        if session_id is not None and self.is_current:
+            self.reload()
+
+    def watched_session(self) -> int | None:
+        """The session watch mode files into (while it is on or paused), which this screen follows."""
+        if getattr(self.papp, "watch_state", "off") in ("off", "stopped"):
+            return None
+        return getattr(self.papp, "watch_session", None)
+
     def _sessions(self, sessions: list[Session]) -> None:
         sel = self.query_one("#shots-session", Select)
         ids = [s.id for s in sessions]
-        keep = self._want_session if self._want_session is not None else sel.value
+        watched = self.watched_session()
+        keep = (self._want_session if self._want_session is not None else
+                watched if watched is not None and watched != self._followed else sel.value)
+        self._followed = watched
         if keep not in ids:
             first = default_session(sessions, self.papp.settings.get("last_session"))
             keep = first.id if first is not None else None
@@ -172,6 +204,8 @@ class ShotsScreen(MainScreen):
         sid = self.query_one("#shots-session", Select).value
         if not isinstance(sid, int):
             return
+        if sid != self.session_id:
+            self._newest_on_load = True
         self.session_id = sid
         self.papp.background(lambda: self.papp.core.run(list_shots, sid), self._loaded, what="shots",
                              group="shots-load", exclusive=True)
@@ -190,6 +224,10 @@ class ShotsScreen(MainScreen):
                 sel.set_options([(label, ALL)] + [(markup_safe(n), n) for n in names])
                 sel.value = keep if keep in names else ALL
         self._apply()
+        if self._newest_on_load and self.shots:
+            self._newest_on_load = False
+            newest = max(range(len(self.shots)), key=lambda i: self.shots[i].id)
+            self.query_one("#shots", ShotsTable).move_cursor(row=newest)
 
     # ------------------------------------------------------------------ filter and sort
     def _filters(self) -> dict[str, str]:
