@@ -25,9 +25,10 @@ def register(sub) -> None:
                                    "near and far, two sessions), import every capture and write each "
                                    "player's PDF accuracy report and staff report, and each session's "
                                    "summary of every player on it.")
-    p.add_argument("--out", metavar="FILE.pdf",
+    p.add_argument("--out", metavar="FILE.pdf|DIR/",
                    help="the first player's report (the others beside it, under their default "
-                        "names); default reports/<name>_p<id>_<sessions>[_staff].pdf")
+                        "names), or a folder (ending in / or existing) for every report; default "
+                        "reports/<name>_p<id>_<sessions>[_staff].pdf")
     p.add_argument("--sessions", metavar="DIR", default=None, help="demo session folder (manifest.json)")
     p.add_argument("--data", metavar="DIR", default=None,
                    help="use this (new, empty) data directory instead of a temporary one, and keep it")
@@ -49,7 +50,7 @@ def load_manifest(folder: Path) -> dict:
     return manifest
 
 
-def run_demo(folder: Path, data_dir: Path, out: Path | None = None) -> dict:
+def run_demo(folder: Path, data_dir: Path, out: Path | str | None = None) -> dict:
     """Create players and sessions, import all captures, write each player's report and staff report,
     and each session's summary."""
     from puckapp.physics import air_density
@@ -58,6 +59,14 @@ def run_demo(folder: Path, data_dir: Path, out: Path | None = None) -> dict:
     from puckapp.store.importer import import_captures
 
     manifest = load_manifest(folder)
+    out_dir: Path | None = None
+    if out is not None:
+        raw = str(out)  # a str keeps its trailing slash (a Path drops it)
+        out = Path(raw)
+        if raw.endswith(("/", "\\")) or out.is_dir():  # a folder: every report goes in it
+            out_dir, out = out, None
+        else:
+            out_dir = out.parent
     t0 = time.perf_counter()
     summary = {"data_dir": str(data_dir), "sessions": [], "reports": {}, "outcomes": {"ok": 0, "excluded": 0, "error": 0}}
     with open_store(data_dir) as store:
@@ -82,7 +91,7 @@ def run_demo(folder: Path, data_dir: Path, out: Path | None = None) -> dict:
             summary["sessions"].append({"id": s.id, "date": s.date, "errors": errors})
         t_import = time.perf_counter() - t0
         for i, p in enumerate(manifest["players"]):
-            folder_out = out.parent if out is not None else None
+            folder_out = out_dir
             res = write_player_report(store, p["name"], None, out if (out is not None and i == 0) else None,
                                       directory=folder_out)
             staff = write_player_report(store, p["name"], None, None, directory=folder_out, staff=True)
@@ -91,7 +100,7 @@ def run_demo(folder: Path, data_dir: Path, out: Path | None = None) -> dict:
                                              "cells": [c.to_json() for c in res.cells]}
         summary["session_summaries"] = {
             str(sess["id"]): str(write_session_report(store, sess["id"],
-                                                      directory=out.parent if out is not None else None).path)
+                                                      directory=out_dir).path)
             for sess in summary["sessions"]}
     summary["import_s"] = t_import
     summary["total_s"] = time.perf_counter() - t0
@@ -104,10 +113,10 @@ def run(args: argparse.Namespace) -> int:
         data_dir = Path(args.data)
         if data_dir.exists() and any(data_dir.iterdir()):
             raise PuckappError(f"data directory {data_dir} is not empty: the demo builds a fresh database")
-        summary = run_demo(folder, data_dir, Path(args.out) if args.out else None)
+        summary = run_demo(folder, data_dir, args.out or None)
     else:
         with tempfile.TemporaryDirectory(prefix="puckapp-demo-") as tmp:
-            summary = run_demo(folder, Path(tmp), Path(args.out) if args.out else None)
+            summary = run_demo(folder, Path(tmp), args.out or None)
             summary["data_dir"] = None
     if args.json:
         print(json.dumps(summary))

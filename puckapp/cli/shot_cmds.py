@@ -177,11 +177,14 @@ def _undo(args: argparse.Namespace) -> int:
 @store_errors
 def _audit(args: argparse.Namespace) -> int:
     from puckapp.store import list_audit
+    from puckapp.store.audit import list_session_audit
 
-    entity, eid = ("shot", args.shot) if args.shot is not None else (
-        ("session", args.session) if args.session is not None else (None, None))
     with open_store_from_args(args, create=False) as store:
-        entries = list_audit(store, entity=entity, entity_id=eid, limit=args.limit)
+        if args.shot is None and args.session is not None:  # the session and every change to its shots
+            entries = list_session_audit(store, args.session, limit=args.limit)
+        else:
+            entity, eid = ("shot", args.shot) if args.shot is not None else (None, None)
+            entries = list_audit(store, entity=entity, entity_id=eid, limit=args.limit)
     if args.json:
         _out([e.to_dict() for e in entries])
     elif not entries:
@@ -256,5 +259,5 @@ def register(subparsers: Any) -> None:
     a = _leaf(subparsers, "audit", "the log of changes to the stored data", _audit,
               "What changed and when: imports, moves, exclusions, deletions, session and player edits, profiles, repairs; newest first.")
     a.add_argument("--shot", type=int, metavar="ID", help="only changes of this shot")
-    a.add_argument("--session", type=int, metavar="ID", help="only changes of this session")
+    a.add_argument("--session", type=int, metavar="ID", help="only changes of this session and of its shots (imports, moves, exclusions, deletions...)")
     a.add_argument("--limit", type=int, default=50, metavar="N", help="at most N entries (default 50)")

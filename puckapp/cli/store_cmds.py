@@ -250,7 +250,8 @@ def add_session_edit_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--date", metavar="YYYY-MM-DD")
     p.add_argument("--facility", metavar="TEXT")
     g = p.add_argument_group("air (one or more of temperature, humidity, pressure: merged with the stored "
-                             "ones and the density recomputed)")
+                             "ones, or the standard 0.23 °C, 40.8 %% RH, 101325 Pa if none were stored, "
+                             "and the density recomputed)")
     g.add_argument("--temperature", type=float, metavar="C", help="air temperature, °C")
     g.add_argument("--humidity", type=float, metavar="PCT", help="relative humidity, 0-100 %%")
     g.add_argument("--pressure", type=float, metavar="PA", help="air pressure, Pa (e.g. 101325)")
@@ -307,6 +308,11 @@ def parse_target_change(text: str):
                         diameter_m=num("diameter"), height_m=num("height"))
 
 
+# The conditions `session edit --temperature` (alone) assumes for the two not given when the session
+# has none: the thesis's rink, whose air density (1.29 kg/m³) the model uses when a session has none.
+STANDARD_AIR = (0.23, 40.8, 101325.0)  # °C, % RH, Pa
+
+
 def session_edit_from_args(args: argparse.Namespace, current: Session | None = None):
     """The SessionEdit the `session edit` options ask for (partial offsets filled from `current`)."""
     import dataclasses
@@ -320,9 +326,18 @@ def session_edit_from_args(args: argparse.Namespace, current: Session | None = N
             old = current.target(ch.name).offset
             ch = dataclasses.replace(ch, offset=tuple(o if n is None else n for n, o in zip(ch.offset, old)))
         changes.append(ch)
+    t, rh, pa = args.temperature, args.humidity, args.pressure
+    if any(v is not None for v in (t, rh, pa)) and not all(v is not None for v in (t, rh, pa)) \
+            and not args.clear_air:
+        # one or two conditions given: the others stay as stored, else the standard ones
+        t0, rh0, pa0 = ((current.temperature_c, current.humidity_pct, current.pressure_pa)
+                        if current is not None and current.temperature_c is not None else STANDARD_AIR)
+        t = t0 if t is None else t
+        rh = rh0 if rh is None else rh
+        pa = pa0 if pa is None else pa
     return SessionEdit(
-        date=args.date, facility=args.facility, temperature_c=args.temperature, humidity_pct=args.humidity,
-        pressure_pa=args.pressure, air_density=args.air_density, clear_air=args.clear_air,
+        date=args.date, facility=args.facility, temperature_c=t, humidity_pct=rh,
+        pressure_pa=pa, air_density=args.air_density, clear_air=args.clear_air,
         reference_marker=args.reference_marker, notes=args.notes,
         add_targets=tuple(parse_target(t, args.target_diameter, args.target_height) for t in args.add_target),
         edit_targets=tuple(changes), remove_targets=tuple(args.remove_target), profile=_profile_arg(args))

@@ -81,3 +81,32 @@ def _details(text: str | None) -> dict[str, Any]:
     except (TypeError, ValueError):
         return {"damaged": str(text)[:2000]}
     return value if isinstance(value, dict) else {"damaged": str(text)[:2000]}
+
+
+def _mentions_session(value: Any, session_id: int) -> bool:
+    """True if a details value names the session anywhere (a "session_id" key, before or after)."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            if k in ("session_id", "session") and v == session_id and not isinstance(v, bool):
+                return True
+            if _mentions_session(v, session_id):
+                return True
+    elif isinstance(value, list):
+        return any(_mentions_session(v, session_id) for v in value)
+    return False
+
+
+def list_session_audit(store: Store, session_id: int, *, limit: int | None = None) -> list[AuditEntry]:
+    """Every change to a session and to its shots (imports, replacements, moves in or out,
+    exclusions, inclusions, deletions, undone imports, re-analyses), newest first."""
+    shot_ids = {int(r[0]) for r in store.conn.execute("SELECT id FROM shots WHERE session_id = ?",
+                                                      (int(session_id),))}
+    out = []
+    for e in list_audit(store):
+        if e.entity == "session" and session_id in e.entity_ids:
+            out.append(e)
+        elif e.entity == "shot" and (shot_ids.intersection(e.entity_ids) or _mentions_session(e.details, session_id)):
+            out.append(e)
+        if limit is not None and len(out) >= limit:
+            break
+    return out

@@ -160,7 +160,7 @@ async def test_the_shot_view_draws_the_1_sigma_ellipse_and_zooms_on_it(imported,
     async with app.run_test(size=(120, 40)) as pilot:
         await pilot.press("5")
         await idle(app, pilot)
-        await pilot.press("enter")
+        await pilot.press("home", "enter")  # the first shot (the screen opens on the newest)
         await until(pilot, lambda: screen_name(app) == "ShotScreen")
         await idle(app, pilot)
         face = app.screen.query_one(TargetFace)

@@ -91,16 +91,8 @@ def test_watch_screen_while_watching(snap_compare, seeded, tmp_path, size):
     folder.mkdir()
 
     async def run(pilot):
-        app = pilot.app
-        app.screen.query_one("ShotAssignment").select(session_id=1, player="Alex Tremblay", shot_type="wrist",
-                                                      target="near")
-        await pilot.pause()
-        await pilot.press("ctrl+r")
-        await until(pilot, lambda: app.screen.watching, timeout=20)
-        src = demo_files("s1_alex_wrist_near_01.*")[0]
-        shutil.copy(src, folder / "take_0001_s1_alex_wrist_near_01.c3d")
-        await until(pilot, lambda: app.screen.query_one("#watch-outcomes").row_count == 1, timeout=30)
-        app.screen.query_one("#watch-toggle").focus()
+        await _watch_one(pilot, folder)
+        pilot.app.screen.query_one("#watch-toggle").focus()
     assert snap_compare(make_app(seeded, start_dir=folder), terminal_size=size, run_before=_goto("4", then=run))
 
 
@@ -126,3 +118,61 @@ def test_reports_screen_metrics(snap_compare, imported):
 @pytest.mark.parametrize("size", SIZES)
 def test_help_screen(snap_compare, core, size):
     assert snap_compare(make_app(core), terminal_size=size, run_before=_goto("question_mark"))
+
+
+@needs_import
+def test_reports_screen_at_80x24(snap_compare, imported):
+    async def pick(pilot):
+        pilot.app.screen.select(player="Alex Tremblay", session_id=1)
+    assert snap_compare(make_app(imported), terminal_size=(80, 24), run_before=_goto("6", then=pick))
+
+
+@needs_import
+def test_exclude_dialog_on_the_shots_screen(snap_compare, imported):
+    assert snap_compare(make_app(imported), terminal_size=(80, 24), run_before=_goto("5", "x"))
+
+
+async def _watch_one(pilot, folder: Path, name: str = "take_0001_s1_alex_wrist_near_01.c3d"):
+    app = pilot.app
+    app.screen.query_one("ShotAssignment").select(session_id=1, player="Alex Tremblay", shot_type="wrist",
+                                                  target="near")
+    await pilot.pause()
+    await pilot.press("ctrl+r")
+    await until(pilot, lambda: app.screen.watching, timeout=20)
+    shutil.copy(demo_files("s1_alex_wrist_near_01.*")[0], folder / name)
+    await until(pilot, lambda: app.screen.query_one("#watch-outcomes").row_count == 1, timeout=30)
+    await until(pilot, lambda: app.screen.last_shot is not None, timeout=30)
+
+
+@needs_import
+@pytest.mark.parametrize("key", ["x", "a"])
+def test_last_shot_quick_pick_on_the_watch_screen(snap_compare, seeded, key):
+    """x: the quick pick of reasons; a: the player list with its type-to-filter."""
+    add_player(seeded.store, "李小龍", "R")
+    add_player(seeded.store, "Maximiliano-Alejandro de la Cruz Fernández-Villanueva y Ortega", "L")
+    folder = Path("incoming")
+    folder.mkdir()
+
+    async def run(pilot):
+        await _watch_one(pilot, folder)
+        await pilot.press(key)
+        await until(pilot, lambda: pilot.app.screen.__class__.__name__ == "ListPick")
+    assert snap_compare(make_app(seeded, start_dir=folder), terminal_size=(80, 24), run_before=_goto("4", then=run))
+
+
+@needs_import
+def test_watch_screen_with_a_long_name_at_80x24(snap_compare, seeded):
+    """A long name is cut with an ellipsis in the header; the tabs all show."""
+    long = "Maximiliano-Alejandro de la Cruz Fernández-Villanueva y Ortega"
+    add_player(seeded.store, long, "L")
+    folder = Path("incoming")
+    folder.mkdir()
+
+    async def run(pilot):
+        app = pilot.app
+        app.screen.query_one("ShotAssignment").select(session_id=1, player=long, shot_type="slap", target="far")
+        await pilot.pause()
+        await pilot.press("ctrl+r")
+        await until(pilot, lambda: app.screen.watching, timeout=20)
+        await pilot.press("1")
+    assert snap_compare(make_app(seeded, start_dir=folder), terminal_size=(80, 24), run_before=_goto("4", then=run))

@@ -74,7 +74,8 @@ class CalibrationForm(Vertical):
             self.problem = problem
 
     def compose(self) -> ComposeResult:
-        yield Label("Sessions (space picks; usable: analysed shots with a measured position)")
+        yield Label("Sessions (space picks)")
+        yield Static("usable: analysed shots with a measured position", classes="hint")
         yield SelectionList[int](id="cal-sessions", compact=True)
         yield Label("Name of the new profile")
         yield TextField(placeholder="e.g. Rink 2, Jan 2027", id="cal-name")

@@ -77,7 +77,7 @@ class TitleBar(Vertical):
 
     DEFAULT_CSS = """
     TitleBar { height: auto; background: $boost; }
-    TitleBar .screen-title { width: 1fr; background: $boost; text-wrap: nowrap; text-overflow: ellipsis; }
+    TitleBar .screen-title { width: 1fr; height: auto; background: $boost; }
     """
 
     def __init__(self, title: str, *, id: str | None = None) -> None:

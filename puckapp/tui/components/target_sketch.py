@@ -60,7 +60,7 @@ class TargetSketch(Widget):
         for a, b in zip(left.split("\n"), right.split("\n")):
             lines.append(Text.assemble(a, Text("│", AXIS), b))
         note = ("R where a capture saw it" if self.reference_m is not None
-                else "R drawn at O until a sample capture gives its position")
+                else "R at O (no sample)" if cols < 110 else "R drawn at O until a sample capture gives its position")
         lines.append(Text.assemble(("O", ORIGIN), " release  ", ("R", REF), " reference  ",
                                    ("●", TARGET), " target = R + c   ", (note, AXIS), no_wrap=True,
                                    overflow="ellipsis"))

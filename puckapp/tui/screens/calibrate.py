@@ -49,7 +49,7 @@ class CalibrateScreen(MainScreen):
         self._filled = False
 
     def compose(self) -> ComposeResult:
-        yield TitleBar("Calibrate the model to validation shots   "
+        yield TitleBar("Calibrate the model   "
                        "[dim]ctrl+r calibrate · space picks · esc back[/]", id="cal-title")
         with Horizontal(id="cal-body"):
             with VerticalScroll(id="cal-form-box"):

@@ -38,8 +38,9 @@ def import_one(store, path: Path, assignment, batch_id: int | None = None, sourc
         return ImportOutcome(str(path), "error", None, msg)
 
 
-def ask_undo(screen, done=None) -> None:
-    """Show the last import and, once confirmed, delete its shots (Import and Shots screens)."""
+def ask_undo(screen, done=None, undone=None) -> None:
+    """Show the last import and, once confirmed, delete its shots (Import and Shots screens);
+    then done() and undone(shot ids)."""
     app = screen.papp
 
     def got(batch) -> None:
@@ -52,7 +53,8 @@ def ask_undo(screen, done=None) -> None:
             if yes:
                 app.background(lambda: app.core.run(undo_import, batch.id),
                                lambda b: (app.notify(f"Undid import {b.id}: deleted shot(s) {ids}", markup=False),
-                                          done() if done else None), what="undo import")
+                                          done() if done else None,
+                                          undone(list(batch.shot_ids)) if undone else None), what="undo import")
         app.push_screen(ConfirmModal(f"Undo the last import ({batch.source}, {batch.started_at}): delete its "
                                      f"{len(batch.shot_ids)} shot(s) {ids}?", yes="Undo import"), answer)
     app.background(lambda: app.core.run(last_batch), got, what="undo import")
@@ -61,7 +63,7 @@ def ask_undo(screen, done=None) -> None:
 class ImportScreen(MainScreen):
     MODE = "import"
     AUTO_FOCUS = "#tree"
-    BINDINGS = [Binding("ctrl+r", "run_import", "Run import"), Binding("ctrl+z", "undo", "Undo last import"),
+    BINDINGS = [Binding("ctrl+r", "run_import", "Import"), Binding("ctrl+z", "undo", "Undo import"),
                 Binding("r", "reload", "Reload", show=False)]
 
     def __init__(self) -> None:
@@ -109,7 +111,12 @@ class ImportScreen(MainScreen):
             self.action_run_import()
 
     def action_undo(self) -> None:
-        ask_undo(self)
+        ask_undo(self, undone=self._undone)
+
+    def _undone(self, shot_ids: list[int]) -> None:
+        n = self.query_one(OutcomeTable).mark_undone(shot_ids)
+        self.query_one("#import-status", Static).update(
+            f"Undone: {len(shot_ids)} shot(s) deleted" + (f", {n} row(s) above marked undone." if n else "."))
 
     def action_run_import(self) -> None:
         if self.running:

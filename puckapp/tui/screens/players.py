@@ -27,7 +27,7 @@ class PlayersScreen(MainScreen):
     MODE = "players"
     BINDINGS = [
         Binding("a", "add", "Add"), Binding("e", "edit", "Edit"), Binding("d", "delete", "Delete"),
-        Binding("r", "reload", "Reload"),
+        Binding("r", "reload", "Reload", show=False),
     ]
 
     def __init__(self) -> None:

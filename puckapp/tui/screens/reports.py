@@ -67,8 +67,8 @@ class ReportsScreen(MainScreen):
     MODE = "reports"
     AUTO_FOCUS = "#r-metrics"  # not a select: g and r work at once (keys typed in a field stay text)
     BINDINGS = [Binding("g", "generate", "Player PDF"), Binding("s", "staff", "Staff PDF"),
-                Binding("u", "summary", "Session summary PDF"),
-                Binding("e", "export", "Export"), Binding("r", "reload", "Reload")]
+                Binding("u", "summary", "Summary PDF"),
+                Binding("e", "export", "Export"), Binding("r", "reload", "Reload", show=False)]
 
     def compose(self) -> ComposeResult:
         yield NavBar(self.MODE)

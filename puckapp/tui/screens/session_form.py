@@ -93,7 +93,7 @@ class SessionForm(GuardedForm, MainScreen):
                              "(Appendix C)", classes="form-heading")
                 with Horizontal(classes="row"):
                     with Vertical(classes="field wide"):
-                        yield Label("Sample capture (lists its markers, stillest first)")
+                        yield Label("Sample capture (lists markers, stillest first)")
                         yield TextField(placeholder="e.g. captures/trial01.c3d, then enter", id="s-sample")
                     with Vertical(classes="field"):
                         yield Label("Reference marker name")

@@ -58,9 +58,9 @@ class SessionsScreen(MainScreen):
     MODE = "sessions"
     AUTO_FOCUS = "#sessions"
     BINDINGS = [Binding("enter", "open", "Open its shots"), Binding("n", "new", "New session"),
-                Binding("c", "copy", "New like this"), Binding("e", "edit", "Edit"),
+                Binding("c", "copy", "Copy"), Binding("e", "edit", "Edit"),
                 Binding("k", "calibrate", "Calibrate"), Binding("d", "delete", "Delete"),
-                Binding("r", "reload", "Reload")]
+                Binding("r", "reload", "Reload", show=False)]
 
     def __init__(self) -> None:
         super().__init__()

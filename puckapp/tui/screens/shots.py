@@ -90,8 +90,8 @@ class ShotsTable(FitTable):
             drop = {"shot"}
         elif width >= 100:
             drop = {"shot", "speed", "spin", "aoa"}
-        else:  # 80 columns: x, z and radial, readable names; the reason is in the line below the table
-            drop = {"type", "target", "speed", "spin", "aoa", "reason"}
+        else:  # 80 columns: x, z and radial, readable names; file and reason are in the line below
+            drop = {"type", "target", "speed", "spin", "aoa", "file", "reason"}
         return tuple(c for c in self.cols if c.key not in drop)
 
     def label_for(self, col: Col) -> str:
@@ -103,12 +103,13 @@ class ShotsTable(FitTable):
 class ShotsScreen(MainScreen):
     MODE = "shots"
     AUTO_FOCUS = "#shots"
-    BINDINGS = [Binding("enter", "open", "Open shot", show=True, priority=False),
+    BINDINGS = [Binding("enter", "open", "Open", show=True, priority=False),
                 Binding("space", "mark", "Mark"), Binding("a", "mark_all", "Mark all shown / none", show=False),
-                Binding("s", "sort", "Sort by next column"), Binding("m", "move", "Reassign"),
+                Binding("s", "sort", "Sort"), Binding("m", "move", "Reassign"),
                 Binding("x", "exclude", "Exclude"), Binding("i", "include", "Include"),
                 Binding("d", "delete", "Delete"), Binding("ctrl+z", "undo", "Undo last import", show=False),
-                Binding("r", "reload", "Reload")]
+                Binding("r", "reload", "Reload", show=False), Binding("home", "first", "First shot", show=False),
+                Binding("end", "last", "Newest shot", show=False)]
 
     def __init__(self) -> None:
         super().__init__()
@@ -365,6 +366,12 @@ class ShotsScreen(MainScreen):
 
     def action_undo(self) -> None:
         ask_undo(self, self.reload)
+
+    def action_first(self) -> None:
+        self.query_one("#shots", ShotsTable).action_first_row()
+
+    def action_last(self) -> None:
+        self.query_one("#shots", ShotsTable).action_last_row()
 
 
 def shot_sigma(shot: Shot) -> Sigma | None:
