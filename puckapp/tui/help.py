@@ -11,7 +11,9 @@ KEY_NAMES = {"question_mark": "?", "escape": "esc", "delete": "del", "pageup": "
 UNITS = """
 Other keys: `tab` / `shift+tab` move between fields; `enter` opens a select or presses a button;
 `ctrl+p` opens the command palette (type to search every action); `ctrl+q` quits too. Typing in a
-field is always text: the one-key shortcuts above wait until the field is left (`tab`, `esc`).
+field is always text: the one-key shortcuts above wait until the field is left (`tab`, `esc`). A
+closed drop-down leaves them working; an open one (`enter`) searches as you type, and its choice
+takes effect on `enter` (the header confirms it).
 
 Units: speeds m/s, spin rev/s, angles degrees, impact x (right +) and z (up +) in cm from the target
 centre. Offsets c of the target setup are in metres along the global axes (+X right, +Y toward the
@@ -35,6 +37,7 @@ def sections():
     from puckapp.tui.app import PuckApp
     from puckapp.tui.components.files import FilePicker
     from puckapp.tui.components.modals import ChoiceModal, ConfirmModal, HelpModal, PlayerModal
+    from puckapp.tui.components.quick import ListPick, OrderModal
     from puckapp.tui.components.target_editor import TargetEditor
     from puckapp.tui.screens.calibrate import CalibrateScreen
     from puckapp.tui.screens.importing import ImportScreen
@@ -43,14 +46,15 @@ def sections():
     from puckapp.tui.screens.session_form import SessionForm
     from puckapp.tui.screens.sessions import SessionsScreen
     from puckapp.tui.screens.shot_actions import MoveModal
-    from puckapp.tui.screens.shots import ShotScreen, ShotsScreen
+    from puckapp.tui.screens.shots import ShotScreen, ShotsScreen, ShotsTable
     from puckapp.tui.screens.watching import WatchScreen
 
     return [("everywhere", PuckApp), ("Players", PlayersScreen), ("Sessions", SessionsScreen),
             ("Session form", SessionForm), ("Session form, target row", TargetEditor),
             ("Calibrate", CalibrateScreen),
             ("Import", ImportScreen), ("Import, files", FilePicker), ("Watch", WatchScreen),
-            ("Shots", ShotsScreen), ("Shot view", ShotScreen), ("Reports", ReportsScreen),
+            ("Quick pick", ListPick), ("Shooting order", OrderModal),
+            ("Shots", ShotsScreen), ("Shots, table", ShotsTable), ("Shot view", ShotScreen), ("Reports", ReportsScreen),
             ("Player dialog", PlayerModal), ("Reassign dialog", MoveModal), ("Dialogs", ChoiceModal), ("Questions", ConfirmModal),
             ("Help", HelpModal)]
 

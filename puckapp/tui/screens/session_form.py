@@ -270,7 +270,40 @@ class SessionForm(GuardedForm, MainScreen):
         def edit_job():
             with app.core.fresh() as store:
                 return edit_session(store, self.session.id, edit)
-        app.background(edit_job, self.dismiss, what=f"edit session {self.session.id}")
+        self._show_saving(edit)
+        app.background(edit_job, self._edited, what=f"edit session {self.session.id}", on_error=self._save_failed)
+
+    def _show_saving(self, edit: SessionEdit) -> None:
+        """While the edit re-analyses the session's shots: say so, with the seconds going by."""
+        import time
+
+        n = getattr(self.session, "n_shots", 0) or 0
+        what = f"re-analysing up to {n} shot(s) from their captures" if n else "saving"
+        start = time.monotonic()
+        self.loading_note = self.app.notify(f"Session {self.session.id}: {what}…", markup=False, timeout=3)
+
+        def tick() -> None:
+            self.sub_title = f"{what}… {time.monotonic() - start:.0f} s"
+            title = self.query("#form-title")
+            if title:
+                title.first().update(f"Edit session {self.session.id}   [b yellow]{what}… "
+                                     f"{time.monotonic() - start:.0f} s[/]")
+        self._saving_timer = self.set_interval(0.5, tick)
+        tick()
+        self.query_one("#form-body").loading = True
+
+    def _stop_saving(self) -> None:
+        timer = getattr(self, "_saving_timer", None)
+        if timer is not None:
+            timer.stop()
+        self.query_one("#form-body").loading = False
+
+    def _edited(self, result) -> None:
+        self._stop_saving()
+        self.dismiss(result)
+
+    def _save_failed(self) -> None:
+        self._stop_saving()
 
     def _edit(self, value: dict, cond, entries: list[TargetEntry]) -> SessionEdit:
         s = self.session
