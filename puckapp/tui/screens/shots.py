@@ -104,7 +104,7 @@ class ShotsScreen(MainScreen):
     MODE = "shots"
     AUTO_FOCUS = "#shots"
     BINDINGS = [Binding("enter", "open", "Open", show=True, priority=False),
-                Binding("space", "mark", "Mark"), Binding("a", "mark_all", "Mark all shown / none", show=False),
+                Binding("space", "mark", "Mark", show=False), Binding("a", "mark_all", "Mark all shown / none", show=False),
                 Binding("s", "sort", "Sort"), Binding("m", "move", "Reassign"),
                 Binding("x", "exclude", "Exclude"), Binding("i", "include", "Include"),
                 Binding("d", "delete", "Delete"), Binding("ctrl+z", "undo", "Undo last import", show=False),
