@@ -487,16 +487,45 @@ def watch_loop(store: Store, folder: str | os.PathLike[str], assignment: Assignm
     current_names = set(watcher.scan())
     for name in [n for n in watcher.known if n not in current_names]:
         del watcher.known[name]  # files gone from the folder
-    waiting_told: tuple[tuple[str, ...], str] = ((), "")
     poll = min(poll_s, watcher.settle_s / 2)
     last: Assignment | None = box.get()
 
-    def record() -> None:
-        if watcher.take_new_first():
-            save_first_seen(store, folder, watcher.known)
-            if on_seen is not None:
-                on_seen(dict(watcher.known))
+    lock = threading.Lock()  # the watcher is shared with the sighting thread
+    done = threading.Event()
 
+    def sight() -> None:
+        """Look at the folder every poll, even while a file is being imported, so a file's first
+        sighting (and so its assignment) never waits for the import of another."""
+        while not done.wait(poll) and not stop.is_set():
+            try:
+                with lock:
+                    watcher.poll()
+            except PuckappError:
+                pass  # the folder went away for a moment: the main loop reports it
+
+    def record() -> None:
+        with lock:
+            new = watcher.take_new_first()
+            known_now = dict(watcher.known)
+        if new:
+            save_first_seen(store, folder, known_now)
+            if on_seen is not None:
+                on_seen(known_now)
+
+    sighter = threading.Thread(target=sight, name="watch-sighting", daemon=True)
+    sighter.start()
+    try:
+        return _watch_rounds(store, watcher, lock, box, stop, on_outcome, record, poll, model_options,
+                             on_analysing, on_waiting, clock, last)
+    finally:
+        done.set()
+        sighter.join(5)
+
+
+def _watch_rounds(store, watcher, lock, box, stop, on_outcome, record, poll, model_options, on_analysing,
+                  on_waiting, clock, last) -> str | None:
+    """The rounds of watch_loop: check the session, import what is ready, say what waits."""
+    waiting_told: tuple[tuple[str, ...], str] = ((), "")
     record_all = True
     while not stop.is_set():
         now_a = box.get()
@@ -506,17 +535,19 @@ def watch_loop(store: Store, folder: str | os.PathLike[str], assignment: Assignm
             if gone is not None:
                 record()
                 return f"{gone}: watching stopped (files wait; choose a session and start again)"
-        ready = watcher.poll()
-        if record_all:
-            watcher.new_first.append("")  # the first round records every sighting
-            record_all = False
+        with lock:
+            ready = watcher.poll()
+            if record_all:
+                watcher.new_first.append("")  # the first round records every sighting
+                record_all = False
         record()
         held: list[str] = []
         why = ""
         for path in ready:
             if stop.is_set():
                 return None
-            entry = watcher.entry(path)
+            with lock:
+                entry = watcher.entry(path)
             if entry is None:
                 continue
             first = entry.first
@@ -527,16 +558,18 @@ def watch_loop(store: Store, folder: str | os.PathLike[str], assignment: Assignm
                 held.append(path.name)
                 why = problem or ""
                 continue
-            first = watcher.adopt(path, current)
+            with lock:
+                first = watcher.adopt(path, current)
+                sig = entry.sig
             record()
-            sig = entry.sig
             quiet = entry.quiet_duplicate and entry.handled_sig is None
             if on_analysing is not None:
                 on_analysing(path, current)
             outcome = import_watched(store, path, current, entry=entry, model_options=model_options,
                                      clock=clock)
             outcome = replace(outcome, first_seen=first)
-            report = watcher.handled(path, sig, outcome)
+            with lock:
+                report = watcher.handled(path, sig, outcome)
             if outcome.status == "duplicate" and quiet:
                 report = False  # already imported before watching started: nothing new
             if report:
