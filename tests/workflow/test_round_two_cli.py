@@ -1,6 +1,6 @@
 """Issue 20's small CLI fixes: `audit --session` lists every change to the session's shots,
-`session edit --temperature` alone keeps the other conditions, `demo --out DIR/` writes every
-report into DIR."""
+`session edit --temperature` alone keeps the other conditions (demo --out DIR/ is tested by
+tests/test_release.py)."""
 
 from __future__ import annotations
 
@@ -46,12 +46,3 @@ def test_session_edit_with_the_temperature_alone_keeps_the_other_conditions(tmp_
     s = json.loads(_run(capsys, "--data", d, "session", "show", "1", "--json"))
     s = s.get("session", s)
     assert (s["temperature_c"], s["humidity_pct"], s["pressure_pa"]) == (12.0, 55.0, 101325.0)
-
-
-def test_demo_out_a_folder_writes_every_report_into_it(tmp_path, capsys):
-    out = tmp_path / "reports_here"
-    summary = json.loads(_run(capsys, "demo", "--out", str(out) + "/", "--json"))
-    paths = [Path(p) for r in summary["reports"].values() for p in (r["pdf"], r["staff_pdf"])]
-    paths += [Path(p) for p in summary["session_summaries"].values()]
-    assert len(paths) == 6 and all(p.parent == out and p.is_file() for p in paths)
-    assert not list(tmp_path.glob("*.pdf"))
