@@ -369,7 +369,7 @@ class WatchScreen(MainScreen):
         self.query_one(WatchTable).add_outcome(outcome)
         if self.state == "on":
             self.papp.watch_state = "on"
-            self._set_status(f"[green]Watching[/] — last: {markup_safe(name_plain)} {outcome.status}"
+            self._set_status(f"[green]last:[/] {markup_safe(name_plain)} {outcome.status}"
                              + (f" → {markup_safe(outcome.assignment.player)}" if outcome.assignment else ""))
         last = self.query_one("#watch-last", Static)
         name = markup_safe(name_plain)
