@@ -236,7 +236,7 @@ class Axes:
 
 def text_runs(x: float, y: float, text: str, size: float, font: str = FONT,
               color: colors.Color = INK) -> Group:
-    """A drawing string in its font runs, so that CJK characters use their CID font."""
+    """A drawing string in its font runs, so that CJK characters use the CJK font."""
     g = Group()
     for name, run in runs(clean(text), font):
         g.add(String(x, y, run, fontName=name, fontSize=size, fillColor=color))
@@ -371,12 +371,20 @@ def _segments(flags: list[int | None], pts: list[tuple[float, float]]
     return [(f, line) for f, line in out if len(line) >= 4]
 
 
+EDGE = colors.HexColor("#e67e00")     # the ring around a shot "on the edge"
+
+
 def shot_face(points: Sequence[ShotPoint], target: TargetSpec, layout: FaceLayout, *,
-              measured: bool = False, ylabel: bool = True) -> Drawing:
+              measured: bool = False, ylabel: bool = True, edge_cm: dict | None = None,
+              link_scale: float = 1.0) -> Drawing:
     """One target face: shots as the shooter sees them (x right, z up, cm), at the layout's scale.
 
     measured=True draws thesis Fig. 6 instead: each shot's model estimate E joined by a dotted line
     to its measured position M (open circle), for the shots that have a measurement.
+    edge_cm: the position error (cm) per (shot type, target): a shot that close to the target's edge
+    gets an orange ring ("on the edge"). Each shot type's 1 sigma (solid) and 2 sigma (dotted)
+    dispersion ellipse is drawn in its colour. link_scale (measured only): E is drawn at
+    M + link_scale (E - M), so that links of a centimetre show at whole-net scale.
     """
     register_fonts()
     pts = [p for p in points if p.target == target.name and (p.has_measurement or not measured)]
@@ -409,10 +417,18 @@ def shot_face(points: Sequence[ShotPoint], target: TargetSpec, layout: FaceLayou
     many = len(pts) > DENSITY_FROM
     msize = 3.2 if dense else 5.5
     opacity = 0.45 if dense else 0.75
+    def at(p: ShotPoint) -> tuple[float, float]:
+        """Where a shot's E is drawn (magnified from M on the measured face)."""
+        if not measured:
+            return 100 * p.x_m, 100 * p.z_m
+        return (100 * (p.measured_x_m + link_scale * (p.x_m - p.measured_x_m)),
+                100 * (p.measured_z_m + link_scale * (p.z_m - p.measured_z_m)))
+
     if measured:   # E joined to M by a dotted line, M an open circle
-        e = [(ax.px(100 * p.x_m), ax.py(100 * p.z_m)) for p in pts]
+        e = [(ax.px(at(p)[0]), ax.py(at(p)[1])) for p in pts]
         m = [(ax.px(100 * p.measured_x_m), ax.py(100 * p.measured_z_m)) for p in pts]
-        d.add(segments_path([(a[0], a[1], b[0], b[1]) for a, b in zip(e, m)], INK, 0.6, [1.2, 1.6]))
+        d.add(segments_path([(a[0], a[1], b[0], b[1]) for a, b in zip(e, m)], INK,
+                            0.6 if link_scale == 1 else 0.9, [1.2, 1.6]))
         if many:
             d.add(markers_path("circle", m, 5.2, colors.white, stroke=INK, stroke_width=0.8))
         else:
@@ -420,7 +436,7 @@ def shot_face(points: Sequence[ShotPoint], target: TargetSpec, layout: FaceLayou
                 d.add(dot(mx, my, 2.6, fillColor=colors.white, strokeColor=INK, strokeWidth=0.8))
     for st in order:
         col, kind = type_style(st, order)
-        xy = [(ax.px(100 * p.x_m), ax.py(100 * p.z_m)) for p in pts if p.shot_type == st]
+        xy = [(ax.px(at(p)[0]), ax.py(at(p)[1])) for p in pts if p.shot_type == st]
         if many:
             d.add(markers_path(kind, xy, msize, col, stroke=None if dense else colors.white,
                                stroke_width=0.3, opacity=opacity))
@@ -431,7 +447,20 @@ def shot_face(points: Sequence[ShotPoint], target: TargetSpec, layout: FaceLayou
     # The target's edge on top of the shots, so it stays visible under any number of them.
     d.add(Circle(ax.px(0), ax.py(0), r_cm * lay.scale, fillColor=None, strokeColor=TARGET_EDGE,
                  strokeWidth=1.2))
+    if not measured and edge_cm:
+        from puckapp.analysis.validation import on_the_edge
+
+        ring = [(ax.px(100 * p.x_m), ax.py(100 * p.z_m)) for p in pts
+                if (p.shot_type, p.target) in edge_cm and on_the_edge(p, edge_cm[(p.shot_type, p.target)])]
+        for x, y in ring:
+            d.add(Circle(x, y, msize * 0.9, fillColor=None, strokeColor=EDGE, strokeWidth=1.1))
     if not measured:
+        from puckapp.analysis.spread import shot_type_ellipses
+
+        for st, e in shot_type_ellipses(pts, target.name).items():
+            col, _ = type_style(st, order)
+            for k, dash in ((1.0, None), (2.0, [1.2, 1.8])):
+                _clipped_line(d, ax, e.outline(k, 64), col, dash)
         for st, (cx, cz, cr) in _circles(pts).items():
             col, _ = type_style(st, order)
             _grouping_circle(d, ax, (cx, cz, cr), (nx0, nx1, nz0, nz1), col)
@@ -493,8 +522,17 @@ def _grouping_circle(d: Drawing, ax: Axes, circle: tuple[float, float, float],
         else:
             flags.append(1 if (nx0 <= x <= nx1 and z <= nz1) else 2)
     for flag, line in _segments(flags, pts):
-        d.add(PolyLine(line, strokeColor=col, strokeWidth=0.9,
+        d.add(PolyLine(line, strokeColor=col, strokeWidth=0.7, strokeOpacity=0.55,
                        strokeDashArray=None if flag == 1 else [3, 2.2]))
+
+
+def _clipped_line(d: Drawing, ax: Axes, outline: Sequence[tuple[float, float]], col: colors.Color,
+                  dash: list[float] | None) -> None:
+    """A closed outline (cm) drawn where it lies inside the chart."""
+    pts = [(ax.px(x), ax.py(z)) for x, z in outline]
+    flags = [1 if (ax.x0 <= x <= ax.x1 and ax.y0 <= z <= ax.y1) else None for x, z in outline]
+    for _, line in _segments(flags, pts):
+        d.add(PolyLine(line, strokeColor=col, strokeWidth=1.1, strokeDashArray=dash))
 
 
 def _label(d: Drawing, x: float, y: float, text: str, anchor: str, fs: float = 6.5) -> None:
@@ -527,13 +565,16 @@ def _quadrant_labels(d: Drawing, ax: Axes, pts: Sequence[ShotPoint],
 
 
 def face_legend(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], width: float, *,
-                measured: bool = False) -> Drawing:
+                measured: bool = False, edge_cm: dict | None = None) -> Drawing:
     """The legend of a page's faces: exactly what they draw, in the colours they draw it."""
     pts = [p for p in points if any(p.target == t.name for t in targets)
            and (p.has_measurement or not measured)]
     order = shot_types_of(pts)
     items: list[tuple[Swatch, str]] = []
     circles = {st for t in targets for st in _circles([p for p in pts if p.target == t.name])}
+    from puckapp.analysis.spread import shot_type_ellipses
+
+    ellipses = {st for t in targets for st in shot_type_ellipses(pts, t.name)}
     dense = not measured and any(sum(p.target == t.name for p in pts) > DENSITY_FROM for t in targets)
     for st in order:
         col, kind = type_style(st, order)
@@ -548,6 +589,18 @@ def face_legend(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], widt
                     dd.add(Line(x - 8, y, x - 1, y, strokeColor=c, strokeWidth=0.9)),
                     dd.add(Line(x + 1, y, x + 8, y, strokeColor=c, strokeWidth=0.9,
                                 strokeDashArray=[3, 2.2]))], f"{name} grouping circle"))
+            if st in ellipses:
+                items.append((lambda dd, x, y, c=col: [
+                    dd.add(Line(x - 8, y, x - 1, y, strokeColor=c, strokeWidth=1.1)),
+                    dd.add(Line(x + 1, y, x + 8, y, strokeColor=c, strokeWidth=1.1,
+                                strokeDashArray=[1.2, 1.8]))], f"{name} 1\u03c3 / 2\u03c3 ellipse"))
+    if not measured and edge_cm:
+        from puckapp.analysis.validation import on_the_edge
+
+        if any((p.shot_type, p.target) in edge_cm and on_the_edge(p, edge_cm[(p.shot_type, p.target)])
+               for p in pts):
+            items.append((lambda dd, x, y: dd.add(Circle(x, y, 4.5, fillColor=None, strokeColor=EDGE,
+                                                         strokeWidth=1.1)), "On the edge"))
     if measured:
         items.append((lambda dd, x, y: dd.add(Circle(x, y, 2.6, fillColor=colors.white,
                                                      strokeColor=INK, strokeWidth=0.8)),
@@ -672,13 +725,26 @@ def bland_altman_chart(ba: BlandAltman, title: str, width: float, height: float)
                        strokeColor=colors.HexColor("#2e8b57"), strokeWidth=1.0,
                        strokeDashArray=[1.5, 2]))
     grey = colors.HexColor("#555555")
-    if len(m) > DENSITY_FROM:
-        d.add(markers_path("circle", [(ax.px(x), ax.py(y)) for x, y in zip(m, dd)], 4.4, grey,
-                           opacity=0.6))
-    else:
-        for x, y in zip(m, dd):
-            d.add(dot(ax.px(x), ax.py(y), 2.2, fillColor=grey, fillOpacity=0.75, strokeColor=None))
+    hands = list(ba.hands) if len(ba.hands) == len(m) else [""] * len(m)
+    both = {"L", "R"} <= set(hands)
+    for hand in ("", "L", "R"):
+        sel = [(x, y) for x, y, h in zip(m, dd, hands) if (h if both else "") == hand]
+        if not sel:
+            continue
+        col, kind = HAND_STYLE.get(hand, (grey, "circle")) if both else (grey, "circle")
+        d.add(markers_path(kind, [(ax.px(x), ax.py(y)) for x, y in sel], 4.4, col, opacity=0.7))
+        if both and hand:
+            mean = sum(y for _, y in sel) / len(sel)
+            if ax.y0 <= mean <= ax.y1:
+                d.add(Line(ax.left, ax.py(mean), ax.left + 0.25 * ax.width, ax.py(mean), strokeColor=col,
+                           strokeWidth=1.0))
+                d.add(String(ax.left + 0.25 * ax.width + 2, ax.py(mean) - 2.5,
+                             f"{hand} {fmt(mean, 2)}", fontName=FONT, fontSize=6.5, fillColor=col))
     return d
+
+
+# Left- and right-handed shooters in the validation charts: colour and shape.
+HAND_STYLE = {"L": (colors.HexColor("#7d3c98"), "circle"), "R": (colors.HexColor("#138d75"), "square")}
 
 
 # ----------------------------------------------------------------------------- model error vs sigma
@@ -728,3 +794,36 @@ def error_ellipse_legend(ne, width: float) -> Drawing:
                                                  strokeColor=INK, strokeWidth=0.6)),
                   "its 1\u03c3 ellipse (the capture's noise)"))
     return legend(items, width)
+
+
+# ----------------------------------------------------------------------------- speed and accuracy
+
+def speed_chart(points: Sequence[ShotPoint], width: float, height: float) -> Drawing:
+    """Distance from the centre against launch speed, each shot type in its colour and shape, with
+    each type's least-squares line."""
+    register_fonts()
+    d = Drawing(width, height)
+    sel = [p for p in points if math.isfinite(p.speed_mps)]
+    if not sel:
+        return d
+    v = [p.speed_mps for p in sel]
+    r = [100.0 * p.radial_m for p in sel]
+    pad = max(1.0, 0.06 * (max(v) - min(v)))
+    left, right, bottom, top = 36.0, 8.0, 30.0, 6.0
+    ax = Axes(left, bottom, width - left - right, height - bottom - top, min(v) - pad, max(v) + pad,
+              0.0, max(r) * 1.08 + 1.0)
+    ax.draw_frame(d, "launch speed, m/s", "distance from centre, cm", x_target=5, y_target=4)
+    order = shot_types_of(sel)
+    for st in order:
+        col, kind = type_style(st, order)
+        g = [p for p in sel if p.shot_type == st]
+        d.add(markers_path(kind, [(ax.px(p.speed_mps), ax.py(100.0 * p.radial_m)) for p in g], 4.5, col,
+                           stroke=colors.white, stroke_width=0.3, opacity=0.75))
+        gv = np.array([p.speed_mps for p in g])
+        if len(g) >= 3 and np.ptp(gv) > 0:
+            slope, icpt = np.polyfit(gv, [100.0 * p.radial_m for p in g], 1)
+            a, b = float(gv.min()), float(gv.max())
+            d.add(Line(ax.px(a), ax.py(max(ax.y0, min(ax.y1, icpt + slope * a))), ax.px(b),
+                       ax.py(max(ax.y0, min(ax.y1, icpt + slope * b))), strokeColor=col, strokeWidth=1.0,
+                       strokeDashArray=[3, 2]))
+    return d
