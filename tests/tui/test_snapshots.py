@@ -129,7 +129,12 @@ def test_reports_screen_at_80x24(snap_compare, imported):
 
 @needs_import
 def test_exclude_dialog_on_the_shots_screen(snap_compare, imported):
-    assert snap_compare(make_app(imported), terminal_size=(80, 24), run_before=_goto("5", "x"))
+    async def exclude(pilot):
+        screen = pilot.app.screen
+        await until(pilot, lambda: screen.current() is not None and screen.current().id == 11)  # the newest
+        await pilot.press("x")
+        await until(pilot, lambda: pilot.app.screen.__class__.__name__ == "ChoiceModal")
+    assert snap_compare(make_app(imported), terminal_size=(80, 24), run_before=_goto("5", then=exclude))
 
 
 async def _watch_one(pilot, folder: Path, name: str = "take_0001_s1_alex_wrist_near_01.c3d"):
@@ -157,6 +162,9 @@ def test_last_shot_quick_pick_on_the_watch_screen(snap_compare, seeded, key):
         await _watch_one(pilot, folder)
         await pilot.press(key)
         await until(pilot, lambda: pilot.app.screen.__class__.__name__ == "ListPick")
+        ol = pilot.app.screen.query_one("#pick-list")
+        await until(pilot, lambda: ol.option_count > 0 and ol.highlighted == 0)
+        await until(pilot, lambda: "last:" in str(pilot.app.screen_stack[-2].query_one("#watch-status").render()))
     assert snap_compare(make_app(seeded, start_dir=folder), terminal_size=(80, 24), run_before=_goto("4", then=run))
 
 
