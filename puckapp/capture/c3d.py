@@ -57,6 +57,12 @@ def read_c3d(
         raise PuckappError(f"{p}: C3D file holds no point frames")
     if n_frames < layout.frames:
         raise PuckappError(f"{p}: truncated C3D file: header declares {layout.frames} frames, file holds {n_frames}")
+    if n_frames > layout.frames:  # a cut file: ezc3d may give a last, partly read frame; keep the whole ones
+        points = points[:, :, :layout.frames]
+        n_frames = layout.frames
+        residuals = data.get("residuals")
+        if residuals is not None and np.ndim(residuals) == 3:
+            data = {**data, "residuals": np.asarray(residuals)[:, :, :layout.frames]}
     if n_points != layout.points or points.shape[0] < 3:
         raise PuckappError(f"{p}: C3D reader returned {n_points} points, the header declares {layout.points}")
     labels = labels[:n_points]
@@ -67,6 +73,10 @@ def read_c3d(
         if residuals is not None and np.shape(residuals)[1:] == (n_points, n_frames):
             xyz[(np.asarray(residuals)[0] < 0).T] = np.nan
         xyz[~np.isfinite(xyz).all(axis=2)] = np.nan  # a point with a NaN or infinite coordinate is missing
+    notes: tuple[str, ...] = ()
+    if layout.declared_frames > layout.frames:
+        notes = (f"the file is cut short: read the {layout.frames} whole frames of the {layout.declared_frames} "
+                 f"it declares",)
     return Capture(
         path=p,
         format=FORMAT,
@@ -74,6 +84,7 @@ def read_c3d(
         first_frame=int(data["first_frame"]),
         labels=tuple(labels),
         xyz=np.ascontiguousarray(xyz),
+        notes=notes,
     )
 
 
@@ -143,7 +154,18 @@ def write_c3d(capture: Capture, path: str | os.PathLike[str], units: str = "mm")
     c3d["header"]["points"]["first_frame"] = capture.first_frame
     c3d["data"]["points"] = points
     c3d["data"]["meta_points"]["residuals"] = residuals
+    folder = os.path.dirname(os.path.abspath(p))
+    if not os.path.isdir(folder):
+        raise PuckappError(f"{p}: cannot write C3D (folder {folder} does not exist)")
     try:
         c3d.write(p)
     except Exception as exc:
         raise PuckappError(f"{p}: cannot write C3D ({_first_line(exc)})") from None
+    if not os.path.isfile(p):
+        raise PuckappError(f"{p}: cannot write C3D (ezc3d wrote nothing)")
+
+
+def _first_line(exc: BaseException) -> str:
+    """An exception as one short line: its type and the first line of its message."""
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0][:200]}" if text else type(exc).__name__

@@ -80,6 +80,7 @@ class C3DLayout:
     data_start: int  # byte offset
     rate_hz: float
     params: dict[str, dict[str, Param]] = field(default_factory=dict, repr=False)
+    declared_frames: int = 0  # what the header/POINT:FRAMES declare; more than frames when the file is cut
 
     def param(self, group: str, name: str) -> Param | None:
         return self.params.get(group, {}).get(name)
@@ -124,16 +125,21 @@ def read_layout(path: str, size: int, *, max_frames: int) -> C3DLayout:
             section = f.read(n_blocks * BLOCK)
     except OSError as exc:
         raise PuckappError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    params = _records(section, pstart, processor, path)
-    return _layout(head, params, processor, path, size, pblock + n_blocks, max_frames)
+    params, records_end = _records(section, pstart, processor, path)
+    return _layout(head, params, processor, path, size, pstart + records_end, max_frames)
 
 
-def _records(section: bytes, base: int, processor: int, path: str) -> dict[str, dict[str, Param]]:
-    """Walk the parameter records as ezc3d does (each record must end where the previous one points)."""
+def _records(section: bytes, base: int, processor: int, path: str) -> tuple[dict[str, dict[str, Param]], int]:
+    """Walk the parameter records as ezc3d does (each record must end where the previous one points).
+
+    Returns the parameters by group and the offset in the section where the last record ends (ezc3d
+    reads the data from the header's data block even when the declared block count overlaps it).
+    """
     end = len(section)
     groups: dict[int, str] = {}
     raw: list[tuple[int, str, Param]] = []
     pos = 4
+    records_end = pos
     for _ in range(MAX_RECORDS):
         if pos + 2 > end:
             raise PuckappError(f"{path}: C3D parameter record at byte {base + pos} runs past the parameter "
@@ -182,6 +188,7 @@ def _records(section: bytes, base: int, processor: int, path: str) -> dict[str, 
             raw.append((gid, name, Param(ptype, dims, section[data_start:data_end], processor)))
         if record_end > end:
             raise PuckappError(f"{path}: C3D parameter record {name!r} runs past the parameter section")
+        records_end = max(records_end, record_end)
         if offset == 0:
             break
         nxt = name_end + offset
@@ -194,7 +201,7 @@ def _records(section: bytes, base: int, processor: int, path: str) -> dict[str, 
     out: dict[str, dict[str, Param]] = {}
     for gid, name, param in raw:
         out.setdefault(groups.get(gid, f"#{gid}"), {}).setdefault(name, param)
-    return out
+    return out, records_end
 
 
 def _first(param: Param | None) -> float | None:
@@ -204,8 +211,18 @@ def _first(param: Param | None) -> float | None:
     return values[0] if values else None
 
 
+def _whole(param: Param | None, label: str, path: str, lo: int = -(2 ** 31), hi: int = 2 ** 31) -> int | None:
+    """A parameter's first value as an integer, refused unless it is finite, whole and within [lo, hi]."""
+    value = _first(param)
+    if value is None:
+        return None
+    if not math.isfinite(value) or value != int(value) or not lo <= value <= hi:
+        raise PuckappError(f"{path}: C3D {label} is {value!r}, not a whole number in {lo}..{hi}")
+    return int(value)
+
+
 def _layout(head: bytes, params: dict[str, dict[str, Param]], processor: int, path: str, size: int,
-            after_params_block: int, max_frames: int) -> C3DLayout:
+            records_end: int, max_frames: int) -> C3DLayout:
     def word(n: int) -> int:  # 1-based 16-bit word of the header
         return struct.unpack("<H", head[2 * (n - 1):2 * n])[0]
 
@@ -224,9 +241,9 @@ def _layout(head: bytes, params: dict[str, dict[str, Param]], processor: int, pa
     if n_events > MAX_EVENTS:
         raise PuckappError(f"{path}: C3D header declares {n_events} events (at most {MAX_EVENTS})")
 
-    used = _first(param("POINT", "USED"))
-    if used is not None and int(used) & 0xFFFF != n_points:
-        raise PuckappError(f"{path}: C3D POINT:USED says {int(used)} points, the header {n_points}")
+    used = _whole(param("POINT", "USED"), "POINT:USED", path)
+    if used is not None and used & 0xFFFF != n_points:
+        raise PuckappError(f"{path}: C3D POINT:USED says {used} points, the header {n_points}")
 
     # Analogs: word 3 counts all samples of one frame, word 10 those of one channel.
     channels = 0
@@ -238,9 +255,9 @@ def _layout(head: bytes, params: dict[str, dict[str, Param]], processor: int, pa
             raise PuckappError(f"{path}: C3D header's {analog_total} analog samples a frame are not a multiple "
                                f"of its {analog_per_frame} samples per channel")
         channels = analog_total // analog_per_frame
-    analog_used = _first(param("ANALOG", "USED"))
-    if analog_used is not None and int(analog_used) != channels:
-        raise PuckappError(f"{path}: C3D ANALOG:USED says {int(analog_used)} channels, the header {channels}")
+    analog_used = _whole(param("ANALOG", "USED"), "ANALOG:USED", path)
+    if analog_used is not None and analog_used & 0xFFFF != channels:
+        raise PuckappError(f"{path}: C3D ANALOG:USED says {analog_used} channels, the header {channels}")
     if channels:
         # ezc3d scales every channel with ANALOG:SCALE[i] and OFFSET[i]: missing or short arrays crash it.
         for name in ("SCALE", "OFFSET"):
@@ -248,9 +265,9 @@ def _layout(head: bytes, params: dict[str, dict[str, Param]], processor: int, pa
             n_values = len(p.floats()) if p is not None else 0
             if n_values < channels:
                 raise PuckappError(f"{path}: C3D ANALOG:{name} has {n_values} values for {channels} analog channels")
-    rotation_used = _first(param("ROTATION", "USED"))
+    rotation_used = _whole(param("ROTATION", "USED"), "ROTATION:USED", path)
     if rotation_used:
-        raise PuckappError(f"{path}: C3D rotation data (ROTATION:USED {int(rotation_used)}) is not supported")
+        raise PuckappError(f"{path}: C3D rotation data (ROTATION:USED {rotation_used}) is not supported")
 
     # Frames: header words 4-5 (1-based; ezc3d also accepts 0), POINT:FRAMES or TRIAL past 65535.
     f0 = first - 1 if first else 0
@@ -258,6 +275,14 @@ def _layout(head: bytes, params: dict[str, dict[str, Param]], processor: int, pa
     if l0 < f0:
         raise PuckappError(f"{path}: C3D header frame range runs backwards (first {first}, last {last})")
     frames = l0 - f0 + 1 if (n_points or channels) else 0
+    frames_param = param("POINT", "FRAMES")
+    point_frames = _whole(frames_param, "POINT:FRAMES", path)
+    if point_frames:  # ezc3d: the parameter, when non-zero, overrides the header's frame range
+        if frames_param is not None and frames_param.type in (1, 2):
+            point_frames &= 0xFFFF
+        if point_frames < 0:
+            raise PuckappError(f"{path}: C3D POINT:FRAMES is {point_frames}, a negative frame count")
+        frames = point_frames
     if last == 0xFFFF:
         long_count = _long_frames(params)
         if long_count is not None and long_count > frames:
@@ -287,24 +312,25 @@ def _layout(head: bytes, params: dict[str, dict[str, Param]], processor: int, pa
 
     if data_block < 2:
         raise PuckappError(f"{path}: C3D header points to data block {data_block}, inside the header")
-    if data_block < after_params_block:
-        raise PuckappError(f"{path}: C3D data block {data_block} lies inside the parameter section (which ends "
-                           f"before block {after_params_block})")
-    data_param = _first(param("POINT", "DATA_START"))
-    if data_param is not None and int(data_param) & 0xFFFF != data_block:
-        raise PuckappError(f"{path}: C3D POINT:DATA_START says block {int(data_param) & 0xFFFF}, the header "
-                           f"block {data_block}")
     data_start = (data_block - 1) * BLOCK
+    if data_start < records_end:
+        raise PuckappError(f"{path}: C3D data block {data_block} (byte {data_start}) lies inside the parameter "
+                           f"records (which run to byte {records_end})")
+    # ezc3d reads the data from the header's block; POINT:DATA_START is only checked to be a number.
+    _whole(param("POINT", "DATA_START"), "POINT:DATA_START", path)
     value_bytes = 4 if scale < 0 else 2
     per_frame = (4 * n_points + analog_total) * value_bytes
     need = frames * per_frame
     have = max(0, size - data_start)
+    declared = frames
     if need > have:
-        got = have // per_frame if per_frame else 0
-        raise PuckappError(f"{path}: truncated C3D file: header declares {frames} frames ({need} bytes of data "
-                           f"from byte {data_start}), the file holds {got}")
+        # ezc3d stops at the end of the file and keeps the whole frames it read: so does puckapp.
+        frames = have // per_frame if per_frame else 0
+        if frames == 0:
+            raise PuckappError(f"{path}: truncated C3D file: header declares {declared} frames ({need} bytes of "
+                               f"data from byte {data_start}), the file holds none")
     return C3DLayout(processor, n_points, channels, analog_per_frame, f0, frames, scale < 0, data_start,
-                     float(rate), params)
+                     float(rate), params, declared_frames=declared)
 
 
 def _long_frames(params: dict[str, dict[str, Param]]) -> int | None:
@@ -320,6 +346,6 @@ def _long_frames(params: dict[str, dict[str, Param]]) -> int | None:
     frames = params.get("POINT", {}).get("FRAMES")
     if frames is not None and frames.type == 4:
         value = _first(frames)
-        if value is not None and math.isfinite(value) and value > 0:
+        if value is not None and math.isfinite(value) and 0 < value < 2 ** 31:
             return int(value)
     return None

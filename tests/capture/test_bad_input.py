@@ -159,13 +159,27 @@ def test_c3d_that_ezc3d_cannot_parse(tmp_path):
 
 
 @pytest.mark.skipif(not C3D_FIXTURE.exists(), reason="pyomeca fixture missing")
-@pytest.mark.parametrize("keep", [300, 5000, 600_000, -100])
+@pytest.mark.parametrize("keep", [300, 5000])
 def test_truncated_real_c3d(tmp_path, keep):
     raw = C3D_FIXTURE.read_bytes()
     cut = tmp_path / "cut.c3d"
     cut.write_bytes(raw[:keep])
     message = expect_error(cut, "c3d")
     assert any(word in message for word in ("truncated", "cannot parse", "not a C3D file")), message
+
+
+@pytest.mark.skipif(not C3D_FIXTURE.exists(), reason="pyomeca fixture missing")
+@pytest.mark.parametrize("keep", [600_000, -100])
+def test_a_c3d_cut_inside_its_data_keeps_its_whole_frames_as_ezc3d_does(tmp_path, keep):
+    """ezc3d stops at the end of the file and keeps the frames it read (issue 22): puckapp agrees, and says so."""
+    raw = C3D_FIXTURE.read_bytes()
+    full = read_capture(C3D_FIXTURE)
+    cut = tmp_path / "cut.c3d"
+    cut.write_bytes(raw[:keep])
+    capture = read_capture(cut)
+    assert 0 < capture.n_frames < full.n_frames
+    np.testing.assert_array_equal(capture.xyz, full.xyz[:capture.n_frames])
+    assert any("cut short" in note for note in capture.notes)
 
 
 def test_million_row_vicon_is_read_with_bounded_memory_or_refused(tmp_path, monkeypatch):
