@@ -135,18 +135,75 @@ def _symmetric(body: np.ndarray, tol: float) -> bool:
     return False
 
 
+MAX_MARKER_SET_BYTES: Final[int] = 1 << 20
+"""A marker-set file larger than this (1 MiB) is refused before it is parsed."""
+MAX_MARKER_SET_DEPTH: Final[int] = 16
+MAX_MARKER_COORD_M: Final[float] = 10.0
+_MAX_INT_DIGITS = 30
+
+
+def _nesting_depth(text: str) -> int:
+    """The deepest [ / { nesting of a JSON text (strings skipped), found without recursion."""
+    depth = deepest = 0
+    in_string = escaped = False
+    for ch in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+            if depth > deepest:
+                deepest = depth
+                if deepest > MAX_MARKER_SET_DEPTH:
+                    return deepest
+        elif ch in "]}":
+            depth -= 1
+    return deepest
+
+
+def _bounded_int(text: str) -> int:
+    if len(text.lstrip("-")) > _MAX_INT_DIGITS:
+        raise ValueError(f"a {len(text)}-digit integer")
+    return int(text)
+
+
+def _no_constant(text: str) -> float:
+    raise ValueError(f"{text} is not a finite number")
+
+
+def _short(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def load_marker_set(path: str | os.PathLike[str]) -> MarkerSet:
     """Read a marker-set JSON file (format in the module docstring); one-line errors name the file."""
     p = os.fspath(path)
     try:
-        with open(p, encoding="utf-8") as fh:
-            doc = json.load(fh)
+        with open(p, "rb") as fh:
+            raw = fh.read(MAX_MARKER_SET_BYTES + 1)  # bounded: /dev/zero or a huge file stops here
     except FileNotFoundError:
         raise PuckappError(f"{p}: no such marker-set file") from None
     except OSError as exc:
         raise PuckappError(f"{p}: cannot read ({exc.strerror or exc})") from None
+    if len(raw) > MAX_MARKER_SET_BYTES:
+        raise PuckappError(f"{p}: marker-set file is larger than {MAX_MARKER_SET_BYTES // 1024} KiB")
+    try:
+        text = raw.decode("utf-8")
+        depth = _nesting_depth(text)
+        if depth > MAX_MARKER_SET_DEPTH:
+            raise PuckappError(f"{p}: marker-set JSON nests {depth} levels deep (at most {MAX_MARKER_SET_DEPTH})")
+        doc = json.loads(text, parse_int=_bounded_int, parse_constant=_no_constant)
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise PuckappError(f"{p}: not a JSON marker-set file ({str(exc).splitlines()[0]})") from None
+    except (ValueError, RecursionError) as exc:
+        raise PuckappError(f"{p}: not a usable JSON marker-set file ({str(exc).splitlines()[0][:120]})") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("markers"), list):
         raise PuckappError(f'{p}: expected a JSON object with a "markers" list')
     unknown = set(doc) - {"units", "tolerance_mm", "reference_marker", "markers"}
@@ -157,8 +214,9 @@ def load_marker_set(path: str | os.PathLike[str]) -> MarkerSet:
         raise PuckappError(f'{p}: units must be "mm" or "m", got {units!r}')
     scale = 1e-3 if units == "mm" else 1.0
     tol_mm = doc.get("tolerance_mm", DEFAULT_TOLERANCE_M * 1e3)
-    if not isinstance(tol_mm, (int, float)) or isinstance(tol_mm, bool) or not tol_mm > 0:
-        raise PuckappError(f"{p}: tolerance_mm must be a positive number, got {tol_mm!r}")
+    if (not isinstance(tol_mm, (int, float)) or isinstance(tol_mm, bool) or not math.isfinite(tol_mm)
+            or not 0 < tol_mm <= 1000):
+        raise PuckappError(f"{p}: tolerance_mm must be a number in 0-1000 mm, got {_short(tol_mm)}")
     names, positions, labels = [], [], []
     for i, m in enumerate(doc["markers"]):
         if not isinstance(m, dict) or "position" not in m:
@@ -167,10 +225,15 @@ def load_marker_set(path: str | os.PathLike[str]) -> MarkerSet:
         if extra:
             raise PuckappError(f"{p}: marker {i + 1}: unknown key(s) {', '.join(sorted(extra))}")
         pos = m["position"]
+        limit = MAX_MARKER_COORD_M / scale
         if (not isinstance(pos, list) or len(pos) != 3
                 or not all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
-                           for c in pos)):
-            raise PuckappError(f"{p}: marker {i + 1}: position must be three finite numbers, got {pos!r}")
+                           and abs(c) <= limit for c in pos)):
+            raise PuckappError(f"{p}: marker {i + 1}: position must be three finite numbers within "
+                               f"{limit:g} {units}, got {_short(pos)}")
+        for key in ("name", "label"):
+            if key in m and not (isinstance(m[key], str) and len(m[key]) <= 200):
+                raise PuckappError(f"{p}: marker {i + 1}: {key} must be a string (at most 200 characters)")
         names.append(str(m.get("name", f"m{i + 1}")))
         positions.append(tuple(scale * float(c) for c in pos))
         labels.append(m.get("label"))

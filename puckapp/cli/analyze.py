@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
-from puckapp.cli.common import add_air_options, add_model_options, finite, model_params, positive, vector3
+from puckapp import jsontext
+from puckapp.cli.common import add_air_options, add_model_options, finite, megabytes, model_params, offset3, positive, whole
 from puckapp.errors import PuckappError
 
 
@@ -18,12 +18,9 @@ def _names(text: str) -> tuple[str, ...]:
 
 
 def _frames(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if n < 0:
-        raise argparse.ArgumentTypeError(f"must not be negative: {text!r}")
+    n = whole(text)
+    if not 0 <= n <= 100_000:
+        raise argparse.ArgumentTypeError(f"must be 0-100000 frames: {text[:40]!r}")
     return n
 
 
@@ -37,7 +34,7 @@ def register(sub) -> None:
     p.add_argument("captures", nargs="+", metavar="CAPTURE", help="capture file(s)")
     p.add_argument("--format", dest="fmt", choices=["auto", "vicon-csv", "c3d", "qtm-tsv"], default="auto",
                    help="capture format (default: detected from the content)")
-    p.add_argument("--target-offset", type=vector3, required=True, metavar="DX,DY,DZ",
+    p.add_argument("--target-offset", type=offset3, required=True, metavar="DX,DY,DZ",
                    help="target centre minus reference marker, m, global axes (Appendix C vector c)")
     p.add_argument("--reference-marker", metavar="NAME",
                    help="the static reference marker (default: the stillest non-puck marker)")
@@ -71,7 +68,7 @@ def register(sub) -> None:
     g.add_argument("--capture-volume", type=positive, default=50.0, metavar="M",
                    help="marker positions farther than this from the origin on any axis are treated as "
                         "missing, m (default 50)")
-    g.add_argument("--max-file-mb", type=positive, default=256.0, metavar="MB",
+    g.add_argument("--max-file-mb", type=megabytes, default=256.0, metavar="MB",
                    help="refuse capture files larger than this, MiB (default 256)")
     add_air_options(p)
     add_model_options(p, scale=False)
@@ -119,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
             rc = 2
             continue
         if args.json:
-            print(json.dumps(result.to_json()), flush=True)
+            print(jsontext.dumps(result.to_json()), flush=True)
         else:
             print(printable_lines(summary_text(result, params)), flush=True)
     return rc

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
 
 import numpy as np
 
+from puckapp import jsontext
 from puckapp.cli.common import finite, whole_at_least
 
 def _sections() -> dict:
@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
 
         results.update(bench_million(args))
     if args.json:
-        print(json.dumps(results))
+        print(jsontext.dumps(results))
         return 0
     if "batch_shots_per_s" in results:
         r = results

@@ -8,18 +8,18 @@ synthetic validation study to try it all on.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
 
+from puckapp import jsontext
 from puckapp.cli.common import finite, non_negative, whole_at_least
 from puckapp.cli.store_cmds import add_data_argument, open_store_from_args, store_errors
 from puckapp.errors import PuckappError
 
 
 def _print_json(value) -> None:
-    sys.stdout.write(json.dumps(_clean(value)) + "\n")
+    sys.stdout.write(jsontext.dumps(_clean(value)) + "\n")
 
 
 def _clean(value):

@@ -8,15 +8,77 @@ import math
 from puckapp.errors import PuckappError
 
 
+MAX_MAGNITUDE = 1e12  # any number on the command line; options with physical limits are bounded tighter
+MAX_WHOLE = 2 ** 53  # whole numbers (ids, counts): fit SQLite's integers and float arithmetic exactly
+MAX_TEXT = 64  # characters of one number
+
+
+def _shown(text: str) -> str:
+    return repr(text if len(text) <= 40 else text[:37] + "...")
+
+
 def finite(text: str) -> float:
-    """argparse type: a finite float."""
+    """argparse type: a finite float of at most MAX_MAGNITUDE."""
+    if len(text) > MAX_TEXT:
+        raise argparse.ArgumentTypeError(f"not a number: {_shown(text)} ({len(text)} characters)")
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        raise argparse.ArgumentTypeError(f"not a number: {_shown(text)}") from None
     if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
+        raise argparse.ArgumentTypeError(f"not a finite number: {_shown(text)}")
+    if abs(value) > MAX_MAGNITUDE:
+        raise argparse.ArgumentTypeError(f"{value:g} is out of range (at most {MAX_MAGNITUDE:g} in size)")
     return value
+
+
+def whole(text: str) -> int:
+    """argparse type: a whole number of at most MAX_WHOLE in size (no 400-digit ids)."""
+    stripped = text.strip()
+    if len(stripped) > MAX_TEXT:
+        raise argparse.ArgumentTypeError(f"not a whole number: {_shown(text)} ({len(stripped)} characters)")
+    try:
+        n = int(stripped)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {_shown(text)}") from None
+    if abs(n) > MAX_WHOLE:
+        raise argparse.ArgumentTypeError(f"{_shown(text)} is out of range (at most {MAX_WHOLE} in size)")
+    return n
+
+
+def bounded(lo: float, hi: float, unit: str = ""):
+    """argparse type: a finite float in [lo, hi]."""
+    def parse(text: str) -> float:
+        value = finite(text)
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{value:g}{unit} is outside {lo:g}-{hi:g}{unit}")
+        return value
+    return parse
+
+
+MAX_FILE_MB = float(2 ** 20)  # 1 TiB
+
+
+def megabytes(text: str) -> float:
+    """argparse type for --max-file-mb: a positive size in MiB, at most 1 TiB."""
+    value = finite(text)
+    if not 0 < value <= MAX_FILE_MB:
+        raise argparse.ArgumentTypeError(f"{value:g} MiB is outside 0-{MAX_FILE_MB:g} MiB")
+    return value
+
+
+def bound_numeric_options(parser: argparse.ArgumentParser) -> None:
+    """Give every option typed plain int or float (in every subcommand) the bounded parsers above."""
+    for action in parser._actions:
+        if action.type is int:
+            action.type = whole
+        elif action.type is float:
+            action.type = finite
+        choices = getattr(action, "choices", None)
+        if isinstance(choices, dict):
+            for sub in choices.values():
+                if isinstance(sub, argparse.ArgumentParser):
+                    bound_numeric_options(sub)
 
 
 def positive(text: str) -> float:
@@ -36,10 +98,7 @@ def non_negative(text: str) -> float:
 def whole_at_least(minimum: int, why: str):
     """argparse type: a whole number >= minimum (why: the message when it is smaller)."""
     def parse(text: str) -> int:
-        try:
-            n = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+        n = whole(text)
         if n < minimum:
             raise argparse.ArgumentTypeError(why)
         return n
@@ -52,6 +111,17 @@ def vector3(text: str) -> tuple[float, float, float]:
     if len(parts) != 3:
         raise argparse.ArgumentTypeError(f"expected three comma-separated numbers X,Y,Z, got {text!r}")
     return tuple(finite(p.strip()) for p in parts)  # type: ignore[return-value]
+
+
+MAX_OFFSET_M = 100.0
+
+
+def offset3(text: str) -> tuple[float, float, float]:
+    """argparse type: a target offset 'DX,DY,DZ', m, within MAX_OFFSET_M of the reference."""
+    v = vector3(text)
+    if math.hypot(*v) > MAX_OFFSET_M:
+        raise argparse.ArgumentTypeError(f"offset {text!r} is farther than {MAX_OFFSET_M:g} m")
+    return v
 
 
 def scales(text: str) -> dict[str, float]:

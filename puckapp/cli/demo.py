@@ -8,6 +8,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from puckapp import jsontext
 from puckapp.cli.report_cmd import number_text
 from puckapp.errors import PuckappError
 
@@ -110,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
             summary = run_demo(folder, Path(tmp), Path(args.out) if args.out else None)
             summary["data_dir"] = None
     if args.json:
-        print(json.dumps(summary))
+        print(jsontext.dumps(summary))
         return 0
     n = summary["outcomes"]
     print(f"Demo: {sum(n.values())} captures from {folder}: {n['ok']} analysed, {n['excluded']} excluded "

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
+
+from puckapp import jsontext
 
 
 def register(sub) -> None:
@@ -30,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     path = resolve_data_dir(args.data)
     report = repair_store(path) if args.repair else check_store(path)
     if args.json:
-        print(json.dumps(report.to_json()))
+        print(jsontext.dumps(report.to_json()))
     else:
         for line in summary_lines(report):
             print(printable(line))

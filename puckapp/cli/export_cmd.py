@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 
+from puckapp import jsontext
 from puckapp.cli.store_cmds import add_data_argument, open_store_from_args, store_errors
 from puckapp.errors import PuckappError
 
@@ -43,7 +43,7 @@ def run_export(args: argparse.Namespace) -> int:
     summary = {"out": str(path), "format": args.format, "rows": int(len(df)),
                "status": {k: int(v) for k, v in sorted(counts.items())}}
     if args.json:
-        print(json.dumps(summary))
+        print(jsontext.dumps(summary))
     else:
         detail = ", ".join(f"{v} {k}" for k, v in summary["status"].items())
         print(f"exported {len(df)} shot(s){f' ({detail})' if detail else ''} to {path} ({args.format})")

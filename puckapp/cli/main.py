@@ -56,6 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)
+    from puckapp.cli.common import bound_numeric_options
+
+    bound_numeric_options(parser)
     return parser
 
 

@@ -4,9 +4,9 @@ player on it (--summary), or just their metrics."""
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
+from puckapp import jsontext
 from puckapp.cli.store_cmds import add_data_argument, open_store_from_args, store_errors
 from puckapp.errors import PuckappError
 
@@ -54,7 +54,7 @@ def run_report(args: argparse.Namespace) -> int:
                                   date_to=args.date_to, write_pdf=not args.no_pdf,
                                   page_size=args.page_size, staff=args.staff)
     if args.json:
-        print(json.dumps({"player": args.player, "session": args.session, "n_shots": res.n_shots,
+        print(jsontext.dumps({"player": args.player, "session": args.session, "n_shots": res.n_shots,
                           "pdf": str(res.path) if res.path else None,
                           "cells": [c.to_json() for c in res.cells],
                           "staff": res.staff, "replaced": res.replaced,
@@ -97,7 +97,7 @@ def _run_summary(args: argparse.Namespace) -> int:
     if args.json:
         def num(v):
             return v if not isinstance(v, float) or v == v else None
-        print(json.dumps({"session": args.session, "pdf": str(res.path) if res.path else None,
+        print(jsontext.dumps({"session": args.session, "pdf": str(res.path) if res.path else None,
                           "n_shots": res.n_shots, "n_excluded": res.n_excluded, "replaced": res.replaced,
                           "players": [{k: num(v) for k, v in dataclasses.asdict(r).items()} for r in res.rows]}))
         return 0

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 
+from puckapp import jsontext
 from puckapp.cli.common import add_air_options, air_rho, finite, whole_at_least
 
 
@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     base = ModelParams(magnus=args.magnus, **({"rho": rho} if rho else {}))
     res = run_sensitivity(args.shots, args.distance, base, args.seed)
     if args.json:
-        print(json.dumps(res.to_json()))
+        print(jsontext.dumps(res.to_json()))
         return 0
     print(f"Sensitivity at y = {res.distance_m:g} m: {res.n_reached} of {res.n_shots} shots reached "
           f"the plane in every condition. Change = base - altered, cm.")

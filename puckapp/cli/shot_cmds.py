@@ -7,17 +7,17 @@ session lacks, an unknown player) is a one-line error, exit 2, and changes nothi
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
 
+from puckapp import jsontext
 from puckapp.cli.store_cmds import add_data_argument, confirm, open_store_from_args, store_errors
 from puckapp.errors import PuckappError
 from puckapp.store.models import STATUSES, Shot
 
 
 def _out(value: Any) -> None:
-    sys.stdout.write(json.dumps(value) + "\n")
+    sys.stdout.write(jsontext.dumps(value) + "\n")
 
 
 def _num(value: Any, spec: str = "+.1f") -> str:

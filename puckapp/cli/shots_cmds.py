@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 
+from puckapp import jsontext
 from puckapp.cli.common import scales
 from puckapp.cli.store_cmds import add_data_argument, open_store_from_args, store_errors
 
@@ -107,7 +107,7 @@ def run_import(args: argparse.Namespace) -> int:
                                    model_options=options, max_bytes=max_bytes)
     for o in outcomes:
         if args.json:
-            print(json.dumps(o.to_json()))
+            print(jsontext.dumps(o.to_json()))
         elif o.status == "error":
             pass
         else:
@@ -146,7 +146,7 @@ def run_rerun(args: argparse.Namespace) -> int:
                                        "and watch mode (set it with: puckapp session edit ID --profile NAME)")
                              + "\n")
     if args.json:
-        print(json.dumps({"updated": n, "model": label,
+        print(jsontext.dumps({"updated": n, "model": label,
                           "profile": options.profile if options is not None else None}))
     else:
         print(printable(f"re-ran the model on {n} shot(s) with {label}"))

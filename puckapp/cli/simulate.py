@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 from pathlib import Path
 
+from puckapp import jsontext
 from puckapp.cli.common import add_air_options, add_model_options, finite, model_params, positive, vector3
 from puckapp.errors import PuckappError
 
@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
             w.writerows([[f"{v:.9g}" for v in row] for row in flight.trajectory.csv_rows()])
         tmp.replace(out)
     if args.json:
-        print(json.dumps(flight.to_json()))
+        print(jsontext.dumps(flight.to_json()))
         return 0
     x, y, z = flight.position
     how = {"plane": f"crossed the target plane y = {y:.3f} m",

@@ -7,13 +7,13 @@ from __future__ import annotations
 
 import argparse
 import functools
-import json
 import os
 import sqlite3
 import sys
 from collections.abc import Callable
 from typing import Any
 
+from puckapp import jsontext
 from puckapp.display import printable
 from puckapp.errors import PuckappError
 from puckapp.store import (
@@ -82,7 +82,7 @@ def confirm(question: str, yes: bool) -> None:
 
 
 def _print_json(value: Any) -> None:
-    sys.stdout.write(json.dumps(value) + "\n")
+    sys.stdout.write(jsontext.dumps(value) + "\n")
 
 
 def _fmt(value: float | None, spec: str, unit: str) -> str:

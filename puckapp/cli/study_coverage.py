@@ -7,10 +7,10 @@ study per seed, calibrates session A as `puckapp calibrate` does, and counts (pu
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 
+from puckapp import jsontext
 from puckapp.cli.common import non_negative, whole_at_least
 
 
@@ -39,7 +39,7 @@ def run_study_coverage(args: argparse.Namespace) -> int:
                                progress=None if args.json else (lambda t: print(trial_line(t), flush=True)))
     out = summary.to_json()
     if args.json:
-        sys.stdout.write(json.dumps(out) + "\n")
+        sys.stdout.write(jsontext.dumps(out) + "\n")
         return 0
     print(f"95 % interval coverage over {out['n_trials'] - out['n_refused']} studies"
           + (f" ({out['n_refused']} calibration(s) refused)" if out["n_refused"] else "") + ":")

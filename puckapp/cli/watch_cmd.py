@@ -9,13 +9,13 @@ either, after the file being imported (if any) is stored completely.
 from __future__ import annotations
 
 import argparse
-import json
 import signal
 import sys
 import threading
 from pathlib import Path
 from typing import Any
 
+from puckapp import jsontext
 from puckapp.cli.common import positive
 from puckapp.cli.store_cmds import add_data_argument, open_store_from_args, store_errors
 from puckapp.errors import PuckappError
@@ -74,7 +74,7 @@ def _watch(args: argparse.Namespace) -> int:
                            f"settle {settle:g} s; Ctrl+C stops"))
 
             def emit(o) -> None:
-                sys.stdout.write((json.dumps(o.to_json()) if args.json else outcome_line(o)) + "\n")
+                sys.stdout.write((jsontext.dumps(o.to_json()) if args.json else outcome_line(o)) + "\n")
                 sys.stdout.flush()
 
             def waiting(names: list[str], why: str) -> None:

@@ -18,6 +18,7 @@ from typing import Any
 
 import pandas as pd
 
+from puckapp import jsontext
 from puckapp.errors import PuckappError
 
 FORMATS: tuple[str, ...] = ("csv", "parquet", "json")
@@ -71,7 +72,7 @@ def _flag(v: Any) -> bool | None:
 
 def _model_options_text(o: Mapping[str, Any]) -> str:
     """The model options as compact JSON, without the (long) coefficient table itself."""
-    return json.dumps({k: v for k, v in sorted(o.items()) if k != "coefficient_table"},
+    return jsontext.dumps({k: v for k, v in sorted(o.items()) if k != "coefficient_table"},
                       ensure_ascii=False, separators=(",", ":"))
 
 
@@ -220,7 +221,7 @@ def write_export(df: pd.DataFrame, out: str | Path, fmt: str) -> Path:
         else:
             # json (not DataFrame.to_json, which keeps 10 digits) writes every float exactly.
             records = df.astype(object).where(df.notna(), None).to_dict(orient="records")
-            tmp.write_text(json.dumps(records, ensure_ascii=False, indent=1, default=_plain) + "\n",
+            tmp.write_text(jsontext.dumps(records, ensure_ascii=False, indent=1, default=_plain) + "\n",
                            encoding="utf-8")
         os.replace(tmp, path)
     except OSError as exc:

@@ -286,7 +286,25 @@ def check_target_spec(spec: TargetSpec) -> TargetSpec:
     height = _finite(spec.height_m, "target height")
     if dia <= 0 or height <= 0:
         raise PuckappError(f"target '{name}' diameter and height must be > 0 m")
+    if math.hypot(*offset) > MAX_TARGET_OFFSET_M:
+        raise PuckappError(f"target '{name}' offset {_g3(offset)} m is farther than {MAX_TARGET_OFFSET_M:g} m "
+                           f"from the reference marker")
+    if not MIN_TARGET_DIAMETER_M <= dia <= MAX_TARGET_DIAMETER_M:
+        raise PuckappError(f"target '{name}' diameter {dia:g} m is outside {MIN_TARGET_DIAMETER_M:g}-"
+                           f"{MAX_TARGET_DIAMETER_M:g} m")
+    if height > MAX_TARGET_HEIGHT_M:
+        raise PuckappError(f"target '{name}' height {height:g} m is outside 0-{MAX_TARGET_HEIGHT_M:g} m")
     return TargetSpec(name, offset, dia, height)  # type: ignore[arg-type]
+
+
+MAX_TARGET_OFFSET_M = 100.0  # physical bounds of a target (issue 22): a rink is 61 m long
+MIN_TARGET_DIAMETER_M = 0.01
+MAX_TARGET_DIAMETER_M = 10.0
+MAX_TARGET_HEIGHT_M = 5.0
+
+
+def _g3(v) -> str:
+    return ",".join(f"{x:.6g}" for x in v)
 
 
 def parse_target(text: str, diameter_m: float = DEFAULT_TARGET_DIAMETER_M,
