@@ -177,7 +177,8 @@ def _prepare_dir(data_dir: Path, create_parents: bool) -> None:
             state = "is not a directory" if parent.exists() else "does not exist"
             raise PuckappError(f"data directory {data_dir} does not exist and its parent {parent} {state}")
         try:
-            data_dir.mkdir(parents=create_parents, exist_ok=True)
+            data_dir.mkdir(parents=create_parents, exist_ok=True, mode=PRIVATE_DIR_MODE)
+            os.chmod(data_dir, PRIVATE_DIR_MODE)  # players' data: the owner's only, whatever the umask
         except OSError as exc:
             if isinstance(exc, PermissionError) or exc.errno == errno.EROFS:
                 raise PuckappError(f"cannot create data directory {data_dir}: "
@@ -185,6 +186,23 @@ def _prepare_dir(data_dir: Path, create_parents: bool) -> None:
             raise PuckappError(f"cannot create data directory {data_dir}: {exc.strerror or exc}") from None
     if not _is_writable_dir(data_dir):
         raise PuckappError(f"data directory {data_dir} is not writable")
+
+
+PRIVATE_DIR_MODE = 0o700  # a new data directory and its captures folder (issue 22: shared PCs)
+PRIVATE_FILE_MODE = 0o600  # the database, its WAL and every stored capture
+SIDECAR_SUFFIX = ".assign.json"  # beside each stored capture: its assignment (store.sidecar)
+
+
+def make_private_file(path: Path) -> None:
+    """Create path empty with mode 0600 (whatever the umask) if it does not exist yet."""
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, PRIVATE_FILE_MODE)
+    except FileExistsError:
+        return
+    try:
+        os.fchmod(fd, PRIVATE_FILE_MODE)
+    finally:
+        os.close(fd)
 
 
 def _connect(target: str, *, busy_timeout_s: float, uri: bool = False) -> sqlite3.Connection:
@@ -251,7 +269,8 @@ def stored_capture_count(data_dir: Path) -> int:
     """How many capture copies the data directory's captures/ folder holds (0 if none or unreadable)."""
     try:
         with os.scandir(data_dir / CAPTURES_DIRNAME) as it:
-            return sum(1 for e in it if not e.name.startswith(".") and e.is_file())
+            return sum(1 for e in it if not e.name.startswith(".") and not e.name.endswith(SIDECAR_SUFFIX)
+                       and e.is_file())
     except OSError:
         return 0
 
@@ -424,6 +443,11 @@ def open_store(data_dir: str | os.PathLike[str] | None = None, *, create: bool =
     if db_path.exists() and not os.access(db_path, os.R_OK | os.W_OK):
         raise PuckappError(f"database file {db_path} is not readable and writable")
     problems: list[str] = []
+    if st is None:  # a new database: created 0600 before SQLite opens it (its WAL and SHM copy the mode)
+        try:
+            make_private_file(db_path)
+        except OSError as exc:
+            raise PuckappError(f"cannot create {db_path}: {exc.strerror or exc}") from None
     with _opening(db_path, path) as pending:
         conn = pending.conn = _connect(str(db_path), busy_timeout_s=busy_timeout_s)
         if check and st is not None and st.st_size > 0:

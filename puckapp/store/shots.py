@@ -23,7 +23,7 @@ from typing import Any
 
 from puckapp.errors import PuckappError
 from puckapp.store import audit
-from puckapp.store.db import CAPTURES_DIRNAME, Store, from_json, next_id, to_json, utc_now
+from puckapp.store.db import CAPTURES_DIRNAME, SIDECAR_SUFFIX, Store, from_json, next_id, to_json, utc_now
 from puckapp.store.models import Player, Shot, check_shot_type, check_status
 from puckapp.store.players import get_player
 from puckapp.store.sessions import get_session
@@ -152,7 +152,9 @@ def _result_columns(analysis: Mapping[str, Any]) -> dict[str, Any]:
 def _copy_and_hash(src: Path, dst: Path) -> str:
     """Copy src to a new file dst, fsync it, and return the sha256 hex digest of the bytes."""
     digest = hashlib.sha256()
-    with open(src, "rb") as fin, open(dst, "xb") as fout:
+    fd = os.open(dst, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    os.fchmod(fd, 0o600)  # a player's capture: the owner's only, whatever the umask
+    with open(src, "rb") as fin, open(fd, "wb") as fout:
         while chunk := fin.read(_CHUNK):
             digest.update(chunk)
             fout.write(chunk)
@@ -227,7 +229,11 @@ def add_shot(store: Store, *, player: str | int | Player, session_id: int, shot_
 
     captures = store.captures_dir
     try:
-        captures.mkdir(exist_ok=True)
+        if not captures.is_dir():
+            captures.mkdir(mode=0o700)
+            os.chmod(captures, 0o700)
+    except FileExistsError:
+        pass
     except OSError as exc:
         raise PuckappError(f"cannot create {captures}: {exc.strerror or exc}") from None
     _remove_stale_temps(store)
@@ -377,10 +383,11 @@ def _delete_shot_rows(conn: sqlite3.Connection, where: str, params: tuple) -> li
 
 def _unlink_captures(store: Store, files: Iterable[str]) -> None:
     for rel in files:
-        try:
-            (store.data_dir / rel).unlink(missing_ok=True)
-        except OSError:
-            pass  # an undeletable copy is an orphan; cleanup_captures retries
+        for name in (rel, rel + SIDECAR_SUFFIX):  # the capture and its assignment (store.sidecar)
+            try:
+                (store.data_dir / name).unlink(missing_ok=True)
+            except OSError:
+                pass  # an undeletable copy is an orphan; cleanup_captures retries
 
 
 def delete_shot(store: Store, shot_id: int) -> None:
@@ -404,6 +411,8 @@ def cleanup_captures(store: Store, *, stale_after_s: float = STALE_TEMP_AFTER_S)
         referenced = {r[0] for r in conn.execute("SELECT capture_file FROM shots")}
         for entry in os.scandir(store.captures_dir):
             rel = f"{CAPTURES_DIRNAME}/{entry.name}"
+            if entry.name.endswith(SIDECAR_SUFFIX):  # an assignment: removed with its capture (below)
+                rel = rel[:-len(SIDECAR_SUFFIX)]
             if entry.is_file() and not entry.name.startswith(TEMP_PREFIX) and rel not in referenced:
                 try:
                     os.unlink(entry.path)
