@@ -37,6 +37,7 @@ from puckapp.store.models import (
 )
 from puckapp.store.players import get_player
 from puckapp.store.sessions import create_session, get_session
+from puckapp.store.sidecar import refresh_sidecars, session_shot_ids
 from puckapp.store.shots import _delete_shot_rows, _unlink_captures, capture_path_for, get_shot, update_shot_results
 
 DensityFn = Callable[[float, float, float], float]
@@ -191,6 +192,7 @@ def move_shots(store: Store, shot_ids: Iterable[int], *, player: str | int | Non
         audit.record(conn, "shot.move", "shot", ids, summary,
                      {"before": {str(b.id): _snapshot(b) for b in shots},
                       "after": {str(a.id): _snapshot(a) for a in after}, "reanalysed": n_refly})
+    refresh_sidecars(store, [a.id for a in after])
     return MoveResult(tuple(after), n_refly, summary)
 
 
@@ -209,7 +211,9 @@ def exclude_shots(store: Store, shot_ids: Iterable[int], reason: str) -> list[Sh
         ids = [s.id for s in shots]
         audit.record(conn, "shot.exclude", "shot", ids, f"excluded {_id_list(ids)} by staff: {why}",
                      {"reason": why, "before": {str(s.id): _snapshot(s) for s in shots}})
-        return [get_shot(store, i) for i in ids]
+        out = [get_shot(store, i) for i in ids]
+    refresh_sidecars(store, ids)
+    return out
 
 
 def include_shots(store: Store, shot_ids: Iterable[int]) -> list[Shot]:
@@ -230,7 +234,8 @@ def include_shots(store: Store, shot_ids: Iterable[int]) -> list[Shot]:
         audit.record(conn, "shot.include", "shot", ids,
                      f"included {_id_list(ids)} again (" + ", ".join(f"{a.id} {a.status}" for a in after) + ")",
                      {"before": {str(s.id): _snapshot(s) for s in shots}})
-        return after
+    refresh_sidecars(store, ids)
+    return after
 
 
 def delete_shots(store: Store, shot_ids: Iterable[int]) -> list[Shot]:
@@ -479,6 +484,7 @@ def edit_session(store: Store, session_id: int, edit: SessionEdit, *,
                      {"before": cur.to_dict(), "after": new.to_dict(), "changes": changed,
                       "reanalysed": [s.id for s in todo]})
         new = get_session(store, cur.id)
+    refresh_sidecars(store, session_shot_ids(store, session_id))
     return SessionEditResult(new, tuple(changed), len(todo), profile_changed)
 
 
@@ -526,4 +532,5 @@ def apply_session_model(store: Store, session_id: int, *, why: str = "its model 
             audit.record(conn, "session.model", "session", [session.id],
                          f"re-analysed {len(todo)} shot(s) of session {session.id} with {options.label()}: {why}",
                          {"reanalysed": [s.id for s in todo], "profile": options.profile})
+    refresh_sidecars(store, [s.id for s in todo])
     return len(todo)

@@ -29,8 +29,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from puckapp.errors import PuckappError
-from puckapp.store.db import (CAPTURES_DIRNAME, DB_FILENAME, SQLITE_MAX_DB_PATH, expected_schema, migrate,
-                              quick_check, schema_problems, stored_capture_count, to_json, utc_now)
+from puckapp.store.db import (CAPTURES_DIRNAME, DB_FILENAME, SIDECAR_SUFFIX, SQLITE_MAX_DB_PATH, expected_schema,
+                              migrate, quick_check, schema_problems, stored_capture_count, to_json, utc_now)
 from puckapp.store.schema import LATEST_VERSION, name_key
 
 _JSON = (("launch_json", dict), ("prediction_json", (dict, type(None))), ("measured_json", (dict, type(None))),
@@ -75,7 +75,8 @@ class DoctorReport:
 
     @property
     def healthy(self) -> bool:
-        return not any(f.kind not in ("orphan_capture",) for f in self.findings)
+        """No finding but privacy warnings: a capture no shot refers to is a problem too (a lost shot)."""
+        return not any(f.kind != "privacy" for f in self.findings)
 
     def to_json(self) -> dict:
         return {"data_dir": str(self.data_dir), "healthy": self.healthy, "counts": self.counts,
@@ -129,25 +130,29 @@ def check_store(data_dir: str | os.PathLike[str]) -> DoctorReport:
     if not path.is_dir():
         raise PuckappError(f"data directory {path} does not exist")
     size = db_path.stat().st_size if db_path.exists() else None
+    rebuildable = _assignment_count(path)
+    how = (f"; doctor --repair rebuilds it from the {rebuildable} assignment file(s) beside the captures"
+           if rebuildable else "; restore it from a backup")
+    findings += _privacy(path)
     if not size:
         state = "is missing" if size is None else "is empty (0 bytes)"
         if counts["captures"]:
             findings.append(Finding("database", f"database {db_path} {state} but {path / CAPTURES_DIRNAME} holds "
-                                                f"{counts['captures']} capture file(s); restore it from a backup"))
+                                                f"{counts['captures']} capture file(s){how}",
+                                    repairable=bool(rebuildable)))
         else:
             findings.append(Finding("database", f"database {db_path} {state}: no store here yet"))
         return DoctorReport(path, counts, tuple(findings), checks=("database file",))
     try:
         conn = _connect_ro(db_path)
+        problems = [str(r[0]) for r in conn.execute("PRAGMA integrity_check(100)").fetchall()]
     except sqlite3.DatabaseError as exc:
-        raise PuckappError(f"database {db_path} cannot be opened ({exc})") from None
+        if "conn" in locals():
+            conn.close()
+        findings.append(Finding("database", f"database {db_path} cannot be opened ({exc}){how}",
+                                repairable=bool(rebuildable)))
+        return DoctorReport(path, counts, tuple(findings), checks=("database file",))
     try:
-        try:
-            problems = [str(r[0]) for r in conn.execute("PRAGMA integrity_check(100)").fetchall()]
-        except sqlite3.DatabaseError as exc:
-            if "not a database" in str(exc):
-                raise PuckappError(f"{db_path} is not an SQLite database ({exc})") from None
-            problems = [str(exc)]
         checks.append("integrity_check")
         if problems != ["ok"]:
             for p in problems[:10]:
@@ -177,6 +182,29 @@ def check_store(data_dir: str | os.PathLike[str]) -> DoctorReport:
         conn.close()
     findings += _check_files(path, counts, checks)
     return DoctorReport(path, counts, tuple(findings), checks=tuple(checks))
+
+
+def _assignment_count(path: Path) -> int:
+    from puckapp.store.rebuild import stored_files
+
+    captures, sidecars = stored_files(path)
+    have = set(captures)
+    return sum(1 for s in sidecars if s[:-len(SIDECAR_SUFFIX)] in have)
+
+
+def _privacy(path: Path) -> list[Finding]:
+    """A data directory (or its captures folder) that other accounts on this computer can read."""
+    out = []
+    for p in (path, path / CAPTURES_DIRNAME):
+        try:
+            mode = p.stat().st_mode
+        except OSError:
+            continue
+        if mode & 0o077 and os.name == "posix":
+            out.append(Finding("privacy", f"{p} can be read by other accounts on this computer (mode "
+                                          f"{mode & 0o777:o}); players' data should be the owner's only: "
+                                          f"chmod -R go-rwx {p} (doctor --repair does it)", repairable=True))
+    return out
 
 
 def _check_rows(conn: sqlite3.Connection, path: Path, counts: dict, checks: list[str]) -> list[Finding]:
@@ -309,10 +337,102 @@ def _check_files(path: Path, counts: dict, checks: list[str]) -> list[Finding]:
     if captures.is_dir():
         for entry in sorted(os.scandir(captures), key=lambda e: e.name):
             rel = f"{CAPTURES_DIRNAME}/{entry.name}"
-            if entry.name.startswith(TEMP_PREFIX):
+            if entry.name.startswith(TEMP_PREFIX) or entry.name.startswith(".assign-"):
                 out.append(Finding("temp_file", f"{rel}: left by an interrupted import", repairable=True))
+            elif entry.name.endswith(SIDECAR_SUFFIX):
+                capture = rel[:-len(SIDECAR_SUFFIX)]
+                if capture not in names and not (path / capture).is_file():
+                    out.append(Finding("orphan_assignment", f"{rel}: the assignment of a capture that is gone "
+                                                            f"(its shot cannot be rebuilt)"))
             elif entry.is_file() and rel not in names:
-                out.append(Finding("orphan_capture", f"{rel}: a capture copy no shot refers to (kept)"))
+                side = path / (rel + SIDECAR_SUFFIX)
+                if side.is_file():
+                    out.append(Finding("orphan_capture", f"{rel}: a capture no shot refers to; its assignment "
+                                                         f"file says which shot it was", repairable=True))
+                else:
+                    out.append(Finding("orphan_capture", f"{rel}: a capture no shot refers to, without an "
+                                                         f"assignment file (left by an interrupted import, or a "
+                                                         f"lost shot): import it again, or remove it"))
+    out += _check_assignments(path, checks)
+    out += _check_prefixes(path, referenced, checks)
+    return out
+
+
+def _check_assignments(path: Path, checks: list[str]) -> list[Finding]:
+    """Every shot has an assignment file beside its capture that agrees with the database."""
+    from puckapp.store.sidecar import read_sidecar
+
+    out: list[Finding] = []
+    try:
+        conn = _connect_ro(path / DB_FILENAME)
+        rows = conn.execute(
+            "SELECT s.id, s.capture_file, s.original_name, p.name, s.session_id, t.name, s.shot_type,"
+            " s.manual_exclusion FROM shots s LEFT JOIN players p ON p.id = s.player_id"
+            " LEFT JOIN targets t ON t.id = s.target_id").fetchall()
+        conn.close()
+    except sqlite3.DatabaseError:
+        return out
+    for shot_id, rel, original, player, session_id, target, kind, staff in rows:
+        if not (path / rel).is_file():
+            continue
+        side = path / (rel + SIDECAR_SUFFIX)
+        if not side.is_file():
+            out.append(Finding("assignment", f"shot {shot_id} ({original}): no assignment file beside its capture "
+                                             f"(the captures folder could not rebuild it)", shot_id, True))
+            continue
+        try:
+            doc = read_sidecar(side)
+            said = (doc["shot_id"], doc["player"]["name"], doc["session"]["id"], doc["target"]["name"],
+                    doc["shot_type"], (doc.get("staff_exclusion") or {}).get("reason"))
+        except (PuckappError, KeyError, TypeError):
+            said = None
+        if said != (shot_id, player, session_id, target, kind, staff):
+            out.append(Finding("assignment", f"shot {shot_id} ({original}): its assignment file does not agree "
+                                             f"with the database", shot_id, True))
+    checks.append("assignment files")
+    return out
+
+
+_HEAD = 1024
+
+
+def _check_prefixes(path: Path, referenced: list, checks: list[str]) -> list[Finding]:
+    """A shot whose capture is the first part of another shot's capture (a file stored while being written)."""
+    out: list[Finding] = []
+    files = []
+    for shot_id, rel, sha, original in referenced:
+        p = path / rel
+        try:
+            size = p.stat().st_size
+            with open(p, "rb") as f:
+                head = f.read(_HEAD)
+        except OSError:
+            continue
+        files.append((size, head, shot_id, rel, sha, original))
+    by_head: dict[bytes, list] = {}
+    for item in files:
+        if item[0] >= _HEAD:
+            by_head.setdefault(item[1], []).append(item)
+    for size, head, shot_id, rel, sha, original in files:
+        if size == 0:
+            continue
+        candidates = by_head.get(head, []) if size >= _HEAD else [f for f in files if f[1].startswith(head)]
+        for other in candidates:
+            if other[0] <= size or other[2] == shot_id:
+                continue
+            digest = hashlib.sha256()
+            with open(path / other[3], "rb") as f:
+                left = size
+                while left > 0 and (chunk := f.read(min(left, 1 << 20))):
+                    digest.update(chunk)
+                    left -= len(chunk)
+            if digest.hexdigest() == sha:
+                out.append(Finding("partial_capture", f"shot {shot_id} ({original}): its capture is the first "
+                                                      f"{size} bytes of shot {other[2]}'s ({other[5]}): a file "
+                                                      f"stored while it was still being written; delete shot "
+                                                      f"{shot_id} (puckapp shot delete {shot_id})", shot_id))
+                break
+    checks.append("partial captures")
     return out
 
 
@@ -323,12 +443,22 @@ def repair_store(data_dir: str | os.PathLike[str], *, progress=None) -> DoctorRe
     path = Path(data_dir).expanduser()
     before = check_store(path)
     repaired: list[str] = []
-    if any(f.kind == "database" for f in before.findings):
+    lost: list[str] = []
+    database = [f for f in before.findings if f.kind == "database"]
+    if database and not all(f.repairable for f in database):
         return before
     if not os.access(path, os.W_OK):
         raise PuckappError(f"data directory {path} is not writable: doctor can check it but not repair it")
+    if any(f.kind == "privacy" for f in before.findings):
+        repaired.append(_make_private(path))
+    if database:  # lost or unreadable: a new database, rebuilt from the captures folder below
+        repaired.append(_new_database(path))
+        before = check_store(path)
     if any(f.kind == "integrity" for f in before.findings):
-        repaired.append(_salvage(path))
+        try:
+            repaired.append(_salvage(path))
+        except (sqlite3.DatabaseError, PuckappError) as exc:  # nothing readable: start again from the captures
+            repaired.append(f"the damaged database could not be salvaged ({exc}); " + _new_database(path))
         before = check_store(path)
     for f in before.findings:
         if f.kind == "json" and f.repairable and f.shot_id is not None:
@@ -343,8 +473,69 @@ def repair_store(data_dir: str | os.PathLike[str], *, progress=None) -> DoctorRe
                 repaired.append(f"removed {f.message.split(':', 1)[0]}")
             except OSError:
                 pass
+    rebuilt = _rebuild(path, progress)
+    repaired += rebuilt.done
+    lost += rebuilt.unrecovered
     after = check_store(path)
-    return DoctorReport(path, after.counts, after.findings, tuple(repaired), after.checks)
+    stale = [f.shot_id for f in after.findings if f.kind == "assignment" and f.shot_id is not None]
+    if stale:
+        from puckapp.store.db import open_store
+        from puckapp.store.sidecar import refresh_sidecars
+
+        with open_store(path, check=False) as store:
+            failed = refresh_sidecars(store, stale)
+        repaired.append(f"rewrote {len(stale) - len(failed)} assignment file(s) from the database")
+        after = check_store(path)
+    notes = tuple(f"not recovered: {line}" for line in lost)
+    return DoctorReport(path, after.counts, after.findings, tuple(repaired), after.checks, notes)
+
+
+def _rebuild(path: Path, progress):
+    """Shots whose capture and assignment survive but whose row does not, stored again (store.rebuild)."""
+    from puckapp.store.db import open_store
+    from puckapp.store.rebuild import rebuild_from_captures
+
+    with open_store(path, check=False) as store:
+        return rebuild_from_captures(store, progress=progress)
+
+
+def _new_database(path: Path) -> str:
+    """Put a lost or unreadable database aside and create an empty one (rebuilt from the captures after)."""
+    from puckapp.store.db import open_store
+
+    db_path = path / DB_FILENAME
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    kept = ""
+    if db_path.exists():
+        aside = path / f"{DB_FILENAME}.damaged-{stamp}"
+        os.replace(db_path, aside)
+        for suffix in ("-wal", "-shm"):
+            side = path / f"{DB_FILENAME}{suffix}"
+            if side.exists():
+                os.replace(side, path / f"{aside.name}{suffix}")
+        kept = f" (the unreadable file is kept as {aside.name})"
+    with open_store(path, check=False) as store:
+        with store.transaction() as conn:
+            _audit(conn, "doctor.new_database", "store", [], "doctor started a new database: the old one was "
+                                                              "lost or could not be opened" + kept)
+    return f"started a new database{kept}"
+
+
+def _make_private(path: Path) -> str:
+    """chmod go-rwx the data directory, its captures folder and the files in them."""
+    changed = 0
+    for root in (path, path / CAPTURES_DIRNAME):
+        if not root.is_dir():
+            continue
+        for p in [root, *(e for e in root.iterdir() if e.is_file())]:
+            try:
+                mode = p.stat().st_mode & 0o777
+                if mode & 0o077:
+                    os.chmod(p, mode & 0o700)
+                    changed += 1
+            except OSError:
+                pass
+    return f"made the data directory private to its owner ({changed} file(s) and folder(s) chmod go-rwx)"
 
 
 def _read_table(src: sqlite3.Connection, table: str, columns: list[str]) -> tuple[list[tuple], int]:
@@ -516,9 +707,10 @@ def summary_lines(report: DoctorReport) -> list[str]:
             f"{c.get('sessions', '?')} session(s), {c.get('shots', '?')} shot(s), {c.get('captures', 0)} capture file(s)")
     lines = [head, "checked: " + ", ".join(report.checks)]
     lines += [f"repaired: {r}" for r in report.repaired]
+    lines += list(report.notes)
     for f in report.findings:
-        tag = "note   " if f.kind == "orphan_capture" else "problem"
+        tag = "warning" if f.kind == "privacy" else "problem"
         lines.append(f"{tag}  {f.message}" + ("  [repairable: puckapp doctor --repair]" if f.repairable else ""))
-    n = sum(f.kind != "orphan_capture" for f in report.findings)
+    n = sum(f.kind != "privacy" for f in report.findings)
     lines.append("healthy" if report.healthy else f"{n} problem(s)")
     return lines

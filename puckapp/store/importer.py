@@ -16,6 +16,7 @@ from puckapp.errors import PuckappError
 from puckapp.store.db import Store
 from puckapp.store.sessions import get_session
 from puckapp.store.shots import add_shot, get_shot, list_shots, update_shot_results
+from puckapp.store.sidecar import refresh_sidecars
 from puckapp.store.players import get_player
 
 CAPTURE_SUFFIXES = (".csv", ".c3d", ".tsv")
@@ -237,6 +238,7 @@ def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: in
                                target=tgt.name, capture_path=path, analysis=record,
                                model_options=stored_options, original_name=Path(path).name,
                                batch_id=batch_id, replaces=replaces)
+            refresh_sidecars(store, [shot_id])  # the assignment beside the capture (store.sidecar)
             if res.status == "ok":
                 imp = record["prediction"]
                 msg = (f"x {imp['x_cm']:+.1f} cm, z {imp['z_cm']:+.1f} cm, radial {imp['radial_cm']:.1f} cm"
@@ -316,5 +318,6 @@ def rerun_model(store: Store, model_options: ModelOptions | None, *, session_id:
             m["error_z_cm"] = float((model_at_eval[2] - centre[2]) * 100 - m["z_cm"])
             update["measured"] = m
         update_shot_results(store, shot.id, update, options.to_json(params.rho))
+        refresh_sidecars(store, [shot.id])
         n += 1
     return n

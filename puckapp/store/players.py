@@ -97,6 +97,9 @@ def edit_player(store: Store, player: str | int | Player, *, name: str | None = 
         audit.record(conn, "player.edit", "player", [current.id],
                      f"edited player {current.name}" + (f" → {new_name}" if new_name != current.name else ""),
                      {"before": current.to_dict(), "after": {"name": new_name, "hand": new_hand, "notes": new_notes}})
+    from puckapp.store.sidecar import player_shot_ids, refresh_sidecars
+
+    refresh_sidecars(store, player_shot_ids(store, current.id))
     return get_player(store, current.id)
 
 
