@@ -51,10 +51,75 @@ class ReportResult:
     excluded: tuple[ExcludedShot, ...] = field(default=(), repr=False)
 
 
-def _point(shot, player, session) -> ShotPoint | None:
-    """A stored ok shot as a ShotPoint (impact and measured position relative to the target centre)."""
+MAX_POSITION_CM = 10_000.0  # a stored impact or measurement farther than 100 m from the target: damaged
+MAX_SIGMA_CM = 10_000.0
+
+
+def _number(v) -> float | None:
+    """v as a float when it is a real, finite number (not a bool, None, text or NaN)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return None
+    try:
+        x = float(v)
+    except OverflowError:  # a 400-digit integer
+        return None
+    return x if x == x and abs(x) != float("inf") else None
+
+
+def unusable(shot, session) -> str | None:
+    """Why a stored ok shot's values cannot be reported (a damaged or extreme stored value), or None."""
     pred = shot.prediction or {}
     if shot.status != "ok" or "x_cm" not in pred:
+        return None
+    for key in ("x_cm", "z_cm"):
+        x = _number(pred.get(key))
+        if x is None or abs(x) > MAX_POSITION_CM:
+            return f"its stored prediction {key} is {str(pred.get(key))[:40]}, not a usable position"
+    m = shot.measured or {}
+    for key in ("x_cm", "z_cm", "error_x_cm", "error_z_cm", "y_m"):
+        if key in m and m[key] is not None:
+            x = _number(m[key])
+            if x is None or abs(x) > MAX_POSITION_CM:
+                return f"its stored measured {key} is {str(m[key])[:40]}, not a usable position"
+    plane = pred.get("plane_y_m")
+    if plane is not None and (_number(plane) is None or abs(_number(plane)) > MAX_POSITION_CM):
+        return f"its stored target plane y is {str(plane)[:40]}"
+    try:
+        tgt = session.target(shot.target)
+    except PuckappError:
+        return f"its session {session.id} has no target '{shot.target}'"
+    if not _target_usable(tgt.diameter_m, tgt.height_m):
+        return (f"its target '{tgt.name}' has a stored diameter {tgt.diameter_m!r} m and height "
+                f"{tgt.height_m!r} m, outside 1 cm-10 m and 0-5 m")
+    return None
+
+
+def _target_usable(diameter, height) -> bool:
+    d, h = _number(diameter), _number(height)
+    return d is not None and h is not None and 0.01 <= d <= 10.0 and 0 < h <= 5.0
+
+
+def _warn_unusable(shot, why: str) -> None:
+    import warnings
+
+    from puckapp.errors import PuckappWarning
+
+    warnings.warn(PuckappWarning(f"shot {shot.id} ({shot.original_name}, player {shot.player}): {why}; it is "
+                                 f"left out of the report"), stacklevel=4)
+
+
+def _point(shot, player, session, warned: set | None = None) -> ShotPoint | None:
+    """A stored ok shot as a ShotPoint (impact and measured position relative to the target centre);
+    None, with one warning naming the shot (once per `warned` set), when a stored value is unusable."""
+    pred = shot.prediction or {}
+    if shot.status != "ok" or "x_cm" not in pred:
+        return None
+    why = unusable(shot, session)
+    if why is not None:
+        if warned is None or shot.id not in warned:
+            _warn_unusable(shot, why)
+            if warned is not None:
+                warned.add(shot.id)
         return None
     tgt = session.target(shot.target)
     m = shot.measured or {}
@@ -62,10 +127,11 @@ def _point(shot, player, session) -> ShotPoint | None:
     # on the target plane itself (as every import does; `analyze --evaluate-at` may differ).
     plane = pred.get("plane_y_m")
     same_plane = plane is None or m.get("y_m") is None or abs(m["y_m"] - plane) < 1e-3
-    has_m = "x_cm" in m and "error_x_cm" in m and same_plane
+    has_m = (_number(m.get("x_cm")) is not None and _number(m.get("z_cm")) is not None
+             and _number(m.get("error_x_cm")) is not None and same_plane)
     return ShotPoint(
         shot_type=shot.shot_type, target=shot.target, x_m=pred["x_cm"] / 100.0, z_m=pred["z_cm"] / 100.0,
-        speed_mps=float((shot.launch or {}).get("speed_mps", float("nan"))),
+        speed_mps=_speed((shot.launch or {}).get("speed_mps")),
         target_diameter_m=tgt.diameter_m, target_height_m=tgt.height_m, player=player.name,
         handedness=player.hand, session_date=session.date,
         measured_x_m=m["x_cm"] / 100.0 if has_m else None,
@@ -80,18 +146,27 @@ def _finite_or_none(v) -> float | None:
         return None
     import math
 
-    return float(v) if math.isfinite(v) else None
+    try:
+        return float(v) if math.isfinite(v) else None
+    except OverflowError:
+        return None
 
 
 def _cm_to_m(v) -> float | None:
     x = _finite_or_none(v)
-    return None if x is None else x / 100.0
+    return None if x is None or abs(x) > MAX_SIGMA_CM else x / 100.0
+
+
+def _speed(v) -> float:
+    x = _number(v)
+    return x if x is not None and 0 <= x <= 1000 else float("nan")
 
 
 def shot_points(store, *, player=None, session_ids=None, date_from: str | None = None,
-                date_to: str | None = None, shots=None) -> list[ShotPoint]:
+                date_to: str | None = None, shots=None, warned: set | None = None) -> list[ShotPoint]:
     """ShotPoints of stored ok shots, filtered by player, sessions and/or a date range
-    (shots: already listed Shot rows to use instead of reading them again)."""
+    (shots: already listed Shot rows to use instead of reading them again). A shot whose stored values
+    cannot be used is left out with a warning naming it (once per shot id in `warned`, when given)."""
     from puckapp.store import get_player, list_players, list_sessions, list_shots
 
     players = {p.id: p for p in list_players(store)}
@@ -108,7 +183,7 @@ def shot_points(store, *, player=None, session_ids=None, date_from: str | None =
     out = []
     for shot in shots:
         if shot.session_id in sessions and (who is None or shot.player_id == who.id):
-            p = _point(shot, players[shot.player_id], sessions[shot.session_id])
+            p = _point(shot, players[shot.player_id], sessions[shot.session_id], warned)
             if p is not None:
                 out.append(p)
     return out
@@ -169,10 +244,11 @@ def _air_line(s) -> str:
 
 def _excluded(shot, session) -> ExcludedShot:
     ok = shot.status == "ok"
+    why = unusable(shot, session) if ok else None
     return ExcludedShot(file=clean(shot.original_name or Path(shot.capture_file).name),
                         shot_type=shot.shot_type, target=shot.target, date=session.date,
                         status="no result" if ok else shot.status,
-                        reasons=("no impact position stored",) if ok else
+                        reasons=(clean(why) if why else "no impact position stored",) if ok else
                         tuple(clean(r) for r in shot.reasons))
 
 
@@ -205,10 +281,12 @@ def write_player_report(store, player, session_id: int | None = None, out: str |
     by_id = {s.id: s for s in sessions}
     stored = list_shots(store) if staff else list_shots(store, player=who.id)   # read once
     own = [s for s in stored if s.player_id == who.id]
-    points = shot_points(store, player=who.id, session_ids=list(by_id), shots=own)
+    warned: set[int] = set()  # one warning per unusable shot, however many views of it the report builds
+    points = shot_points(store, player=who.id, session_ids=list(by_id), shots=own, warned=warned)
     mine = [s for s in own if s.session_id in by_id]
     excluded = tuple(_excluded(s, by_id[s.session_id]) for s in mine
-                     if s.status != "ok" or "x_cm" not in (s.prediction or {}))
+                     if s.status != "ok" or "x_cm" not in (s.prediction or {})
+                     or unusable(s, by_id[s.session_id]))
     cells = accuracy_table(points)
     where = f"session {session_id}" if session_id is not None else "the selected sessions"
     message = zero_shot_message(who.name, excluded, where) if not points and excluded else ""
@@ -222,13 +300,14 @@ def write_player_report(store, player, session_id: int | None = None, out: str |
     sessions_used = [s for s in sessions if s.date in used]
     last = used[-1] if used else None
     all_sessions = list_sessions(store)
-    history = shot_points(store, player=who.id, shots=own,
+    history = shot_points(store, player=who.id, shots=own, warned=warned,
                           session_ids=[s.id for s in all_sessions if last and s.date <= last])
-    study = shot_points(store, session_ids=list(by_id), shots=stored) if staff else []
+    study = shot_points(store, session_ids=list(by_id), shots=stored, warned=warned) if staff else []
     targets: dict[str, TargetSpec] = {}
     for s in sessions_used:
         for t in s.targets:
-            targets.setdefault(t.name, TargetSpec(t.name, t.diameter_m, t.height_m))
+            if _target_usable(t.diameter_m, t.height_m):
+                targets.setdefault(t.name, TargetSpec(t.name, t.diameter_m, t.height_m))
     shown = tuple(t for name, t in targets.items()
                   if any(p.target == name for p in points)) if points else tuple(targets.values())
     facility = ", ".join(dict.fromkeys(clean(s.facility) for s in sessions_used if s.facility))
@@ -321,7 +400,8 @@ def write_session_report(store, session_id: int, out: str | Path | None = None, 
     points = shot_points(store, session_ids=[session.id], shots=shots)
     ids = sorted({s.player_id for s in shots},
                  key=lambda i: (name_sort_key(players[i].name), i))
-    not_ok = [s for s in shots if s.status != "ok" or "x_cm" not in (s.prediction or {})]
+    not_ok = [s for s in shots if s.status != "ok" or "x_cm" not in (s.prediction or {})
+              or unusable(s, session)]
     rows = tuple(player_row(players[i].name, players[i].hand, [p for p in points if p.player == players[i].name],
                             sum(s.player_id == i for s in not_ok)) for i in ids)
     excluded = tuple((s.player, s.original_name, s.shot_type, s.target, s.status,
@@ -339,7 +419,8 @@ def write_session_report(store, session_id: int, out: str | Path | None = None, 
     replaced = _check_overwrite(path, identity, explicit=bool(out) and not Path(out).is_dir())
     targets = tuple(TargetSpec(t.name, t.diameter_m, t.height_m) for t in session.targets
                     if any(p.target == t.name for p in points)) or tuple(
-        TargetSpec(t.name, t.diameter_m, t.height_m) for t in session.targets)
+        TargetSpec(t.name, t.diameter_m, t.height_m) for t in session.targets
+        if _target_usable(t.diameter_m, t.height_m))
     line = f"session {session.id}, {nice_date(session.date)}"
     pooled = tuple(points)
     data = ReportData(player="", points=pooled, sessions=(session.date,), facility=clean(session.facility),

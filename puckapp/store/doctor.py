@@ -108,9 +108,11 @@ def _decode_problem(text: str | None, kind) -> str | None:
     """Why a stored JSON column cannot be used, or None."""
     if text is None:
         return None
+    from puckapp.store.shots import _bounded_int
+
     try:
-        value = json.loads(text)
-    except (TypeError, ValueError) as exc:
+        value = json.loads(text, parse_int=_bounded_int)
+    except (TypeError, ValueError, RecursionError) as exc:
         return f"is not valid JSON ({str(exc).splitlines()[0][:80]})"
     if not isinstance(value, kind):
         return f"holds a {type(value).__name__}, not the {'list' if kind is list else 'object'} puckapp stores"

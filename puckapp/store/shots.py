@@ -74,8 +74,8 @@ def decode_columns(r: tuple) -> dict[str, Any]:
             out[column] = default
             continue
         try:
-            value = json.loads(text)
-        except (TypeError, ValueError) as exc:
+            value = json.loads(text, parse_int=_bounded_int)
+        except (TypeError, ValueError, RecursionError) as exc:
             detail = f"is not valid JSON ({str(exc).splitlines()[0][:80]})"
             raise DamagedShot(r[0], f"{r[9]}, player {r[2]}", column, detail) from None
         if not isinstance(value, kind):
@@ -83,6 +83,13 @@ def decode_columns(r: tuple) -> dict[str, Any]:
                               f"{'list' if kind is list else 'object'} puckapp stores")
         out[column] = value
     return out
+
+
+def _bounded_int(text: str) -> int:
+    """A stored JSON integer; one of more than 30 digits is damage (no stored value is that large)."""
+    if len(text) > 31:
+        raise ValueError(f"holds a {len(text)}-digit integer")
+    return int(text)
 
 
 def _row(r: tuple) -> Shot:
@@ -332,8 +339,34 @@ def list_shots(store: Store, session_id: int | None = None, player: str | int | 
     if status is not None:
         where.append("s.status = ?")
         params.append(check_status(status))
-    sql = _SELECT + (" WHERE " + " AND ".join(where) if where else "") + " ORDER BY s.id"
-    return _rows(store.conn.execute(sql, params))
+    cond = (" WHERE " + " AND ".join(where) if where else "")
+    try:
+        return _rows(store.conn.execute(_SELECT + cond + " ORDER BY s.id", params))
+    except sqlite3.DatabaseError:  # a damaged page (text that is not UTF-8, ...): read the rows one by one
+        return _rows_one_by_one(store, cond, params)
+
+
+def _rows_one_by_one(store: Store, cond: str, params: list) -> list[Shot]:
+    """The shots of list_shots read row by row; a row SQLite cannot read is left out with a warning."""
+    import warnings
+
+    from puckapp.errors import PuckappWarning
+
+    ids = [int(r[0]) for r in store.conn.execute(
+        "SELECT s.id FROM shots s JOIN players p ON p.id = s.player_id JOIN targets t ON t.id = s.target_id"
+        + cond + " ORDER BY s.id", params)]
+    out: list[Shot] = []
+    for shot_id in ids:
+        try:
+            row = store.conn.execute(_SELECT + " WHERE s.id = ?", (shot_id,)).fetchone()
+        except sqlite3.DatabaseError as exc:
+            warnings.warn(PuckappWarning(f"shot {shot_id} is damaged: its stored row cannot be read "
+                                         f"({str(exc).splitlines()[0][:100]}); it is left out (`puckapp doctor "
+                                         f"--repair` rebuilds it from its capture)"), stacklevel=3)
+            continue
+        if row is not None:
+            out += _rows([row])
+    return out
 
 
 def update_shot_results(store: Store, shot_id: int, analysis: Mapping[str, Any],
