@@ -17,9 +17,17 @@ def is_unsafe(ch: str) -> bool:
     return unicodedata.category(ch) in ("Cc", "Zl", "Zp") or ch in _BIDI
 
 
+def without_surrogates(text: str) -> str:
+    """text with the bytes a non-UTF-8 file name or argument carried (surrogateescape) shown as \\xNN."""
+    if not any("\ud800" <= ch <= "\udfff" for ch in text):
+        return text
+    return "".join(f"\\x{ord(ch) - 0xDC00:02x}" if "\udc80" <= ch <= "\udcff"
+                   else (f"\\u{ord(ch):04x}" if "\ud800" <= ch <= "\udfff" else ch) for ch in text)
+
+
 def printable(text: object) -> str:
     """str(text) with every unsafe character replaced by its Python escape (one line, no escapes run)."""
-    s = str(text)
+    s = without_surrogates(str(text))
     if not any(is_unsafe(ch) for ch in s):
         return s
     out = []

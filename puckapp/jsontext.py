@@ -18,7 +18,11 @@ def plain(obj: Any) -> Any:
     """obj with non-finite floats as None, numpy values/arrays, tuples, sets, paths and dataclasses plain."""
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
-    if isinstance(obj, (str, int, bool)) or obj is None:
+    if isinstance(obj, str):
+        from puckapp.display import without_surrogates
+
+        return without_surrogates(obj)  # a non-UTF-8 file name: its bytes as \xNN, valid JSON text
+    if isinstance(obj, (int, bool)) or obj is None:
         return obj
     if isinstance(obj, dict):
         return {str(k): plain(v) for k, v in obj.items()}

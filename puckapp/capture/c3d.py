@@ -12,7 +12,10 @@ first_frame, which is 0-based (a Nexus CSV numbers the same frame 1).
 
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
+import tempfile
 
 import numpy as np
 
@@ -114,10 +117,34 @@ def _point_info(layout: C3DLayout, p: str) -> tuple[list[str], str, float]:
     return labels, unit, rate
 
 
+@contextlib.contextmanager
+def _reader_path(p: str):
+    """A path ezc3d can open: the file's own when it is UTF-8 text, else a temporary symlink to it.
+
+    A file name may hold any bytes (Linux); ezc3d's Python binding takes only text that is UTF-8."""
+    path = os.path.abspath(p)
+    try:
+        path.encode("utf-8")
+        yield path
+        return
+    except UnicodeEncodeError:
+        pass
+    folder = tempfile.mkdtemp(prefix="puckapp-c3d-")
+    link = os.path.join(folder, "capture.c3d")
+    try:
+        os.symlink(path, link)
+        yield link
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def _read_points(p: str, time_limit_s: float) -> dict:
     """ezc3d's point data, read in the isolated worker; every failure is one line naming the file."""
     try:
-        data = isolate.call("read_c3d_points", os.path.abspath(p), time_limit_s=time_limit_s)
+        with _reader_path(p) as safe:
+            data = isolate.call("read_c3d_points", safe, time_limit_s=time_limit_s)
+    except OSError as exc:
+        raise PuckappError(f"{p}: cannot read ({exc.strerror or exc})") from None
     except isolate.IsolatedFailure as exc:
         if exc.kind == "crashed":
             raise PuckappError(f"{p}: could not read C3D (the reader crashed); {exc.detail}") from None

@@ -102,18 +102,20 @@ def run_import(args: argparse.Namespace) -> int:
         session = get_session(store, args.session)
         model = (options or session_model(store, session)).label()
         whose = " (the session's)" if options is None else ""
+
+        def emit(_i: int, _n: int, o) -> None:
+            """Each file's line as soon as its shot is committed (a killed batch still told the caller)."""
+            if args.json:
+                print(jsontext.dumps(o.to_json()), flush=True)
+            elif o.status != "error":
+                print(printable(f"{o.file}: shot {o.shot_id} {o.status}: {o.message}"), flush=True)
+            if o.status == "error":
+                sys.stderr.write(f"puckapp: error: {printable(o.message)}\n")
+                sys.stderr.flush()
+
         outcomes = import_captures(store, args.captures, session_id=session.id, player=args.player,
                                    shot_type=args.shot_type, target=args.target, fmt=args.format,
-                                   model_options=options, max_bytes=max_bytes)
-    for o in outcomes:
-        if args.json:
-            print(jsontext.dumps(o.to_json()))
-        elif o.status == "error":
-            pass
-        else:
-            print(printable(f"{o.file}: shot {o.shot_id} {o.status}: {o.message}"))
-        if o.status == "error":
-            sys.stderr.write(f"puckapp: error: {printable(o.message)}\n")
+                                   model_options=options, max_bytes=max_bytes, progress=emit)
     if not args.json:
         n_ok = sum(o.status == "ok" for o in outcomes)
         n_ex = sum(o.status == "excluded" for o in outcomes)

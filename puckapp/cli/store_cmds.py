@@ -16,6 +16,7 @@ from typing import Any
 from puckapp import jsontext
 from puckapp.display import printable
 from puckapp.errors import PuckappError
+from puckapp.store.models import normalised_note
 from puckapp.store import (
     DEFAULT_TARGET_DIAMETER_M,
     DEFAULT_TARGET_HEIGHT_M,
@@ -102,7 +103,8 @@ def _player_add(args: argparse.Namespace) -> int:
     if args.json:
         _print_json(_player_dict(player))
     else:
-        print(printable(f"added player {player.name} ({player.hand}), id {player.id}"))
+        print(printable(f"added player {player.name} ({player.hand}), id {player.id}"
+                        + normalised_note(args.name, player.name)))
     return 0
 
 
@@ -133,7 +135,8 @@ def _player_edit(args: argparse.Namespace) -> int:
     if args.json:
         _print_json(_player_dict(player))
     else:
-        print(f"player {player.id}: {player.name} ({player.hand})" + (f", {player.notes}" if player.notes else ""))
+        print(printable(f"player {player.id}: {player.name} ({player.hand})" + (f", {player.notes}" if player.notes else "")
+                        + normalised_note(args.new_name, player.name)))
     return 0
 
 
@@ -197,8 +200,11 @@ def _created(args: argparse.Namespace, session: Session, out: dict[str, Any]) ->
     else:
         like = f" like session {args.like}" if args.like is not None else ""
         names = ", ".join(t.name for t in session.targets)
+        given = getattr(args, "facility", None)
+        facility = (f"; facility stored as {session.facility!r}" if given is not None and given != session.facility
+                    else "")
         print(printable(f"created session {session.id} on {session.date}{like} with targets: {names}; "
-                        f"model: {_model_label(session)}"))
+                        f"model: {_model_label(session)}{facility}"))
     return 0
 
 

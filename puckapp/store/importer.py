@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from puckapp.display import without_surrogates
 from puckapp.errors import PuckappError
 from puckapp.store.db import Store
 from puckapp.store.sessions import get_session
@@ -236,7 +237,8 @@ def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: in
             record = analysis_record(res)
             shot_id = add_shot(store, player=player, session_id=session.id, shot_type=shot_type,
                                target=tgt.name, capture_path=path, analysis=record,
-                               model_options=stored_options, original_name=Path(path).name,
+                               model_options=stored_options,
+                               original_name=without_surrogates(Path(path).name),
                                batch_id=batch_id, replaces=replaces)
             refresh_sidecars(store, [shot_id])  # the assignment beside the capture (store.sidecar)
             if res.status == "ok":

@@ -181,7 +181,14 @@ def check_text(value: str | None, what: str = "notes", limit: int = MAX_TEXT_CHA
 
     from puckapp.display import first_unsafe, printable
 
-    text = unicodedata.normalize("NFC", (value or "").strip())
+    raw = value or ""
+    if not isinstance(raw, str):
+        raise PuckappError(f"{what} must be text, got {type(raw).__name__}")
+    if any("\ud800" <= ch <= "\udfff" for ch in raw):  # argv bytes that were not UTF-8 (surrogateescape)
+        shown = raw.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+        raise PuckappError(f"{what} {printable(shown[:60])!r} holds bytes that are not UTF-8 text; "
+                           f"type it again in UTF-8")
+    text = unicodedata.normalize("NFC", raw.strip())
     bad = first_unsafe(text)
     if bad is not None:
         raise PuckappError(f"{what} must not contain control characters (found {printable(bad)!r} in "
@@ -189,6 +196,13 @@ def check_text(value: str | None, what: str = "notes", limit: int = MAX_TEXT_CHA
     if len(text) > limit:
         raise PuckappError(f"{what} must be at most {limit} characters, got {len(text)}")
     return text
+
+
+def normalised_note(given: str | None, stored: str | None) -> str:
+    """" (stored as 'Alex')" when puckapp changed what was typed (spaces trimmed, NFC), else ""."""
+    if given is None or stored is None or given == stored:
+        return ""
+    return f" (stored as {stored!r})"
 
 
 def check_name(value: str, what: str = "name") -> str:

@@ -274,6 +274,24 @@ def assignment_problem(store: Store, a: Assignment) -> str | None:
     return None
 
 
+def _drop_partial(store: Store, entry: _Entry | None, snap: Path, dup: int) -> int | None:
+    """Delete the shot this file gave while half written when the completed file is a duplicate of
+    shot `dup` (the partial one's capture is the start of it); returns the deleted shot's id."""
+    from puckapp.store.shots import capture_path_for, delete_shot, get_shot
+
+    if entry is None or entry.shot_id is None or entry.shot_id == dup:
+        return None
+    try:
+        old = get_shot(store, entry.shot_id)
+    except PuckappError:
+        return None
+    if not _continues(capture_path_for(store, old), snap):
+        return None
+    delete_shot(store, old.id)
+    entry.shot_id = None
+    return old.id
+
+
 def import_watched(store: Store, path: Path, assignment: Assignment, *, entry: _Entry | None = None,
                    model_options=None, clock: Callable[[], float] = time.monotonic) -> WatchOutcome:
     """Snapshot one ready file, and import the snapshot (never raises for a bad file).
@@ -295,7 +313,10 @@ def import_watched(store: Store, path: Path, assignment: Assignment, *, entry: _
         dup = stored_shot_id(store, sha)
         if dup is not None:
             msg = f"capture already imported as shot {dup}"
-            return WatchOutcome(str(path), "duplicate", dup, (msg,), msg, assignment)
+            removed = _drop_partial(store, entry, snap, dup)
+            if removed is not None:
+                msg += f"; removed shot {removed}, stored from this file while it was still being written"
+            return WatchOutcome(str(path), "duplicate", dup, (msg,), msg, assignment, replaced=removed)
         replaces = None
         note = ""
         if entry is not None and entry.shot_id is not None:
@@ -304,8 +325,8 @@ def import_watched(store: Store, path: Path, assignment: Assignment, *, entry: _
             except PuckappError:
                 old = None
             if old is not None:
-                recent = clock() - entry.handled_at <= REPLACE_WINDOW_S
-                if recent and _continues(capture_path_for(store, old), snap):
+                # the stored bytes are the start of the new ones: the writer went on (however late)
+                if _continues(capture_path_for(store, old), snap):
                     replaces = old.id
                     note = f" (replaces shot {old.id}, stored while the file was still being written)"
                 else:
