@@ -32,13 +32,18 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parents[1]))
 
 import mutators  # noqa: E402
+import mutators22  # noqa: E402
 
 FORMATS = ("c3d", "vicon-csv", "qtm-tsv")
-EXT = {"c3d": "c3d", "vicon-csv": "csv", "qtm-tsv": "tsv"}
-CLASSES = ("clean_error", "success", "crash", "hang", "traceback", "noisy", "memory")
+# Issue 22: C3D rebuilt after structure-aware mutations, text numbers Python accepts, marker-set
+# files and option values (both against a good capture).
+EXTRA_FORMATS = ("c3d-structure", "text-numbers", "markerset", "options")
+EXT = {"c3d": "c3d", "vicon-csv": "csv", "qtm-tsv": "tsv", "c3d-structure": "c3d", "text-numbers": "csv",
+       "markerset": "json", "options": "csv"}
+CLASSES = ("clean_error", "success", "crash", "hang", "traceback", "noisy", "memory", "invalid_json")
 
 
-def _child(path: str, out: str, err: str) -> None:
+def _child(path: str, out: str, err: str, argv: list[str] | None = None) -> None:
     """In the forked child: run the CLI on one file with stdout/stderr going to files."""
     try:
         for fd, name in ((1, out), (2, err)):
@@ -49,7 +54,7 @@ def _child(path: str, out: str, err: str) -> None:
         sys.stderr = os.fdopen(2, "w", closefd=False)
         from puckapp.cli.main import main
 
-        rc = main(["analyze", path, "--target-offset", mutators.TARGET_OFFSET, "--json"])
+        rc = main(argv or ["analyze", path, "--target-offset", mutators.TARGET_OFFSET, "--json"])
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(int(rc))
@@ -81,10 +86,14 @@ def classify(path: str, rc: int | None, signaled: int | None, hung: bool, out: s
     if err_lines or len(out_lines) != 1:
         return "noisy"
     try:
-        json.loads(out_lines[0])
+        json.loads(out_lines[0], parse_constant=_not_json)  # NaN / Infinity are not JSON
     except ValueError:
-        return "noisy"
+        return "invalid_json"
     return "success"
+
+
+def _not_json(text: str):
+    raise ValueError(f"{text} is not JSON")
 
 
 def run_cases(cases: list[tuple[str, str, str]], work: Path, *, jobs: int, hang_s: float,
@@ -96,11 +105,11 @@ def run_cases(cases: list[tuple[str, str, str]], work: Path, *, jobs: int, hang_
     done = 0
     while next_case < len(cases) or running:
         while next_case < len(cases) and len(running) < jobs:
-            fmt, desc, path = cases[next_case]
+            fmt, desc, path, *rest = cases[next_case]
             out, err = str(work / f"{next_case}.out"), str(work / f"{next_case}.err")
             pid = os.fork()
             if pid == 0:
-                _child(path, out, err)
+                _child(path, out, err, rest[0] if rest else None)
             running[os.pidfd_open(pid)] = (next_case, pid, time.monotonic(), out, err)
             next_case += 1
         now = time.monotonic()
@@ -118,13 +127,14 @@ def run_cases(cases: list[tuple[str, str, str]], work: Path, *, jobs: int, hang_
             os.close(pidfd)
             del running[pidfd]
             seconds = time.monotonic() - start
-            fmt, desc, path = cases[i]
+            fmt, desc, path, *rest = cases[i]
+            must_name = rest[1] if len(rest) > 1 else path
             out_text = Path(out).read_text(errors="replace")
             err_text = Path(err).read_text(errors="replace")
             rc = os.WEXITSTATUS(status) if os.WIFEXITED(status) else None
             sig = os.WTERMSIG(status) if os.WIFSIGNALED(status) and not hung else None
             rss_mb = usage.ru_maxrss / 1024.0
-            cls = classify(path, rc, sig, hung, out_text, err_text, rss_mb, memory_limit_mb)
+            cls = classify(must_name, rc, sig, hung, out_text, err_text, rss_mb, memory_limit_mb)
             first_err = err_text.strip().splitlines()[0][:300] if err_text.strip() else ""
             results[i] = {"fmt": fmt, "case": desc, "file": path, "class": cls, "rc": rc, "signal": sig,
                           "seconds": round(seconds, 3), "rss_mb": round(rss_mb, 1), "stderr": first_err,
@@ -162,11 +172,41 @@ def markdown(table: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
+def _case(r: random.Random, bases, fmt: str, path: Path, good: Path) -> tuple:
+    """One case: (format, description, file, argv or None, text the one error line must hold)."""
+    analyze = ["analyze", str(good), "--target-offset", mutators.TARGET_OFFSET, "--json"]
+    if fmt == "c3d-structure":
+        base = r.choice(bases["c3d"])
+        data = mutators22.c3d_structure(r, base.data)
+        if r.random() < 0.2:  # and a file name that is not UTF-8
+            path = path.with_name(path.stem + "-\udcff\udcfe.c3d")
+        path.write_bytes(data)
+        from puckapp.display import without_surrogates
+
+        return fmt, f"{base.name}:structure", str(path), None, without_surrogates(str(path))
+    if fmt == "text-numbers":
+        base = r.choice(bases["vicon-csv"] + bases["qtm-tsv"])
+        path = path.with_suffix(".csv" if base.fmt == "vicon-csv" else ".tsv")
+        path.write_bytes(mutators22.text_numbers(r, base.data, base.fmt))
+        return fmt, f"{base.name}:numbers", str(path), None, str(path)
+    if fmt == "markerset":
+        desc, data = mutators22.marker_set(r)
+        path.write_bytes(data)
+        return fmt, desc, str(path), [*analyze, "--marker-set", str(path)], "puckapp: error: "
+    if fmt == "options":
+        desc, extra = mutators22.options(r)
+        return fmt, desc, str(good), [*analyze, *extra], "puckapp: error: "
+    desc, data = mutators.make_case(r, bases, fmt)
+    path.write_bytes(data)
+    return fmt, desc, str(path), None, str(path)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", type=int, default=20, help="cases per format")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--formats", default=",".join(FORMATS))
+    ap.add_argument("--formats", default=",".join(FORMATS),
+                    help=f"comma-separated, of {', '.join(FORMATS + EXTRA_FORMATS)}")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--hang-s", type=float, default=10.0)
     ap.add_argument("--memory-limit-mb", type=float, default=1024.0)
@@ -185,13 +225,12 @@ def main(argv: list[str] | None = None) -> int:
         (tmp / "cases").mkdir()
         (tmp / "io").mkdir()
         cases = []
+        good_csv = tmp / "bases" / "good.csv"
+        good_csv.write_bytes(bases["vicon-csv"][0].data)
         for fmt in args.formats.split(","):
             for i in range(args.cases):
                 r = random.Random(f"{args.seed}-{fmt}-{i}")
-                desc, data = mutators.make_case(r, bases, fmt)
-                path = tmp / "cases" / f"{fmt}-{i:05d}.{EXT[fmt]}"
-                path.write_bytes(data)
-                cases.append((fmt, desc, str(path)))
+                cases.append(_case(r, bases, fmt, tmp / "cases" / f"{fmt}-{i:05d}.{EXT[fmt]}", good_csv))
         t0 = time.monotonic()
         results = run_cases(cases, tmp / "io", jobs=args.jobs, hang_s=args.hang_s,
                             memory_limit_mb=args.memory_limit_mb, progress=args.progress)

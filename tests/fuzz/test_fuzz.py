@@ -19,9 +19,11 @@ DRIVER = Path(__file__).with_name("driver.py")
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def run_driver(tmp_path: Path, cases: int, seed: int, hang_s: float, jobs: int = 1) -> dict:
-    out = tmp_path / "fuzz.json"
+def run_driver(tmp_path: Path, cases: int, seed: int, hang_s: float, jobs: int = 1,
+               formats: str = "c3d,vicon-csv,qtm-tsv") -> dict:
+    out = tmp_path / f"fuzz-{formats.replace(',', '_')}.json"
     proc = subprocess.run([sys.executable, str(DRIVER), "--cases", str(cases), "--seed", str(seed),
+                           "--formats", formats,
                            "--hang-s", str(hang_s), "--jobs", str(jobs), "--out", str(out),
                            "--keep", str(tmp_path / "failures"), "--progress"],
                           capture_output=True, text=True, cwd=ROOT, timeout=None)
@@ -37,6 +39,7 @@ def check(report: dict) -> None:
     assert not failures, shown
     for fmt, row in report["table"].items():
         assert row["crash"] == row["hang"] == row["traceback"] == row["noisy"] == row["memory"] == 0, (fmt, row)
+        assert row.get("invalid_json", 0) == 0, (fmt, row)
 
 
 def test_fuzz_short(tmp_path):
@@ -62,7 +65,50 @@ def test_the_classifier_catches_what_it_must():
     assert classify(f, 2, None, False, "", ok_err, 5000, 1024) == "memory"
 
 
+EXTRA = "c3d-structure,text-numbers,markerset,options"  # issue 22's mutators (tests/fuzz/mutators22.py)
+
+
+def test_fuzz_short_issue22_mutators(tmp_path):
+    report = run_driver(tmp_path, cases=3, seed=20261218, hang_s=120.0, formats=EXTRA)
+    assert set(report["table"]) == set(EXTRA.split(","))
+    check(report)
+
+
+def test_the_classifier_refuses_nan_in_json():
+    sys.path.insert(0, str(DRIVER.parent))
+    from driver import classify
+
+    assert classify("/x/f.csv", 0, None, False, '{"x": NaN}\n', "", 100, 1024) == "invalid_json"
+    assert classify("/x/f.csv", 0, None, False, '{"x": Infinity}\n', "", 100, 1024) == "invalid_json"
+
+
+def test_the_structure_mutator_rebuilds_a_c3d_that_still_reads():
+    """parse + build with no mutation gives a file puckapp reads as the original (the mutations then
+    reach the checks behind the structural ones)."""
+    sys.path.insert(0, str(DRIVER.parent))
+    import tempfile
+
+    import mutators22
+
+    from puckapp.capture.io import read_capture
+
+    src = ROOT / "tests" / "fixtures" / "pyomeca" / "markers_analogs.c3d"
+    raw = src.read_bytes()
+    rebuilt = mutators22.build(mutators22.parse(raw))
+    with tempfile.TemporaryDirectory() as tmp:
+        p = Path(tmp) / "r.c3d"
+        p.write_bytes(rebuilt)
+        a, b = read_capture(src), read_capture(p)
+    assert a.labels == b.labels and a.n_frames == b.n_frames
+
+
 @pytest.mark.long
 def test_fuzz_long(tmp_path):
     report = run_driver(tmp_path, cases=2000, seed=13, hang_s=10.0, jobs=2)
+    check(report)
+
+
+@pytest.mark.long
+def test_fuzz_long_issue22(tmp_path):
+    report = run_driver(tmp_path, cases=2000, seed=22, hang_s=10.0, jobs=2, formats=EXTRA)
     check(report)
