@@ -57,7 +57,7 @@ def _num(v: Any) -> float:
         return math.nan
     try:
         x = float(v)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: a 400-digit stored integer
         return math.nan
     return x if math.isfinite(x) else math.nan
 

@@ -186,7 +186,7 @@ def check_text(value: str | None, what: str = "notes", limit: int = MAX_TEXT_CHA
         raise PuckappError(f"{what} must be text, got {type(raw).__name__}")
     if any("\ud800" <= ch <= "\udfff" for ch in raw):  # argv bytes that were not UTF-8 (surrogateescape)
         shown = raw.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
-        raise PuckappError(f"{what} {printable(shown[:60])!r} holds bytes that are not UTF-8 text; "
+        raise PuckappError(f"{what} '{printable(shown[:60])}' holds bytes that are not UTF-8 text; "
                            f"type it again in UTF-8")
     text = unicodedata.normalize("NFC", raw.strip())
     bad = first_unsafe(text)

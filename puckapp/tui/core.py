@@ -69,22 +69,39 @@ def fmt(value: Any, spec: str = ".1f", missing: str = "–") -> str:
     return format(int(round(x)), spec) if spec.endswith("d") else format(x, spec)
 
 
+def _finite(v: Any) -> float | None:
+    """A stored value as a finite float, or None (damaged: text, a bool, NaN, inf, a 400-digit integer)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return None
+    try:
+        x = float(v)
+    except OverflowError:
+        return None
+    return x if math.isfinite(x) else None
+
+
 def impact_cm(shot: Any) -> tuple[float, float] | None:
     """(x, z) of a shot's predicted impact relative to the target centre in cm, or None."""
     p = getattr(shot, "prediction", None) or {}
-    if "x_cm" in p and "z_cm" in p and p["x_cm"] is not None and p["z_cm"] is not None:
-        return float(p["x_cm"]), float(p["z_cm"])
-    if "x_m" in p and "z_m" in p and p["x_m"] is not None and p["z_m"] is not None:
-        return 100.0 * float(p["x_m"]), 100.0 * float(p["z_m"])
+    x, z = _finite(p.get("x_cm")), _finite(p.get("z_cm"))
+    if x is not None and z is not None:
+        return x, z
+    x, z = _finite(p.get("x_m")), _finite(p.get("z_m"))
+    if x is not None and z is not None and abs(x) < 1e300 and abs(z) < 1e300:
+        return 100.0 * x, 100.0 * z
     return None
 
 
 def radial_cm(shot: Any) -> float | None:
     p = getattr(shot, "prediction", None) or {}
-    if p.get("radial_cm") is not None:
-        return float(p["radial_cm"])
+    r = _finite(p.get("radial_cm"))
+    if r is not None:
+        return r
     xz = impact_cm(shot)
-    return None if xz is None else math.hypot(*xz)
+    if xz is None:
+        return None
+    r = math.hypot(*xz)
+    return r if math.isfinite(r) else None
 
 
 def shot_flight(shot: Any, rho: float | None = None):
