@@ -338,3 +338,102 @@ def test_no_library_warning_reaches_stderr(tmp_path, capsys):
         warnings.simplefilter("error")  # would turn any warning the CLI lets through into a failure
         rc, out, err = run(capsys, "player", "list", "--data", tmp_path / "none")
     assert rc == 0 and err == ""
+
+
+# ------------------------------------------------------------------------- issue 22: lost shots
+
+def _invert(db: Path, page: int, n: int = 16, at: int = 0) -> None:
+    raw = bytearray(db.read_bytes())
+    size = int.from_bytes(raw[16:18], "big")
+    for i in range(n):
+        raw[(page - 1) * size + at + i] ^= 0xFF
+    db.write_bytes(bytes(raw))
+
+
+def _table_rows(data: Path) -> list[tuple]:
+    conn = sqlite3.connect(data / "puckapp.sqlite3")
+    try:
+        return conn.execute(
+            "SELECT s.id, p.name, p.hand, x.id, x.date, x.reference_marker, t.name, t.dx, t.dy, t.dz, t.diameter_m,"
+            " s.shot_type, s.status, s.manual_exclusion, s.created_at FROM shots s JOIN players p ON p.id = s.player_id"
+            " JOIN sessions x ON x.id = s.session_id JOIN targets t ON t.id = s.target_id ORDER BY s.id").fetchall()
+    finally:
+        conn.close()
+
+
+def test_with_the_shots_root_page_damaged_repair_restores_every_shot_from_the_captures(store_copy, capsys):
+    with open_store(store_copy) as store:
+        from puckapp.store import exclude_shots
+
+        exclude_shots(store, [2, 9], "stick broke")
+    before = _table_rows(store_copy)
+    rc, reports_before, _ = _reports(capsys, store_copy, "Alex Tremblay")
+    conn = sqlite3.connect(store_copy / "puckapp.sqlite3")
+    conn.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    root = conn.execute("SELECT rootpage FROM sqlite_master WHERE name = 'shots'").fetchone()[0]
+    conn.close()
+    _invert(store_copy / "puckapp.sqlite3", root)
+    rc, out, err = run(capsys, "doctor", "--data", store_copy)
+    assert rc == 1 and "healthy" not in out.splitlines()[-1]
+    rc, out, err = run(capsys, "doctor", "--repair", "--json", "--data", store_copy)
+    report = json.loads(out)
+    assert rc == 0 and report["healthy"], out
+    assert "rebuilt 16 shot(s) from the captures folder" in report["repaired"]
+    assert _table_rows(store_copy) == before  # players, sessions, types, targets, staff exclusions
+    rc, reports_after, _ = _reports(capsys, store_copy, "Alex Tremblay")
+    assert json.loads(reports_after) == json.loads(reports_before)
+
+
+def test_a_row_sqlite_cannot_decode_is_left_out_of_shot_list_and_export(store_copy, capsys, tmp_path):
+    conn = sqlite3.connect(store_copy / "puckapp.sqlite3")
+    conn.execute("UPDATE shots SET extra_json = CAST(X'7B22FF22' AS TEXT) WHERE id = 4")  # not UTF-8
+    conn.commit()
+    conn.close()
+    rc, out, err = run(capsys, "shot", "list", "--session", "1", "--data", store_copy)
+    assert rc == 0 and err.count("\n") == 1 and "shot 4 is damaged" in err
+    assert len(out.splitlines()) == 1 + 15
+    rc, out, err = run(capsys, "export", "--all", "--format", "json", "--out", tmp_path / "x.json",
+                       "--data", store_copy)
+    assert rc == 0 and "shot 4" in err
+    assert len(json.loads((tmp_path / "x.json").read_text())) == 15
+
+
+@pytest.mark.parametrize("value", ["1e308", "-1e308", "1" + "0" * 400, '"abc"', "null", "true", "[[[[1]]]]"])
+def test_one_shots_extreme_stored_prediction_leaves_every_other_shot_and_player_reported(store_copy, capsys,
+                                                                                          tmp_path, value):
+    from puckapp.tui.core import impact_cm, radial_cm
+
+    rc, sam_before, _ = _reports(capsys, store_copy, "Sam Okafor")
+    rc, alex_before, _ = _reports(capsys, store_copy, "Alex Tremblay")
+    with open_store(store_copy) as store:
+        victim = next(s for s in list_shots(store) if s.player == "Alex Tremblay" and s.status == "ok")
+    conn = sqlite3.connect(store_copy / "puckapp.sqlite3")
+    text = conn.execute("SELECT prediction_json FROM shots WHERE id = ?", (victim.id,)).fetchone()[0]
+    pred = json.loads(text)
+    new = json.dumps({**pred, "x_cm": "@X@", "radial_cm": "@X@", "sigma_x_cm": "@X@"}).replace('"@X@"', value)
+    conn.execute("UPDATE shots SET prediction_json = ? WHERE id = ?", (new, victim.id))
+    conn.commit()
+    conn.close()
+    rc, out, err = _reports(capsys, store_copy, "Sam Okafor")
+    assert rc == 0 and json.loads(out) == json.loads(sam_before)
+    rc, out, err = _reports(capsys, store_copy, "Alex Tremblay")
+    assert rc == 0 and json.loads(out)["n_shots"] == json.loads(alex_before)["n_shots"] - 1
+    assert err.count("\n") >= 1 and f"shot {victim.id} " in err and "unexpected" not in err
+    for argv in (["report", "--player", "Alex Tremblay", "--staff", "--out", tmp_path / "r"],
+                 ["report", "--player", "Sam Okafor", "--staff", "--out", tmp_path / "r"],
+                 ["report", "--summary", "--session", "1", "--json", "--out", tmp_path / "r"],
+                 ["export", "--all", "--format", "json", "--out", tmp_path / "x.json"],
+                 ["export", "--all", "--format", "csv", "--out", tmp_path / "x.csv"],
+                 ["shot", "list", "--session", "1", "--json"]):
+        (tmp_path / "r").mkdir(exist_ok=True)
+        rc, out, err = run(capsys, *argv, "--data", store_copy)
+        assert rc == 0 and "unexpected" not in err, (argv, err)
+        for line in out.splitlines():
+            if line.startswith(("{", "[")):
+                json.loads(line, parse_constant=lambda c: pytest.fail(f"{c} in JSON output"))
+    json.loads((tmp_path / "x.json").read_text(), parse_constant=lambda c: pytest.fail(c))
+    with open_store(store_copy) as store:
+        for s in list_shots(store):  # the TUI's table cells: a number or None, never an exception
+            xz, r = impact_cm(s), radial_cm(s)
+            assert xz is None or all(abs(v) < float("inf") for v in xz)
+            assert r is None or abs(r) < float("inf")
