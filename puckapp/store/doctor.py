@@ -145,11 +145,17 @@ def check_store(data_dir: str | os.PathLike[str]) -> DoctorReport:
         else:
             findings.append(Finding("database", f"database {db_path} {state}: no store here yet"))
         return DoctorReport(path, counts, tuple(findings), checks=("database file",))
+    conn = None
     try:
         conn = _connect_ro(db_path)
-        problems = [str(r[0]) for r in conn.execute("PRAGMA integrity_check(100)").fetchall()]
+        try:
+            problems = [str(r[0]) for r in conn.execute("PRAGMA integrity_check(100)").fetchall()]
+        except sqlite3.DatabaseError as exc:
+            if "not a database" in str(exc):
+                raise
+            problems = [str(exc)]
     except sqlite3.DatabaseError as exc:
-        if "conn" in locals():
+        if conn is not None:
             conn.close()
         findings.append(Finding("database", f"database {db_path} cannot be opened ({exc}){how}",
                                 repairable=bool(rebuildable)))
@@ -556,8 +562,9 @@ def _read_table(src: sqlite3.Connection, table: str, columns: list[str]) -> tupl
         top = max(rows, default=0) + 100_000
     failed = 0
     misses = 0
+    in_a_row = 0  # consecutive probes that failed: past a few thousand the table's tree is gone
     rowid = 0
-    while rowid < top and misses < 100_000:
+    while rowid < top and misses < 100_000 and in_a_row < 2_000:
         rowid += 1
         if rowid in rows:
             continue
@@ -565,7 +572,9 @@ def _read_table(src: sqlite3.Connection, table: str, columns: list[str]) -> tupl
             r = src.execute(f"SELECT {sel} FROM {table} WHERE rowid = ?", (rowid,)).fetchone()
         except sqlite3.DatabaseError:
             failed += 1
+            in_a_row += 1
             continue
+        in_a_row = 0
         if r is None:
             misses += 1
         else:
@@ -614,7 +623,7 @@ def _salvage(path: Path) -> str:
             dst.execute("UPDATE players SET name_key = ? WHERE id = ?", (key, pid))
         _audit(dst, "doctor.salvage", "store", [],
                f"doctor salvaged a damaged database: {', '.join(f'{n} {t}' for t, n in copied.items() if t in _FIRST_TABLES)}"
-               + (f", {unreadable} row(s) unreadable" if unreadable else ""))
+               + (f", {unreadable} row lookup(s) failed" if unreadable else ""))
         dst.execute("COMMIT")
         if quick_check(dst):
             raise PuckappError(f"salvage of {db_path} failed: the new database does not check out")
@@ -639,7 +648,7 @@ def _salvage(path: Path) -> str:
                 pass
             new_path.unlink(missing_ok=True)
     summary = ", ".join(f"{n} {t}" for t, n in copied.items() if t in _FIRST_TABLES)
-    lost = f"; {unreadable} row(s) could not be read" if unreadable else ""
+    lost = f"; {unreadable} row lookup(s) failed on damaged pages (rows lost there are rebuilt from the captures below)" if unreadable else ""
     return f"salvaged the damaged database into a new one ({summary}{lost}); the damaged file is kept as {kept.name}"
 
 
