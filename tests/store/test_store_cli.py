@@ -135,7 +135,7 @@ def test_session_new_without_physics_stores_null_density(capsys: pytest.CaptureF
     (["--temperature", "5", "--humidity", "50"], "missing: pressure"),
     (["--temperature", "5", "--humidity", "150", "--pressure", "100000"], "humidity must be between 0 and 100"),
     (["--temperature", "5", "--humidity", "50", "--pressure", "-3"], "pressure must be > 0"),
-    (["--temperature", "warm", "--humidity", "50", "--pressure", "100000"], "invalid float value"),
+    (["--temperature", "warm", "--humidity", "50", "--pressure", "100000"], "argument --temperature: not a number"),
     (["--target-height", "0"], "must be > 0"),
 ])
 def test_session_new_bad_values(capsys: pytest.CaptureFixture[str], tmp_path: Path, extra: list[str], msg: str) -> None:
