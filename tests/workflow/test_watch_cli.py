@@ -104,7 +104,8 @@ def store_is_whole(d: Path) -> list:
         shots = list_shots(store)
         assert store.conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
         files = {p.name for p in store.captures_dir.iterdir()} if store.captures_dir.exists() else set()
-        assert files == {Path(s.capture_file).name for s in shots}, files
+        names = {Path(s.capture_file).name for s in shots}
+        assert files == names | {n + ".assign.json" for n in names}, files  # each capture and its assignment
         return shots
 
 
