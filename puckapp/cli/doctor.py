@@ -12,9 +12,12 @@ def register(sub) -> None:
         "doctor", help="check the store for damage (and --repair it)",
         description="Check the data directory: SQLite integrity_check and foreign keys, the schema, the JSON "
                     "of every shot row, every shot's capture copy (present, sha256 as stored), leftovers of "
-                    "interrupted imports. With --repair: salvage a structurally damaged database into a new "
-                    "file (the damaged one is kept beside it), re-analyse shots whose stored results cannot "
-                    "be read from their stored captures, and remove temp files. Exit 0 when the store is "
+                    "interrupted imports, each shot's assignment file, partial captures and a data "
+                    "directory others can read. With --repair: salvage a structurally damaged database into a new "
+                    "file (the damaged one is kept beside it), start a new one when it is lost or unreadable, "
+                    "rebuild lost shots from the captures and their assignment files, re-analyse shots whose "
+                    "stored results cannot be read from their stored captures, and remove temp files; what "
+                    "cannot be recovered is listed. Exit 0 when the store is "
                     "healthy (after repair), 1 when problems remain, 2 when it cannot be checked.")
     p.add_argument("--repair", action="store_true", help="repair what can be repaired")
     p.add_argument("--data", metavar="DIR", default=None,
