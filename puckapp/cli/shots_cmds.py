@@ -108,7 +108,8 @@ def run_import(args: argparse.Namespace) -> int:
             if args.json:
                 print(jsontext.dumps(o.to_json()), flush=True)
             elif o.status != "error":
-                print(printable(f"{o.file}: shot {o.shot_id} {o.status}: {o.message}"), flush=True)
+                msg = str(o.message).removeprefix(f"{o.status}: ")   # the status is said once
+                print(printable(f"{o.file}: shot {o.shot_id} {o.status}: {msg}"), flush=True)
             if o.status == "error":
                 sys.stderr.write(f"puckapp: error: {printable(o.message)}\n")
                 sys.stderr.flush()

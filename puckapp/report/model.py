@@ -34,6 +34,7 @@ class ExcludedShot:
     date: str
     status: str                    # "excluded" | "error"
     reasons: tuple[str, ...] = ()
+    shot_id: int | None = None     # the stored shot (tells apart captures with the same file name)
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,7 @@ class ReportData:
     page_size: str = "A4"             # "A4" | "letter"
     title: str = "Shooting Accuracy Report"
     keywords: str = ""                # the report's identity (see report.naming)
+    pool_text: str = ""               # how study_points was defined, one line ("all players of ...")
 
     def __post_init__(self) -> None:
         # Accept lists (and one conditions string) from callers but store tuples: the value stays

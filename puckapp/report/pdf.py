@@ -38,7 +38,7 @@ from puckapp.report.headline import SMALL_N, headline_lines
 from puckapp.report.model import ReportData, TargetSpec
 from puckapp.report.text import (
     DASH, FONT, FONT_BOLD, date_span, draw_text, ellipsize, fmt, fmt_p, fmt_t, hand_text, kmh, markup,
-    nice_date, plural, register_fonts, runs,
+    nice_date, plural, register_fonts, runs, wrap_path,
 )
 
 HEAD_BG = colors.HexColor("#dfe7f1")
@@ -228,8 +228,8 @@ def simple_table(rows: list[list[str]], col_widths: Sequence[float], header_rows
     """A numeric table whose header cells (and, with wrap, body cells) wrap instead of overflowing."""
     head = [[P(markup(c, True), "th") for c in r] for r in rows[:header_rows]]
     body = rows[header_rows:]
-    if wrap:
-        body = [[P(markup(c), "cell") for c in r] for r in body]
+    if wrap:   # a Paragraph cell (say, a wrapped file name) is taken as it is
+        body = [[c if isinstance(c, Paragraph) else P(markup(c), "cell") for c in r] for r in body]
     else:   # text that needs a CJK font (say, a target's name) goes through a Paragraph
         body = [[c if all(f == FONT for f, _ in runs(c)) else P(markup(c), "cellc") for c in r]
                 for r in body]
@@ -322,7 +322,8 @@ def headline_section(data: ReportData, width: float) -> list:
     targets = data.resolved_targets()
     dias = {t.diameter_m for t in targets}
     target_text = (f"{fmt(100 * next(iter(dias)), 0)} cm target" if len(dias) == 1 else "target")
-    lines = headline_lines(list(data.points), list(data.resolved_history()), target_text=target_text)
+    lines = headline_lines(list(data.points), list(data.resolved_history()), target_text=target_text,
+                           accuracy=position_errors(data))
     rows = [[P(markup(k), "hl_key"), P(markup(v), "hl")] for k, v in lines]
     t = Table(rows, colWidths=[104.0, width - 104.0])
     t.setStyle(TableStyle([("FONT", (0, 0), (-1, -1), FONT, 8.6),
@@ -341,11 +342,15 @@ def headline_section(data: ReportData, width: float) -> list:
 # ----------------------------------------------------------------------------- faces
 
 def faces_block(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], width: float,
-                max_height: float, *, measured: bool = False, per_row: int = 2) -> list:
+                max_height: float, *, measured: bool = False, per_row: int = 2,
+                edge_cm: dict | None = None, link_scale: float | None = None) -> list:
     """Target faces in rows of per_row at one shared scale, a title over each, one legend below."""
     per_row = max(1, min(per_row, len(targets)))
     cell_w = width / per_row
     lay = face_layout(points, targets, cell_w, max_height, measured=measured)
+    k = 1.0
+    if measured and link_scale is None:
+        k = link_magnification([p for p in points if p.has_measurement], lay.scale)
     cells = []
     for i, t in enumerate(targets):
         sel = [p for p in points if p.target == t.name and (p.has_measurement or not measured)]
@@ -354,7 +359,8 @@ def faces_block(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], widt
         title = f"{markup(t.name.capitalize(), True)} target \u00b7 {plural(len(sel), 'shot')}" + \
             (f" ({split})" if len(kinds) > 1 else "")
         cells.append([P(title, "face"), shot_face(points, t, lay, measured=measured,
-                                                  ylabel=i % per_row == 0)])
+                                                  ylabel=i % per_row == 0, edge_cm=edge_cm,
+                                                  link_scale=k)])
     rows = []
     for i in range(0, len(cells), per_row):
         chunk = cells[i:i + per_row]
@@ -362,22 +368,174 @@ def faces_block(points: Sequence[ShotPoint], targets: Sequence[TargetSpec], widt
         rows.append([c[1] for c in chunk] + [""] * (per_row - len(chunk)))
     t = Table(rows, colWidths=[cell_w] * per_row)
     t.setStyle(_layout(1.0, ("VALIGN", (0, 0), (-1, -1), "TOP")))
-    return [t, face_legend(points, targets, width, measured=measured)]
+    out: list = [t, face_legend(points, targets, width, measured=measured, edge_cm=edge_cm)]
+    if k != 1.0:
+        out.insert(0, P(f"<b>E\u2013M links drawn {fmt(k, 0)} \u00d7 their length</b> (each E is placed "
+                        f"at M + {fmt(k, 0)} (E \u2212 M)): at whole-net scale the model error of about "
+                        f"{fmt(_median_link_cm(points), 1)} cm would not show. The Bland\u2013Altman plots "
+                        "give the errors at true size.", "small"))
+    return out
+
+
+LINK_SCALES = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0)
+LINK_MIN_PT = 9.0          # a median E-M link drawn shorter than this is magnified
+
+
+def _median_link_cm(points: Sequence[ShotPoint]) -> float:
+    d = [100 * math.hypot(p.x_m - p.measured_x_m, p.z_m - p.measured_z_m) for p in points if p.has_measurement]
+    return float(sorted(d)[len(d) // 2]) if d else math.nan
+
+
+def link_magnification(points: Sequence[ShotPoint], pt_per_cm: float) -> float:
+    """The smallest factor of LINK_SCALES that draws the median E-M link at least LINK_MIN_PT long."""
+    med = _median_link_cm(points)
+    if not math.isfinite(med) or med <= 0:
+        return 1.0
+    return next((k for k in LINK_SCALES if med * k * pt_per_cm >= LINK_MIN_PT), LINK_SCALES[-1])
+
+
+def position_errors(data: ReportData) -> dict:
+    """The position error (cm) per (shot type, target) of the report's shots: the validated MAE of
+    the report's sessions, else the thesis's (analysis.validation.position_accuracy)."""
+    from puckapp.analysis.validation import position_accuracy
+
+    return position_accuracy(data.points, data.study_points or data.points)
 
 
 def faces_section(data: ReportData, width: float, max_height: float) -> list:
     targets = list(data.resolved_targets())
+    edge_cm = {k: a.error_cm for k, a in position_errors(data).items()}
     out: list = [P("Where the shots went", "h2"),
                  P("Each face shows the target as the shooter sees it, in cm from its centre, "
                    "every face at the same scale. Large hollow markers: the average point of "
-                   "impact of each shot type.", "small")]
+                   "impact of each shot type; solid and dotted ellipses: where about 39 % (1σ) and "
+                   "86 % (2σ) of that type's shots land, from their covariance. An orange ring: a "
+                   "shot within the position error of the target's edge (on the edge).", "small")]
     for i in range(0, len(targets), 4):
         page = targets[i:i + 4]
         if i:
             out += [PageBreak(), P("Where the shots went (continued)", "h2")]
         h = max_height if len(page) <= 2 else max_height * 0.9
-        out += faces_block(data.points, page, width, h)
+        out.append(KeepTogether(faces_block(data.points, page, width, h, edge_cm=edge_cm)))
     return out
+
+
+# ----------------------------------------------------------------------------- coach's figures
+
+def _pm(ms: tuple[float, float], nd: int) -> str:
+    m, sd = ms
+    if not math.isfinite(m):
+        return DASH
+    return fmt(m, nd) if not math.isfinite(sd) else f"{fmt(m, nd)} \u00b1 {fmt(sd, nd)}"
+
+
+def coach_sections(data: ReportData, width: float) -> list:
+    """Thesis Table 2's launch figures per shot type; speed against accuracy; first against last."""
+    from puckapp.analysis.coach import first_last, launch_table, speed_accuracy
+    from puckapp.report.charts import speed_chart
+
+    pts = list(data.points)
+    rows = [["Shot type", "n", "Speed (m/s)", "Speed (km/h)", "Spin (rev/s)",
+             "Advance ratio", "Angle of attack (\u00b0)"]]
+    for r in launch_table(pts):
+        kmh_ms = (kmh(r.speed_mps[0]), kmh(r.speed_mps[1]) if math.isfinite(r.speed_mps[1]) else math.nan)
+        rows.append([_cap(r.shot_type) + ("" if r.shot_type == "all" else " shots") if r.shot_type != "all"
+                     else "All shots", str(r.n), _pm(r.speed_mps, 1), _pm(kmh_ms, 0), _pm(r.spin_rps, 1),
+                     _pm(r.advance_ratio, 2), _pm(r.aoa_deg, 1)])
+    w = width / 7
+    out: list = [KeepTogether([
+        P("Launch: speed, spin and angle of attack (thesis Table 2)", "h2"),
+        simple_table(rows, [w * 1.1, w * 0.5, w * 1.1, w * 1.0, w * 1.0, w * 1.1, w * 1.2]),
+        P("Mean \u00b1 SD at release. Advance ratio: the puck's rim speed over its flight speed "
+          "(2\u03c0 r \u00d7 spin / speed).", "small")])]
+    if len(pts) < 3:
+        return out
+    sa = speed_accuracy(pts)
+    if math.isfinite(sa.r):
+        chance = sa.p >= 0.05
+        link = ("no clear link: within chance" if chance else
+                ("faster shots landed farther from the centre" if sa.r > 0
+                 else "faster shots landed closer to the centre"))
+        speed_text = (f"Across {plural(sa.n, 'shot')}, r = {fmt(sa.r, 2)} between launch speed and the "
+                      f"distance from the centre (p = {fmt(sa.p, 2)}): {link}"
+                      + ("." if chance else f", {fmt(abs(sa.slope_cm_per_mps), 1)} cm per m/s."))
+    else:
+        speed_text = "The speeds do not vary enough to compare."
+    fl = first_last(pts)
+    side: list = [P("<b>Speed and accuracy.</b> " + speed_text, "small"), Spacer(1, 4)]
+    if fl is not None:
+        chance = not (fl.p_on_target < 0.05 or fl.p_distance < 0.05)
+        side += [P("<b>First against last shots</b> of each session (its first and its last half, in the "
+                   "order taken):", "small"),
+                 simple_table([["", "n", "On target", "Distance (cm)"],
+                               ["First half", str(fl.first.n), f"{fmt(fl.first.on_target_pct, 0)} %",
+                                fmt(fl.first.mean_radial_cm, 1)],
+                               ["Last half", str(fl.last.n), f"{fmt(fl.last.on_target_pct, 0)} %",
+                                fmt(fl.last.mean_radial_cm, 1)]],
+                              [width * 0.13, width * 0.07, width * 0.11, width * 0.13]),
+                 P(("Within chance" if chance else "More than chance") +
+                   f" (Fisher's exact p = {fmt(fl.p_on_target, 2)}, Welch's t-test p = "
+                   f"{fmt(fl.p_distance, 2)}): " + ("no sign of tiring or warming up." if chance else
+                                                    "the shots changed within the session."), "small")]
+    cw = width * 0.48
+    body = Table([[speed_chart(pts, cw, 150), side]], colWidths=[cw + 8, width - cw - 8])
+    body.setStyle(_layout(0.0, ("VALIGN", (0, 0), (-1, -1), "TOP")))
+    out.append(KeepTogether([P("Speed against accuracy, first against last shots", "h2"), body]))
+    return out
+
+
+def type_progress_section(data: ReportData, width: float) -> list:
+    """On target, distance and spread per session and shot type (the player's sessions to the last)."""
+    from puckapp.analysis.coach import progress_by_type
+
+    rows_p = progress_by_type([p for p in data.resolved_history() if p.session_date])
+    if len({r.date for r in rows_p}) < 2:
+        return []
+    rows = [["Session", "Shot type", "n", "On target", "Distance from centre (cm)", "Spread (cm)"]]
+    for r in rows_p:
+        rows.append([nice_date(r.date), _cap(r.shot_type), str(r.n), f"{fmt(r.on_target_pct, 0)} %",
+                     fmt(r.mean_radial_cm, 1), fmt(r.spread_cm, 1)])
+    w = width / 6
+    return [KeepTogether([P("Progress by shot type", "h2"),
+                          simple_table(rows, [w * 1.1, w * 0.9, w * 0.5, w * 0.9, w * 1.5, w * 1.1]),
+                          P("Spread: the typical scatter around the session's own average, "
+                            "\u221a((SD left\u2013right\u00b2 + SD up\u2013down\u00b2) / 2).", "small")])]
+
+
+PER_SHOT_PLAYER_MAX = 60    # the player report lists its latest session's shots up to this many
+
+
+def per_shot_section(data: ReportData, width: float, *, every: bool = False) -> list:
+    """The shots one by one: number, date, type, target, speed, position, distance, on target.
+    The player report lists its latest session's (up to PER_SHOT_PLAYER_MAX); every=True lists all."""
+    from puckapp.analysis.validation import on_the_edge
+
+    errs = {k: a.error_cm for k, a in position_errors(data).items()}
+    latest = max((p.session_date for p in data.points), default="")
+    shots = list(enumerate(data.points, 1))
+    if not every:
+        shots = [(i, p) for i, p in shots if p.session_date == latest]
+        if len(shots) > PER_SHOT_PLAYER_MAX:
+            return [P("Every shot", "h2"),
+                    P(f"The latest session has {plural(len(shots), 'shot')}: the table of every shot is "
+                      "in the staff report (--staff).", "small")]
+    rows = [["#", "Date", "Type", "Target", "Speed (km/h)", "Left\u2013right (cm)", "Vertical (cm)",
+             "Distance (cm)", "On target"]]
+    for i, p in shots:
+        call = "yes" if p.on_target else "no"
+        if (p.shot_type, p.target) in errs and on_the_edge(p, errs[(p.shot_type, p.target)]):
+            call = f"on the edge ({call})"
+        rows.append([str(i), nice_date(p.session_date) if p.session_date else DASH, p.shot_type, p.target,
+                     fmt(kmh(p.speed_mps), 0) if math.isfinite(p.speed_mps) else DASH,
+                     fmt(100 * p.x_m, 1), fmt(100 * p.z_m, 1), fmt(100 * p.radial_m, 1), call])
+    w = width / 9
+    title = "Every shot" if every or len({p.session_date for p in data.points}) <= 1 else \
+        f"Every shot of the latest session ({nice_date(latest)})"
+    return [CondPageBreak(120), P(title, "h2"),
+            P("In the order taken. On the edge: within the position error of the target's edge "
+              "(the headline's Accuracy line), so the call in brackets could go either way.", "small"),
+            simple_table(rows, [w * 0.45, w * 1.05, w * 0.8, w * 0.8, w * 1.0, w * 1.1, w * 1.0, w * 1.0,
+                                w * 1.8], font_size=7.8)]
 
 
 # ----------------------------------------------------------------------------- trend
@@ -422,11 +580,12 @@ def excluded_section(data: ReportData, width: float) -> list:
     out: list = [P("Shots not in the numbers", "h2")]
     if not data.excluded:
         return out + [P("Every recorded shot of this report was analysed.", "small")]
-    rows = [["File", "Date", "Type", "Target", "Status", "Reason"]]
-    for e in data.excluded:
-        rows.append([e.file, nice_date(e.date), e.shot_type, e.target, e.status,
-                     "; ".join(e.reasons) or DASH])
+    rows = [["File (shot id)", "Date", "Type", "Target", "Status", "Reason"]]
     w = width
+    for e in data.excluded:
+        name = e.file + (f" (shot {e.shot_id})" if e.shot_id is not None else "")
+        rows.append([P(wrap_path(name, 8.6, w * 0.21 - 12), "cell"), nice_date(e.date), e.shot_type,
+                     e.target, e.status, "; ".join(e.reasons) or DASH])
     out.append(simple_table(rows, [w * 0.21, w * 0.14, w * 0.08, w * 0.09, w * 0.11, w * 0.37],
                             wrap=True))
     return out
@@ -440,7 +599,8 @@ def study_section(data: ReportData, width: float) -> list:
         P("Average values for all study participants", "h2"),
         metrics_table(sp, targets, width, cells=study_average_table(sp)),
         Spacer(1, 2),
-        P(f"The pooled shots of all {plural(len(players), 'participant')} ({plural(len(sp), 'shot')}), "
+        P(f"Pool: {markup(data.pool_text)}." if data.pool_text else
+          f"Pool: the shots of all {plural(len(players), 'participant')} ({plural(len(sp), 'shot')}), "
           "this player included.", "small"),
     ]
 
@@ -462,7 +622,7 @@ def _cap(s: str) -> str:
 
 
 def validation_section(v: ValidationSummary, width: float, frame_h: float,
-                       study_handedness: Sequence[HandednessTest] = ()) -> list:
+                       study_handedness: Sequence[HandednessTest] = (), pool_text: str = "") -> list:
     many_targets = len({b.label for b in v.bland_altman if b.label != "all"}) > 1
     out: list = [
         P("Model validation", "h2"),
@@ -476,9 +636,13 @@ def validation_section(v: ValidationSummary, width: float, frame_h: float,
              "Eval. distance (m)"]]
     mae = list(v.mae) + ([v.mae_all] if len(v.mae) > 1 else [])
     for c in mae:
+        dist = fmt(c.mean_evaluation_y_m, 1)
+        if c.shot_type == "all":   # the distances of the rows above, not their mean
+            dist = ", ".join(sorted({fmt(r.mean_evaluation_y_m, 1) for r in v.mae
+                                     if math.isfinite(r.mean_evaluation_y_m)}, key=float)) or DASH
         rows.append([_cap(c.shot_type) if c.shot_type != "all" else "All shots",
                      c.target.capitalize() if c.target != "all" else "", str(c.n),
-                     cm(c.mae_x_m), cm(c.mae_z_m), cm(c.mae_total_m), fmt(c.mean_evaluation_y_m, 1)])
+                     cm(c.mae_x_m), cm(c.mae_z_m), cm(c.mae_total_m), dist])
     w = width / 7
     out += [simple_table(rows, [w * 1.1, w * 0.9, w * 0.6, w, w, w * 1.2, w * 1.2]), Spacer(1, 4)]
 
@@ -511,7 +675,8 @@ def validation_section(v: ValidationSummary, width: float, frame_h: float,
                                 w * 1.1]), Spacer(1, 4)]
 
     handedness = list(study_handedness or v.handedness)
-    whose = "all study participants" if study_handedness else "this player's shots"
+    whose = ((markup(pool_text) if pool_text else "all study participants") if study_handedness
+             else "this player's shots")
     method = handedness[0].method if handedness else "Welch's t-test"
     out += [P(f"Handedness: model error D of left- against right-handed shooters ({whose})", "h3")]
     if not any(h.n_left and h.n_right for h in handedness):
@@ -534,16 +699,20 @@ def validation_section(v: ValidationSummary, width: float, frame_h: float,
 
     plots = [b for b in ordered if b.label != "all" or not many_targets]
     plots = [b for b in plots if b.n >= 3] if many_targets else [b for b in ordered if b.n >= 3]
-    out += [CondPageBreak(min(frame_h, 2 * 300.0) * 0.5), P("Bland\u2013Altman plots", "h2")]
-    if not plots:
-        out.append(P("The plots need at least three measured shots per target.", "small"))
-        return out
-    out += [P("Model error D against measured position M. Solid line: bias (mean D); dashed: "
-              "95 % limits of agreement (bias \u00b1 1.96 SD); dotted green: proportional-bias "
-              "regression.", "small"), Spacer(1, 3)]
     cw = width / 2
     nrows = math.ceil(len(plots) / 2)
     ch = min(300.0, (frame_h - 70) / max(min(nrows, 2), 1) - 6)
+    # The heading goes to the next page unless its intro and the first row of plots fit under it.
+    out += [CondPageBreak(ch + 75.0), P("Bland\u2013Altman plots", "h2")]
+    if not plots:
+        out.append(P("The plots need at least three measured shots per target.", "small"))
+        return out
+    hands = {h for b in plots for h in b.hands}
+    mark = (" Purple circles: left-handed shooters, green squares: right-handed; the short solid "
+            "lines at the left give each hand's mean D." if {"L", "R"} <= hands else "")
+    out += [P("Model error D against measured position M. Solid line: bias (mean D); dashed: "
+              "95 % limits of agreement (bias \u00b1 1.96 SD); dotted green: proportional-bias "
+              f"regression.{mark}", "small"), Spacer(1, 3)]
     cells = [bland_altman_chart(b, f"{_cap(b.label)} shots {DASH} {b.axis.upper()} direction",
                                 cw - 6, ch) for b in plots]
     grid = [cells[i:i + 2] + [""] * (2 - len(cells[i:i + 2])) for i in range(0, len(cells), 2)]
@@ -551,6 +720,28 @@ def validation_section(v: ValidationSummary, width: float, frame_h: float,
     t.setStyle(_layout(3.0))
     out.append(t)
     return out
+
+
+def per_model_section(points: Sequence[ShotPoint], width: float) -> list:
+    """A mixed model's validation split per model: MAE and bias of each model's measured shots."""
+    from puckapp.analysis.validation import bland_altman, mae_table
+
+    measured = [p for p in points if p.has_measurement]
+    models = list(dict.fromkeys(p.model for p in measured))
+    if len(models) < 2:
+        return []
+    rows = [["Model", "Shot type", "Target", "n", "MAE total (cm)", "Bias X (cm)", "Bias Z (cm)"]]
+    for i, m in enumerate(models, 1):
+        sel = [p for p in measured if p.model == m]
+        for c in mae_table(sel):
+            g = [p for p in sel if p.shot_type == c.shot_type and p.target == c.target]
+            rows.append([f"Model {i}", _cap(c.shot_type), c.target.capitalize(), str(c.n), cm(c.mae_total_m),
+                         cm(bland_altman(g, "x").bias_m), cm(bland_altman(g, "z").bias_m)])
+    w = width / 7
+    keys = [P(f"<b>Model {i}:</b> {_model_markup(m)}", "small") for i, m in enumerate(models, 1)]
+    return [KeepTogether([P("Validation per model (the shots were computed with different models)", "h3"),
+                          *keys, simple_table(rows, [w * 0.9, w, w, w * 0.6, w * 1.2, w * 1.1, w * 1.1]),
+                          Spacer(1, 4)])]
 
 
 def _keep_subsections(flowables: list) -> list:
@@ -582,7 +773,7 @@ def measured_section(data: ReportData, width: float, frame_h: float) -> list:
             P("Each shot's model estimate E (filled symbol) joined by a dotted line to the "
               "position M the cameras measured on the same plane (open circle), as in the "
               f"thesis's Fig. 6.{same}", "small"), Spacer(1, 3)]
-    face_h = (frame_h - 110) / min(len(targets), 2)
+    face_h = (frame_h - 150) / min(len(targets), 2)
     return [KeepTogether(head + faces_block(data.points, targets, width, face_h, measured=True,
                                             per_row=1))]
 
@@ -665,12 +856,18 @@ def write_report(data: ReportData, out_path: str | Path, *, compress: bool = Tru
         story += excluded_section(data, width)[1:] if data.excluded else []
     else:
         story += headline_section(data, width)
-        story += faces_section(data, width, min(250.0, frame_h * 0.36))
+        story += faces_section(data, width, min(230.0, frame_h * 0.31))
         story += [KeepTogether([P("Where the misses went", "h2"),
                                 quadrant_table(data.points, data.resolved_targets(), width)])]
         story += [KeepTogether([P("By shot type and target", "h2"),
                                 metrics_table(data.points, data.resolved_targets(), width)])]
+        story += coach_sections(data, width)
         story += [KeepTogether(trend_section(data, width))]
+        story += type_progress_section(data, width)
+        if data.study_points and len({p.player for p in data.study_points}) > 1:
+            story += [KeepTogether(study_section(data, width))]
+        if not data.staff:
+            story += per_shot_section(data, width)
         story += [KeepTogether(definitions_section())]
         if data.staff:
             story += _staff_story(data, width, frame_h)
@@ -744,23 +941,34 @@ def error_sigma_section(data: ReportData, width: float) -> list:
         return []
     rms = max(ne.rms_x, ne.rms_z)
     calibrated = data.model.startswith("calibrated")
+    worst = (f" The RMS of D/σ is {fmt(rms, 1)} on the worse axis; the largest single shot's D is "
+             f"{fmt(ne.max_ratio, 1)} times its σ.")
     if rms > 1.4 and calibrated:
-        verdict = (f"D is still up to {fmt(rms, 1)} times what the launch's noise alone explains, with a "
-                   "calibrated model profile: what is left is the model's shape (its coefficient curves), "
+        verdict = ("With a calibrated model profile, D is still well above what the launch's noise "
+                   f"alone explains.{worst} What is left is the model's shape (its coefficient curves), "
                    "the noise of M itself and the odd shot the capture saw badly.")
     elif rms > 1.4:
-        verdict = (f"The model's own error dominates: D is up to {fmt(rms, 1)} times what the capture's "
-                   "noise explains. A calibration to this facility's shots (puckapp calibrate, then the "
-                   "session's model profile) removes the part that is a bias.")
+        verdict = (f"The model's own error dominates over the capture's noise.{worst} A calibration to "
+                   "this facility's shots (puckapp calibrate, then the session's model profile) removes "
+                   "the part that is a bias.")
     elif rms >= 0.7:
         verdict = ("The model error is at the level of the capture's noise: the model explains these "
-                   "shots about as well as the cameras allow.")
+                   f"shots about as well as the cameras allow.{worst}")
     else:
         verdict = "The model error is below the stated uncertainty: σ is on the safe side here."
-    text = (f"For {plural(ne.n, 'measured shot')}: D/σ has an RMS of {fmt(ne.rms_x, 2)} left–right "
+    split = ""
+    if {"L", "R"} <= set(ne.hands):   # the two hands' errors sit apart: say each one's
+        parts = []
+        for hand, word in (("L", "left"), ("R", "right")):
+            dx = [v for v, h in zip(ne.d_x_cm, ne.hands) if h == hand]
+            dz = [v for v, h in zip(ne.d_z_cm, ne.hands) if h == hand]
+            parts.append(f"{word}-handed shooters ({len(dx)}) mean D {fmt(sum(dx) / len(dx), 2)} cm "
+                         f"left–right, {fmt(sum(dz) / len(dz), 2)} cm up–down")
+        split = " By hand: " + "; ".join(parts) + " (the Bland–Altman plots mark them)."
+    text = (f"For {plural(ne.n, 'measured shot')}: RMS of D/σ {fmt(ne.rms_x, 2)} left–right "
             f"and {fmt(ne.rms_z, 2)} up–down; {fmt(ne.within_1sigma_pct, 0)} % of the shots lie within "
             f"their 1σ ellipse and {fmt(ne.within_2sigma_pct, 0)} % within 2σ (about 1, 39 % and "
-            f"86 % if the model had no error of its own). {verdict}")
+            f"86 % if the model had no error of its own). {verdict}{split}")
     side = min(width * 0.55, 250.0)
     chart = error_ellipse_chart(ne, side, side)
     body = Table([[chart, [P(text, "small"), Spacer(1, 4), error_ellipse_legend(ne, width - side - 12)]]],
@@ -778,8 +986,7 @@ def _staff_story(data: ReportData, width: float, frame_h: float) -> list:
     if data.model:
         out.append(P(f"<b>Model:</b> {_model_markup(data.model)}", "small"))
     out += excluded_section(data, width)
-    if data.study_points and len({p.player for p in data.study_points}) > 1:
-        out += study_section(data, width)
+    out += per_shot_section(data, width, every=True)
     out += uncertainty_section(data, width)
     return out + validation_story(data, width, frame_h)
 
@@ -796,5 +1003,6 @@ def validation_story(data: ReportData, width: float, frame_h: float, what: str =
     hand = study_v.handedness if study_v is not None and study_v.n else ()
     if hand and not any(h.n_left and h.n_right for h in hand):
         hand = ()
-    return [CondPageBreak(frame_h * 0.45), *validation_section(v, width, frame_h, hand),
+    return [CondPageBreak(frame_h * 0.45), *validation_section(v, width, frame_h, hand, data.pool_text),
+            *per_model_section(data.points, width),
             *measured_section(data, width, frame_h), *error_sigma_section(data, width)]
