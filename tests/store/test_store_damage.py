@@ -419,7 +419,8 @@ def test_one_shots_extreme_stored_prediction_leaves_every_other_shot_and_player_
     conn.commit()
     conn.close()
     rc, out, err = _reports(capsys, store_copy, "Sam Okafor")
-    assert rc == 0 and json.loads(out) == json.loads(sam_before)
+    own = ("n_shots", "cells", "n_excluded")  # Sam's own numbers (the pooled comparison includes Alex's shots)
+    assert rc == 0 and {k: json.loads(out).get(k) for k in own} == {k: json.loads(sam_before).get(k) for k in own}
     rc, out, err = _reports(capsys, store_copy, "Alex Tremblay")
     assert rc == 0 and json.loads(out)["n_shots"] == json.loads(alex_before)["n_shots"] - 1
     assert err.count("\n") >= 1 and f"shot {victim.id} " in err and "unexpected" not in err
