@@ -138,7 +138,8 @@ def run_cases(cases: list[tuple[str, str, str]], work: Path, *, jobs: int, hang_
             first_err = err_text.strip().splitlines()[0][:300] if err_text.strip() else ""
             results[i] = {"fmt": fmt, "case": desc, "file": path, "class": cls, "rc": rc, "signal": sig,
                           "seconds": round(seconds, 3), "rss_mb": round(rss_mb, 1), "stderr": first_err,
-                          "stderr_lines": len(err_text.splitlines())}
+                          "stderr_lines": len(err_text.splitlines()),
+                          "stderr_tail": err_text.strip().splitlines()[-1][:300] if err_text.strip() else ""}
             os.unlink(out)
             os.unlink(err)
             done += 1
