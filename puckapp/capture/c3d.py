@@ -12,7 +12,10 @@ first_frame, which is 0-based (a Nexus CSV numbers the same frame 1).
 
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
+import tempfile
 
 import numpy as np
 
@@ -57,6 +60,12 @@ def read_c3d(
         raise PuckappError(f"{p}: C3D file holds no point frames")
     if n_frames < layout.frames:
         raise PuckappError(f"{p}: truncated C3D file: header declares {layout.frames} frames, file holds {n_frames}")
+    if n_frames > layout.frames:  # a cut file: ezc3d may give a last, partly read frame; keep the whole ones
+        points = points[:, :, :layout.frames]
+        n_frames = layout.frames
+        residuals = data.get("residuals")
+        if residuals is not None and np.ndim(residuals) == 3:
+            data = {**data, "residuals": np.asarray(residuals)[:, :, :layout.frames]}
     if n_points != layout.points or points.shape[0] < 3:
         raise PuckappError(f"{p}: C3D reader returned {n_points} points, the header declares {layout.points}")
     labels = labels[:n_points]
@@ -67,6 +76,10 @@ def read_c3d(
         if residuals is not None and np.shape(residuals)[1:] == (n_points, n_frames):
             xyz[(np.asarray(residuals)[0] < 0).T] = np.nan
         xyz[~np.isfinite(xyz).all(axis=2)] = np.nan  # a point with a NaN or infinite coordinate is missing
+    notes: tuple[str, ...] = ()
+    if layout.declared_frames > layout.frames:
+        notes = (f"the file is cut short: read the {layout.frames} whole frames of the {layout.declared_frames} "
+                 f"it declares",)
     return Capture(
         path=p,
         format=FORMAT,
@@ -74,6 +87,7 @@ def read_c3d(
         first_frame=int(data["first_frame"]),
         labels=tuple(labels),
         xyz=np.ascontiguousarray(xyz),
+        notes=notes,
     )
 
 
@@ -103,10 +117,34 @@ def _point_info(layout: C3DLayout, p: str) -> tuple[list[str], str, float]:
     return labels, unit, rate
 
 
+@contextlib.contextmanager
+def _reader_path(p: str):
+    """A path ezc3d can open: the file's own when it is UTF-8 text, else a temporary symlink to it.
+
+    A file name may hold any bytes (Linux); ezc3d's Python binding takes only text that is UTF-8."""
+    path = os.path.abspath(p)
+    try:
+        path.encode("utf-8")
+        yield path
+        return
+    except UnicodeEncodeError:
+        pass
+    folder = tempfile.mkdtemp(prefix="puckapp-c3d-")
+    link = os.path.join(folder, "capture.c3d")
+    try:
+        os.symlink(path, link)
+        yield link
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def _read_points(p: str, time_limit_s: float) -> dict:
     """ezc3d's point data, read in the isolated worker; every failure is one line naming the file."""
     try:
-        data = isolate.call("read_c3d_points", os.path.abspath(p), time_limit_s=time_limit_s)
+        with _reader_path(p) as safe:
+            data = isolate.call("read_c3d_points", safe, time_limit_s=time_limit_s)
+    except OSError as exc:
+        raise PuckappError(f"{p}: cannot read ({exc.strerror or exc})") from None
     except isolate.IsolatedFailure as exc:
         if exc.kind == "crashed":
             raise PuckappError(f"{p}: could not read C3D (the reader crashed); {exc.detail}") from None
@@ -143,7 +181,18 @@ def write_c3d(capture: Capture, path: str | os.PathLike[str], units: str = "mm")
     c3d["header"]["points"]["first_frame"] = capture.first_frame
     c3d["data"]["points"] = points
     c3d["data"]["meta_points"]["residuals"] = residuals
+    folder = os.path.dirname(os.path.abspath(p))
+    if not os.path.isdir(folder):
+        raise PuckappError(f"{p}: cannot write C3D (folder {folder} does not exist)")
     try:
         c3d.write(p)
     except Exception as exc:
         raise PuckappError(f"{p}: cannot write C3D ({_first_line(exc)})") from None
+    if not os.path.isfile(p):
+        raise PuckappError(f"{p}: cannot write C3D (ezc3d wrote nothing)")
+
+
+def _first_line(exc: BaseException) -> str:
+    """An exception as one short line: its type and the first line of its message."""
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0][:200]}" if text else type(exc).__name__

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 
+<<<<<<< HEAD:puckapp/cli/import_cmds.py
 from puckapp.capture import formats as capture_formats
+=======
+from puckapp import jsontext
+>>>>>>> hostile:puckapp/cli/shots_cmds.py
 from puckapp.cli.common import scales
 from puckapp.cli.store_cmds import add_data_argument, open_store_from_args, store_errors
 
@@ -104,19 +107,21 @@ def run_import(args: argparse.Namespace) -> int:
         session = get_session(store, args.session)
         model = (options or session_model(store, session)).label()
         whose = " (the session's)" if options is None else ""
+
+        def emit(_i: int, _n: int, o) -> None:
+            """Each file's line as soon as its shot is committed (a killed batch still told the caller)."""
+            if args.json:
+                print(jsontext.dumps(o.to_json()), flush=True)
+            elif o.status != "error":
+                msg = str(o.message).removeprefix(f"{o.status}: ")   # the status is said once
+                print(printable(f"{o.file}: shot {o.shot_id} {o.status}: {msg}"), flush=True)
+            if o.status == "error":
+                sys.stderr.write(f"puckapp: error: {printable(o.message)}\n")
+                sys.stderr.flush()
+
         outcomes = import_captures(store, args.captures, session_id=session.id, player=args.player,
                                    shot_type=args.shot_type, target=args.target, fmt=args.format,
-                                   model_options=options, max_bytes=max_bytes)
-    for o in outcomes:
-        if args.json:
-            print(json.dumps(o.to_json()))
-        elif o.status == "error":
-            pass
-        else:
-            msg = str(o.message).removeprefix(f"{o.status}: ")   # the status is said once
-            print(printable(f"{o.file}: shot {o.shot_id} {o.status}: {msg}"))
-        if o.status == "error":
-            sys.stderr.write(f"puckapp: error: {printable(o.message)}\n")
+                                   model_options=options, max_bytes=max_bytes, progress=emit)
     if not args.json:
         n_ok = sum(o.status == "ok" for o in outcomes)
         n_ex = sum(o.status == "excluded" for o in outcomes)
@@ -149,7 +154,7 @@ def run_rerun(args: argparse.Namespace) -> int:
                                        "and watch mode (set it with: puckapp session edit ID --profile NAME)")
                              + "\n")
     if args.json:
-        print(json.dumps({"updated": n, "model": label,
+        print(jsontext.dumps({"updated": n, "model": label,
                           "profile": options.profile if options is not None else None}))
     else:
         print(printable(f"re-ran the model on {n} shot(s) with {label}"))

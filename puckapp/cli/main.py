@@ -101,6 +101,9 @@ def build_parser(command: str | None = None):
     module = COMMANDS.get(command) if command else None
     for name in (module,) if module in COMMAND_MODULES else COMMAND_MODULES:
         importlib.import_module(name).register(sub)
+    from puckapp.cli.common import bound_numeric_options
+
+    bound_numeric_options(parser)
     return parser
 
 

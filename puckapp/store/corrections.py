@@ -38,6 +38,8 @@ from puckapp.store.models import (
 from puckapp.store.players import get_player
 from puckapp.store.records import stored
 from puckapp.store.sessions import create_session, get_session, shots_per_target
+from puckapp.store.sessions import create_session, get_session
+from puckapp.store.sidecar import refresh_sidecars, session_shot_ids
 from puckapp.store.shots import _delete_shot_rows, _unlink_captures, capture_path_for, get_shot, update_shot_results
 
 DensityFn = Callable[[float, float, float], float]
@@ -192,6 +194,7 @@ def move_shots(store: Store, shot_ids: Iterable[int], *, player: str | int | Non
         audit.record(conn, "shot.move", "shot", ids, summary,
                      {"before": {str(b.id): _snapshot(b) for b in shots},
                       "after": {str(a.id): _snapshot(a) for a in after}, "reanalysed": n_refly})
+    refresh_sidecars(store, [a.id for a in after])
     return MoveResult(tuple(after), n_refly, summary)
 
 
@@ -210,7 +213,9 @@ def exclude_shots(store: Store, shot_ids: Iterable[int], reason: str) -> list[Sh
         ids = [s.id for s in shots]
         audit.record(conn, "shot.exclude", "shot", ids, f"excluded {_id_list(ids)} by staff: {why}",
                      {"reason": why, "before": {str(s.id): _snapshot(s) for s in shots}})
-        return [get_shot(store, i) for i in ids]
+        out = [get_shot(store, i) for i in ids]
+    refresh_sidecars(store, ids)
+    return out
 
 
 def include_shots(store: Store, shot_ids: Iterable[int]) -> list[Shot]:
@@ -231,7 +236,8 @@ def include_shots(store: Store, shot_ids: Iterable[int]) -> list[Shot]:
         audit.record(conn, "shot.include", "shot", ids,
                      f"included {_id_list(ids)} again (" + ", ".join(f"{a.id} {a.status}" for a in after) + ")",
                      {"before": {str(s.id): _snapshot(s) for s in shots}})
-        return after
+    refresh_sidecars(store, ids)
+    return after
 
 
 def delete_shots(store: Store, shot_ids: Iterable[int]) -> list[Shot]:
@@ -554,8 +560,10 @@ def edit_session(store: Store, session_id: int, edit: SessionEdit, *,
         new = get_session(store, cur.id)
         return SessionEditResult(new, tuple(changed), len(todo), plan.profile_changed)
 
-    return _compute_then_write(store, session_id, compute, write, "session edit",
-                               _NO_PROFILE if edit.profile is None else edit.profile)
+    result = _compute_then_write(store, session_id, compute, write, "session edit",
+                                 _NO_PROFILE if edit.profile is None else edit.profile)
+    refresh_sidecars(store, session_shot_ids(store, session_id))
+    return result
 
 
 def new_session_like(store: Store, like_id: int, *, date: str, facility: str | None = None,
@@ -608,5 +616,7 @@ def apply_session_model(store: Store, session_id: int, *, why: str = "its model 
                          {"reanalysed": list(records), "profile": options.profile})
         return len(records)
 
-    return _compute_then_write(store, session_id, compute, write, "re-analysis with the session's model",
-                               _SESSION_PROFILE)
+    n = _compute_then_write(store, session_id, compute, write, "re-analysis with the session's model",
+                            _SESSION_PROFILE)
+    refresh_sidecars(store, session_shot_ids(store, session_id))
+    return n

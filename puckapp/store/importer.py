@@ -12,12 +12,14 @@ from pathlib import Path
 
 import numpy as np
 
+from puckapp.display import without_surrogates
 from puckapp.errors import PuckappError
 from puckapp.physics.params import PARAMETERS, PROFILE_KEYS, SCALE_KEYS
 from puckapp.store.db import Store
 from puckapp.store.engine import StoreUnavailable
 from puckapp.store.sessions import get_session
 from puckapp.store.shots import add_shot, get_shot, list_shots, update_shot_results
+from puckapp.store.sidecar import refresh_sidecars
 from puckapp.store.players import get_player
 from puckapp.store.records import LaunchRecord, Measurement, Prediction
 
@@ -245,8 +247,10 @@ def import_captures(store: Store, paths: Iterable[str | Path], *, session_id: in
             record = analysis_record(res)
             shot_id = add_shot(store, player=player, session_id=session.id, shot_type=shot_type,
                                target=tgt.name, capture_path=path, analysis=record,
-                               model_options=stored_options, original_name=Path(path).name,
+                               model_options=stored_options,
+                               original_name=without_surrogates(Path(path).name),
                                batch_id=batch_id, replaces=replaces)
+            refresh_sidecars(store, [shot_id])  # the assignment beside the capture (store.sidecar)
             if res.status == "ok":
                 imp = record["prediction"]
                 msg = (f"x {imp['x_cm']:+.1f} cm, z {imp['z_cm']:+.1f} cm, radial {imp['radial_cm']:.1f} cm"
@@ -323,5 +327,6 @@ def rerun_model(store: Store, model_options: ModelOptions | None, *, session_id:
             update["measured"] = m.with_error((model_at_eval[0] - centre[0]) * 100 - m.x_cm,
                                               (model_at_eval[2] - centre[2]) * 100 - m.z_cm).to_json()
         update_shot_results(store, shot.id, update, options.to_json(params.rho))
+        refresh_sidecars(store, [shot.id])
         n += 1
     return n

@@ -189,7 +189,14 @@ def check_text(value: str | None, what: str = "notes", limit: int = MAX_TEXT_CHA
 
     from puckapp.display import first_unsafe, printable
 
-    text = unicodedata.normalize("NFC", (value or "").strip())
+    raw = value or ""
+    if not isinstance(raw, str):
+        raise PuckappError(f"{what} must be text, got {type(raw).__name__}")
+    if any("\ud800" <= ch <= "\udfff" for ch in raw):  # argv bytes that were not UTF-8 (surrogateescape)
+        shown = raw.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+        raise PuckappError(f"{what} '{printable(shown[:60])}' holds bytes that are not UTF-8 text; "
+                           f"type it again in UTF-8")
+    text = unicodedata.normalize("NFC", raw.strip())
     bad = first_unsafe(text)
     if bad is not None:
         raise PuckappError(f"{what} must not contain control characters (found {printable(bad)!r} in "
@@ -197,6 +204,13 @@ def check_text(value: str | None, what: str = "notes", limit: int = MAX_TEXT_CHA
     if len(text) > limit:
         raise PuckappError(f"{what} must be at most {limit} characters, got {len(text)}")
     return text
+
+
+def normalised_note(given: str | None, stored: str | None) -> str:
+    """" (stored as 'Alex')" when puckapp changed what was typed (spaces trimmed, NFC), else ""."""
+    if given is None or stored is None or given == stored:
+        return ""
+    return f" (stored as {stored!r})"
 
 
 def check_name(value: str, what: str = "name") -> str:
@@ -294,7 +308,25 @@ def check_target_spec(spec: TargetSpec) -> TargetSpec:
     height = _finite(spec.height_m, "target height")
     if dia <= 0 or height <= 0:
         raise PuckappError(f"target '{name}' diameter and height must be > 0 m")
+    if math.hypot(*offset) > MAX_TARGET_OFFSET_M:
+        raise PuckappError(f"target '{name}' offset {_g3(offset)} m is farther than {MAX_TARGET_OFFSET_M:g} m "
+                           f"from the reference marker")
+    if not MIN_TARGET_DIAMETER_M <= dia <= MAX_TARGET_DIAMETER_M:
+        raise PuckappError(f"target '{name}' diameter {dia:g} m is outside {MIN_TARGET_DIAMETER_M:g}-"
+                           f"{MAX_TARGET_DIAMETER_M:g} m")
+    if height > MAX_TARGET_HEIGHT_M:
+        raise PuckappError(f"target '{name}' height {height:g} m is outside 0-{MAX_TARGET_HEIGHT_M:g} m")
     return TargetSpec(name, offset, dia, height)  # type: ignore[arg-type]
+
+
+MAX_TARGET_OFFSET_M = 100.0  # physical bounds of a target (issue 22): a rink is 61 m long
+MIN_TARGET_DIAMETER_M = 0.01
+MAX_TARGET_DIAMETER_M = 10.0
+MAX_TARGET_HEIGHT_M = 5.0
+
+
+def _g3(v) -> str:
+    return ",".join(f"{x:.6g}" for x in v)
 
 
 def parse_target(text: str, diameter_m: float = DEFAULT_TARGET_DIAMETER_M,

@@ -24,6 +24,7 @@ from puckapp.errors import PuckappError
 from puckapp.store import audit
 from puckapp.store.db import CAPTURES_DIRNAME, Store, from_json, next_id, to_json, utc_now
 from puckapp.store.engine import Connection, StoreIntegrityError
+from puckapp.store.db import CAPTURES_DIRNAME, SIDECAR_SUFFIX, Store, from_json, next_id, to_json, utc_now
 from puckapp.store.models import Player, Shot, check_shot_type, check_status
 from puckapp.store.players import get_player
 from puckapp.store.records import stored
@@ -75,8 +76,8 @@ def decode_columns(r: Mapping[str, Any]) -> dict[str, Any]:
             out[column] = default
             continue
         try:
-            value = json.loads(text)
-        except (TypeError, ValueError) as exc:
+            value = json.loads(text, parse_int=_bounded_int)
+        except (TypeError, ValueError, RecursionError) as exc:
             detail = f"is not valid JSON ({str(exc).splitlines()[0][:80]})"
             raise DamagedShot(r["id"], f"{r['original_name']}, player {r['player']}", column, detail) from None
         if not isinstance(value, kind):
@@ -84,6 +85,13 @@ def decode_columns(r: Mapping[str, Any]) -> dict[str, Any]:
                               f"{'list' if kind is list else 'object'} puckapp stores")
         out[column] = value
     return out
+
+
+def _bounded_int(text: str) -> int:
+    """A stored JSON integer; one of more than 30 digits is damage (no stored value is that large)."""
+    if len(text) > 31:
+        raise ValueError(f"holds a {len(text)}-digit integer")
+    return int(text)
 
 
 def _row(r: Mapping[str, Any]) -> Shot:
@@ -156,7 +164,9 @@ def _result_columns(analysis: Mapping[str, Any]) -> dict[str, Any]:
 def _copy_and_hash(src: Path, dst: Path) -> str:
     """Copy src to a new file dst, fsync it, and return the sha256 hex digest of the bytes."""
     digest = hashlib.sha256()
-    with open(src, "rb") as fin, open(dst, "xb") as fout:
+    fd = os.open(dst, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    os.fchmod(fd, 0o600)  # a player's capture: the owner's only, whatever the umask
+    with open(src, "rb") as fin, open(fd, "wb") as fout:
         while chunk := fin.read(_CHUNK):
             digest.update(chunk)
             fout.write(chunk)
@@ -304,7 +314,11 @@ def add_shot(store: Store, *, player: str | int | Player, session_id: int, shot_
 
     captures = store.captures_dir
     try:
-        captures.mkdir(exist_ok=True)
+        if not captures.is_dir():
+            captures.mkdir(mode=0o700)
+            os.chmod(captures, 0o700)
+    except FileExistsError:
+        pass
     except OSError as exc:
         raise PuckappError(f"cannot create {captures}: {exc.strerror or exc}") from None
     _remove_stale_temps(store)
@@ -381,8 +395,34 @@ def list_shots(store: Store, session_id: int | None = None, player: str | int | 
     if status is not None:
         where.append("s.status = ?")
         params.append(check_status(status))
-    sql = _SELECT + (" WHERE " + " AND ".join(where) if where else "") + " ORDER BY s.id"
-    return _rows(store.conn.execute(sql, params))
+    cond = (" WHERE " + " AND ".join(where) if where else "")
+    try:
+        return _rows(store.conn.execute(_SELECT + cond + " ORDER BY s.id", params))
+    except sqlite3.DatabaseError:  # a damaged page (text that is not UTF-8, ...): read the rows one by one
+        return _rows_one_by_one(store, cond, params)
+
+
+def _rows_one_by_one(store: Store, cond: str, params: list) -> list[Shot]:
+    """The shots of list_shots read row by row; a row SQLite cannot read is left out with a warning."""
+    import warnings
+
+    from puckapp.errors import PuckappWarning
+
+    ids = [int(r[0]) for r in store.conn.execute(
+        "SELECT s.id FROM shots s JOIN players p ON p.id = s.player_id JOIN targets t ON t.id = s.target_id"
+        + cond + " ORDER BY s.id", params)]
+    out: list[Shot] = []
+    for shot_id in ids:
+        try:
+            row = store.conn.execute(_SELECT + " WHERE s.id = ?", (shot_id,)).fetchone()
+        except sqlite3.DatabaseError as exc:
+            warnings.warn(PuckappWarning(f"shot {shot_id} is damaged: its stored row cannot be read "
+                                         f"({str(exc).splitlines()[0][:100]}); it is left out (`puckapp doctor "
+                                         f"--repair` rebuilds it from its capture)"), stacklevel=3)
+            continue
+        if row is not None:
+            out += _rows([row])
+    return out
 
 
 def update_shot_results(store: Store, shot_id: int, analysis: Mapping[str, Any],
@@ -460,10 +500,11 @@ def _delete_shot_rows(conn: Connection, where: str, params: tuple) -> list[str]:
 
 def _unlink_captures(store: Store, files: Iterable[str]) -> None:
     for rel in files:
-        try:
-            (store.data_dir / rel).unlink(missing_ok=True)
-        except OSError:
-            pass  # an undeletable copy is an orphan; cleanup_captures retries
+        for name in (rel, rel + SIDECAR_SUFFIX):  # the capture and its assignment (store.sidecar)
+            try:
+                (store.data_dir / name).unlink(missing_ok=True)
+            except OSError:
+                pass  # an undeletable copy is an orphan; cleanup_captures retries
 
 
 def delete_shot(store: Store, shot_id: int) -> None:
@@ -491,6 +532,8 @@ def cleanup_captures(store: Store, *, stale_after_s: float = STALE_TEMP_AFTER_S)
         referenced = {r["capture_file"] for r in conn.execute("SELECT capture_file FROM shots")}
         for entry in os.scandir(store.captures_dir):
             rel = f"{CAPTURES_DIRNAME}/{entry.name}"
+            if entry.name.endswith(SIDECAR_SUFFIX):  # an assignment: removed with its capture (below)
+                rel = rel[:-len(SIDECAR_SUFFIX)]
             if entry.is_file() and not entry.name.startswith(TEMP_PREFIX) and rel not in referenced:
                 try:
                     os.unlink(entry.path)
