@@ -4,11 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-<<<<<<< HEAD:puckapp/cli/import_cmds.py
-from puckapp.capture import formats as capture_formats
-=======
 from puckapp import jsontext
->>>>>>> hostile:puckapp/cli/shots_cmds.py
+from puckapp.capture import formats as capture_formats
 from puckapp.cli.common import scales
 from puckapp.cli.store_cmds import add_data_argument, open_store_from_args, store_errors
 
