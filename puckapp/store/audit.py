@@ -111,7 +111,7 @@ def _mentions_session(value: Any, session_id: int) -> bool:
 def list_session_audit(store: Store, session_id: int, *, limit: int | None = None) -> list[AuditEntry]:
     """Every change to a session and to its shots (imports, replacements, moves in or out,
     exclusions, inclusions, deletions, undone imports, re-analyses), newest first."""
-    shot_ids = {int(r[0]) for r in store.conn.execute("SELECT id FROM shots WHERE session_id = ?",
+    shot_ids = {int(r["id"]) for r in store.conn.execute("SELECT id FROM shots WHERE session_id = ?",
                                                       (int(session_id),))}
     out = []
     for e in list_audit(store):

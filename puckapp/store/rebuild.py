@@ -64,13 +64,14 @@ def _ensure_player(store: Store, p: dict[str, Any]) -> tuple[int, str | None]:
     key = name_key(str(p["name"]))
     row = conn.execute("SELECT id FROM players WHERE name_key = ?", (key,)).fetchone()
     if row is not None:
-        return int(row[0]), None
+        return int(row["id"]), None
     pid = p.get("id")
     free = isinstance(pid, int) and conn.execute("SELECT 1 FROM players WHERE id = ?", (pid,)).fetchone() is None
     hand = p["hand"] if p.get("hand") in ("L", "R") else "L"
-    cur = conn.execute("INSERT INTO players (id, name, hand, notes, created_at, name_key) VALUES (?, ?, ?, ?, ?, ?)",
-                       (pid if free else None, str(p["name"]), hand, str(p.get("notes") or ""), utc_now(), key))
-    new = int(cur.lastrowid)  # type: ignore[arg-type]
+    new = int(conn.execute("INSERT INTO players (id, name, hand, notes, created_at, name_key) VALUES (?, ?, ?, ?, ?, ?) "
+                           "RETURNING id",
+                           (pid if free else None, str(p["name"]), hand, str(p.get("notes") or ""), utc_now(),
+                            key)).fetchone()["id"])
     return new, f"player {p['name']} (id {new})"
 
 
@@ -78,7 +79,7 @@ def _profile_id(store: Store, name: str | None) -> int | None:
     if not name:
         return None
     row = store.conn.execute("SELECT id FROM profiles WHERE name = ?", (name,)).fetchone()
-    return None if row is None else int(row[0])
+    return None if row is None else int(row["id"])
 
 
 def _ensure_session(store: Store, s: dict[str, Any], target_name: str) -> tuple[int, list[str]]:
@@ -99,7 +100,7 @@ def _ensure_session(store: Store, s: dict[str, Any], target_name: str) -> tuple[
         made.append(f"session {sid} ({s['date']})"
                     + (f"; its model profile '{s['profile']}' is gone, so it uses the default model"
                        if s.get("profile") and _profile_id(store, s.get("profile")) is None else ""))
-    have = {str(r[0]).casefold() for r in conn.execute("SELECT name FROM targets WHERE session_id = ?", (sid,))}
+    have = {str(r["name"]).casefold() for r in conn.execute("SELECT name FROM targets WHERE session_id = ?", (sid,))}
     for t in s["targets"]:
         if str(t["name"]).casefold() in have:
             continue
@@ -172,7 +173,7 @@ def rebuild_from_captures(store: Store, *, progress=None) -> RebuildResult:
     """Store again every shot whose capture and assignment are in the captures folder but not in the database."""
     data_dir = store.data_dir
     captures, sidecars = stored_files(data_dir)
-    referenced = {str(r[0]) for r in store.conn.execute("SELECT capture_file FROM shots")}
+    referenced = {str(r["capture_file"]) for r in store.conn.execute("SELECT capture_file FROM shots")}
     rebuilt: list[int] = []
     done: list[str] = []
     lost: list[str] = []
@@ -192,7 +193,7 @@ def rebuild_from_captures(store: Store, *, progress=None) -> RebuildResult:
                 raise PuckappError("the capture no longer matches the sha256 its assignment records")
             dup = store.conn.execute("SELECT id FROM shots WHERE capture_sha256 = ?", (sha,)).fetchone()
             if dup is not None:
-                raise PuckappError(f"the same capture is stored as shot {dup[0]}")
+                raise PuckappError(f"the same capture is stored as shot {dup['id']}")
             with store.transaction():
                 player_id, new_player = _ensure_player(store, doc["player"])
                 session_id, made = _ensure_session(store, doc["session"], str(doc["target"]["name"]))

@@ -408,8 +408,8 @@ def _rows_one_by_one(store: Store, cond: str, params: list) -> list[Shot]:
 
     from puckapp.errors import PuckappWarning
 
-    ids = [int(r[0]) for r in store.conn.execute(
-        "SELECT s.id FROM shots s JOIN players p ON p.id = s.player_id JOIN targets t ON t.id = s.target_id"
+    ids = [int(r["id"]) for r in store.conn.execute(
+        "SELECT s.id AS id FROM shots s JOIN players p ON p.id = s.player_id JOIN targets t ON t.id = s.target_id"
         + cond + " ORDER BY s.id", params)]
     out: list[Shot] = []
     for shot_id in ids:

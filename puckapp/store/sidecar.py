@@ -91,6 +91,8 @@ def refresh_sidecars(store: Store, shot_ids: Iterable[int]) -> list[str]:
     from puckapp.store.shots import get_shot
 
     problems: list[str] = []
+    if store.engine != "sqlite":
+        return problems  # PostgreSQL keeps captures and assignments in the database itself: no files
     for shot_id in shot_ids:
         try:
             write_sidecar(store, get_shot(store, shot_id))
@@ -107,11 +109,11 @@ def refresh_sidecars(store: Store, shot_ids: Iterable[int]) -> list[str]:
 
 
 def session_shot_ids(store: Store, session_id: int) -> list[int]:
-    return [int(r[0]) for r in store.conn.execute("SELECT id FROM shots WHERE session_id = ?", (session_id,))]
+    return [int(r["id"]) for r in store.conn.execute("SELECT id FROM shots WHERE session_id = ?", (session_id,))]
 
 
 def player_shot_ids(store: Store, player_id: int) -> list[int]:
-    return [int(r[0]) for r in store.conn.execute("SELECT id FROM shots WHERE player_id = ?", (player_id,))]
+    return [int(r["id"]) for r in store.conn.execute("SELECT id FROM shots WHERE player_id = ?", (player_id,))]
 
 
 def read_sidecar(path: Path) -> dict[str, Any]:

@@ -480,6 +480,8 @@ def session_problem(store: Store, a: Assignment) -> str | None:
 
     try:
         session = get_session(store, a.session_id)
+    except StoreUnavailable:
+        raise  # the server is away, not the session: watch keeps the files and retries
     except PuckappError:
         return f"session {a.session_id} was deleted"
     try:
