@@ -96,5 +96,7 @@ def test_the_installed_wheel_runs_from_any_folder(installed, tmp_path):
     _run([str(exe), "fmu", "build", "--out", str(fmu)], cwd=work, env=env)
     with zipfile.ZipFile(fmu) as z:
         md = z.read("modelDescription.xml").decode()
+        licence = z.read("documentation/LICENSE.txt").decode()
+    assert "MIT License" in licence and "BSD" in licence   # puckapp's own and the FMI headers' notice
     assert re.search(r'\bversion="([^"]+)"', md.split("<fmiModelDescription", 1)[1]).group(1) == where[1]
     assert f"puckapp {where[1]}" in md

@@ -361,6 +361,10 @@ def build(spec: SlaveSpec, out: Path | str, *, start_values: dict | None = None,
         files[f"binaries/{plat_name}/{spec.model}{ext.get(plat_name, '.so')}"] = data
     if spec.readme and (src / spec.readme).is_file():
         files["documentation/README.md"] = (src / spec.readme).read_bytes()
+    if (src / "native" / "fmi2Functions.h").is_file():
+        from puckapp.cli.fmu_licence import licence_text
+
+        files["documentation/LICENSE.txt"] = licence_text(src / "native" / "fmi2Functions.h", python_kind=True)
 
     with tempfile.TemporaryDirectory(prefix="puckapp_fmu_") as tmp:
         stage = Path(tmp)

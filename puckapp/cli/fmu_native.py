@@ -440,6 +440,9 @@ def build_native(out: Path | str, *, start_values: dict | None = None, table=Non
     readme = src / "README.md"
     if readme.is_file():
         files["documentation/README.md"] = readme.read_bytes()
+    from puckapp.cli.fmu_licence import licence_text
+
+    files["documentation/LICENSE.txt"] = licence_text(src / "native" / "fmi2Functions.h")
     stop = _stop_time(start, table)
     files["modelDescription.xml"] = model_description(guid, start, stop, profile, table)
     part = out.with_name(out.name + ".part")
