@@ -144,7 +144,7 @@ def _number(v) -> float | None:
 def unusable(shot, session) -> str | None:
     """Why a stored ok shot's values cannot be reported (a damaged or extreme stored value), or None."""
     pred = shot.prediction
-    if shot.status != "ok" or pred is None or pred.xz_cm is None:
+    if shot.status != "ok" or pred is None:
         return None
     for key in ("x_cm", "z_cm"):
         v = getattr(pred, key, None)
@@ -189,7 +189,7 @@ def _point(shot, player, session, warned: set | None = None) -> ShotPoint | None
     """A stored ok shot as a ShotPoint (impact and measured position relative to the target centre);
     None, with one warning naming the shot (once per `warned` set), when a stored value is unusable."""
     pred = shot.prediction
-    if shot.status != "ok" or pred is None or pred.xz_cm is None:
+    if shot.status != "ok" or pred is None:
         return None
     why = unusable(shot, session)
     if why is not None:

@@ -22,6 +22,8 @@ from typing import Any
 
 from puckapp.errors import PuckappError
 from puckapp.store import audit
+from puckapp.errors import StoreError
+from puckapp.store.engine import StoreReadOnly, StoreUnavailable
 from puckapp.store.db import CAPTURES_DIRNAME, Store, from_json, next_id, to_json, utc_now
 from puckapp.store.engine import Connection, StoreIntegrityError
 from puckapp.store.db import CAPTURES_DIRNAME, SIDECAR_SUFFIX, Store, from_json, next_id, to_json, utc_now
@@ -398,7 +400,9 @@ def list_shots(store: Store, session_id: int | None = None, player: str | int | 
     cond = (" WHERE " + " AND ".join(where) if where else "")
     try:
         return _rows(store.conn.execute(_SELECT + cond + " ORDER BY s.id", params))
-    except sqlite3.DatabaseError:  # a damaged page (text that is not UTF-8, ...): read the rows one by one
+    except StoreError as exc:  # a damaged page (text that is not UTF-8, ...): read the rows one by one
+        if store.engine != "sqlite" or isinstance(exc, (StoreUnavailable, StoreReadOnly)):
+            raise
         return _rows_one_by_one(store, cond, params)
 
 
@@ -415,7 +419,7 @@ def _rows_one_by_one(store: Store, cond: str, params: list) -> list[Shot]:
     for shot_id in ids:
         try:
             row = store.conn.execute(_SELECT + " WHERE s.id = ?", (shot_id,)).fetchone()
-        except sqlite3.DatabaseError as exc:
+        except StoreError as exc:
             warnings.warn(PuckappWarning(f"shot {shot_id} is damaged: its stored row cannot be read "
                                          f"({str(exc).splitlines()[0][:100]}); it is left out (`puckapp doctor "
                                          f"--repair` rebuilds it from its capture)"), stacklevel=3)

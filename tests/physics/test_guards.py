@@ -25,7 +25,8 @@ def simulate_cli(capsys, **changes) -> tuple[int, str, str]:
 
 
 @pytest.mark.parametrize("changes, message", [
-    ({"--speed": "1e150"}, "launch speed must be at most 100 m/s, got 1e+150"),
+    ({"--speed": "1e150"}, "argument --speed: 1e+150 is out of range"),  # bounded where it is read (issue 22)
+    ({"--speed": "150"}, "launch speed must be at most 100 m/s, got 150"),
     ({"--spin": "1e5", "--position": "0,0,100"}, "spin must be within +-200 rev/s, got 100000"),
     ({"--spin": "-250"}, "spin must be within +-200 rev/s"),
     ({"--position": "1e6,0,0", "--time": "1e6"}, "start position x must be within +-100 m, got 1e+06"),

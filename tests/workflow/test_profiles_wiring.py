@@ -246,7 +246,8 @@ def test_validate_export_and_reports_name_the_profile(profile_store, tmp_path, c
     flat = " ".join(text.split())
     assert rc == 0 and "calibrated model profile 'rink'" in flat and f"on session {ids['A']}" in flat
     assert "Magnus k 0.200" in flat and "fitted" in flat
-    assert "known to about ±" in flat and "median 1σ" in flat  # per-shot uncertainty beside the spread
+    # the position's accuracy (validated model error), and the per-shot σ said for what it is (issue 21)
+    assert "known to about ±" in flat and "counts only the cameras' marker noise" in flat, flat[:3000]
     assert "Per-shot uncertainty beside the group's dispersion" in flat
     assert "Model error against per-shot uncertainty" in flat
     pdf_a = tmp_path / "player_a.pdf"
