@@ -6,7 +6,6 @@ import argparse
 import sys
 
 from puckapp.capture import formats as capture_formats
-from puckapp.cli.common import add_air_options, add_model_options, finite, model_params, positive, vector3
 from puckapp import jsontext
 from puckapp.cli.common import add_air_options, add_model_options, finite, megabytes, model_params, offset3, positive, whole
 from puckapp.errors import PuckappError

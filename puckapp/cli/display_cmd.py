@@ -59,7 +59,7 @@ def _display(args: argparse.Namespace) -> int:
     from puckapp.web.security import new_token
     from puckapp.web.urls import display_url, is_local
 
-    from puckapp.store.engine import display_url as store_url, store_target
+    from puckapp.store.engine import store_target
 
     url = store_target(getattr(args, "store", None), args.data)   # a PostgreSQL store (--store, $PUCKAPP_STORE)
     data_dir = url if url is not None else resolve_data_dir(args.data)

@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
 
         report = check_pg_store(url)
         if args.json:
-            print(json.dumps(report.to_json()))
+            print(jsontext.dumps(report.to_json()))
         else:
             for line in summary_lines(report):
                 print(printable(line))

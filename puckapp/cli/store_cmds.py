@@ -6,8 +6,6 @@ Other command modules reuse `add_data_argument(parser)` and `open_store_from_arg
 from __future__ import annotations
 
 import argparse
-import json
-import functools
 import os
 import sys
 from collections.abc import Callable

@@ -38,7 +38,6 @@ from puckapp.store.models import (
 from puckapp.store.players import get_player
 from puckapp.store.records import stored
 from puckapp.store.sessions import create_session, get_session, shots_per_target
-from puckapp.store.sessions import create_session, get_session
 from puckapp.store.sidecar import refresh_sidecars, session_shot_ids
 from puckapp.store.shots import _delete_shot_rows, _unlink_captures, capture_path_for, get_shot, update_shot_results
 

@@ -24,7 +24,6 @@ from puckapp.errors import PuckappError
 from puckapp.store import audit
 from puckapp.errors import StoreError
 from puckapp.store.engine import StoreReadOnly, StoreUnavailable
-from puckapp.store.db import CAPTURES_DIRNAME, Store, from_json, next_id, to_json, utc_now
 from puckapp.store.engine import Connection, StoreIntegrityError
 from puckapp.store.db import CAPTURES_DIRNAME, SIDECAR_SUFFIX, Store, from_json, next_id, to_json, utc_now
 from puckapp.store.models import Player, Shot, check_shot_type, check_status
