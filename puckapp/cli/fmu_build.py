@@ -225,12 +225,9 @@ def _compile(cc: str, native: Path, dest: Path) -> str:
         prog = cc.split(" ") if " -m ziglang " in cc else [cc]
         cmd = [*prog, "-std=c11", "-shared", "-fPIC", "-O2", "-g0", "-s", "-fvisibility=hidden",
                "-o", str(dest), src.name, "-ldl", "-lpthread", "-lm"]
-        env = dict(os.environ)
-        env.setdefault("ZIG_GLOBAL_CACHE_DIR", str(Path(tempfile.gettempdir()) / "puckapp-zig-cache"))
-        r = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True, env=env)
-        if r.returncode != 0:
-            raise PuckappError(f"compiling the FMU binary failed ({' '.join(cmd)}): "
-                               f"{(r.stderr or r.stdout).strip()[:2000]}")
+        from puckapp.cli.fmu_native import run_compiler
+
+        run_compiler(cmd, tmp, f"the FMU binary ({' '.join(cmd)})")
     if len(prog) > 1:
         v = subprocess.run([*prog[:3], "version"], capture_output=True, text=True)
         return f"zig cc {v.stdout.strip()} ({prog[-1]}: loads on glibc 2.17 or newer)"

@@ -37,6 +37,15 @@ CORE_FILES = ("puck_core.c", "puck_core.h")
 CFLAGS = ("-std=c99", "-O2", "-DNDEBUG")
 
 
+
+def run_compiler(cmd: list[str], cwd: str | Path, what: str, *, limit: int = 2000) -> None:
+    """Run one compile command (zig's cache in the temp dir unless set); PuckappError naming `what`."""
+    env = dict(os.environ)
+    env.setdefault("ZIG_GLOBAL_CACHE_DIR", str(Path(tempfile.gettempdir()) / "puckapp-zig-cache"))
+    r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, env=env)
+    if r.returncode != 0:
+        raise PuckappError(f"compiling {what} failed: {(r.stderr or r.stdout).strip()[:limit]}")
+
 @dataclass(frozen=True)
 class Var:
     """One model variable: name, value reference, causality, unit, start, [min, max] as declared."""
@@ -323,12 +332,7 @@ def compile_target(t: Target, sources: dict[str, bytes]) -> bytes:
         if "-lm" in cmd:
             cmd.remove("-lm")
             cmd.append("-lm")
-        env = dict(os.environ)
-        env.setdefault("ZIG_GLOBAL_CACHE_DIR", str(Path(tempfile.gettempdir()) / "puckapp-zig-cache"))
-        r = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True, env=env)
-        if r.returncode != 0:
-            raise PuckappError(f"compiling the {t.platform} binary failed ({t.how}): "
-                               f"{(r.stderr or r.stdout).strip()[:1500]}")
+        run_compiler(cmd, tmp, f"the {t.platform} binary ({t.how})", limit=1500)
         data = (Path(tmp) / t.filename).read_bytes()
     _COMPILED[key] = data
     try:  # a cache for the next process; the same sources and command give the same binary

@@ -11,7 +11,7 @@ import math
 from typing import Any
 
 from puckapp.analysis.accuracy import NET_HEIGHT_M, NET_WIDTH_M, accuracy_table, session_trend
-from puckapp.analysis.ellipse import shot_type_ellipses
+from puckapp.analysis.spread import shot_type_ellipses
 from puckapp.errors import PuckappError
 from puckapp.store import Store, get_player, get_session, list_sessions, list_shots
 from puckapp.store.models import Session, Shot

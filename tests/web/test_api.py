@@ -229,7 +229,7 @@ def test_dispersion_ellipse_axes_and_coverage():
     import numpy as np
 
     from puckapp.analysis.accuracy import ShotPoint
-    from puckapp.analysis.ellipse import dispersion_ellipse, shot_type_ellipses
+    from puckapp.analysis.spread import dispersion_ellipse, shot_type_ellipses
 
     rng = np.random.default_rng(3)
     cov = np.array([[400.0, 180.0], [180.0, 225.0]])           # cm^2: SD 20 cm and 15 cm, correlated
