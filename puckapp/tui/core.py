@@ -110,9 +110,9 @@ def impact_cm(shot: Any) -> tuple[float, float] | None:
 
 
 def radial_cm(shot: Any) -> float | None:
-    p = getattr(shot, "prediction", None)
-    r = _finite(getattr(p, "radial_cm", None)) if p is not None and hasattr(p, "radial_cm") else (
-        _finite(p.get("radial_cm")) if hasattr(p, "get") else None)
+    p = getattr(shot, "prediction", None)   # a record (attributes) or a plain dict
+    r = _finite(getattr(p, "radial_cm") if hasattr(p, "radial_cm") else p.get("radial_cm")
+                if hasattr(p, "get") else None)
     if r is not None:
         return r
     xz = impact_cm(shot)
